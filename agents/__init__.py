@@ -1,0 +1,26 @@
+"""The paper's controllers and observers, independent of any simulator.
+
+- :class:`SMCSPO`: sliding mode control with sliding perturbation observer, eqs. (21)-(37).
+- :class:`SMC`: conventional sliding mode control, eq. (53), with measured velocity.
+- :class:`CTM`: the computed torque method, eq. (54), with measured velocity.
+- :class:`SlidingObserver` (eq. (15)) and :class:`SlidingPerturbationObserver` (eqs. (21)-(22)).
+- :func:`design` (eqs. (39), (43)) and :func:`lambda_from_delay` (eq. (47)).
+"""
+
+from agents.controllers import CTM, SMC, SMCSPO, Estimate, NominalModel
+from agents.design import PAPER_GAINS, Gains, design, lambda_from_delay
+from agents.observers import SlidingObserver, SlidingPerturbationObserver
+
+__all__ = [
+    "CTM",
+    "PAPER_GAINS",
+    "SMC",
+    "SMCSPO",
+    "Estimate",
+    "Gains",
+    "NominalModel",
+    "SlidingObserver",
+    "SlidingPerturbationObserver",
+    "design",
+    "lambda_from_delay",
+]

@@ -1,0 +1,367 @@
+"""The paper's controllers as policy-like agents: SMCSPO (eqs. (31)-(37)), SMC (53), CTM (54).
+
+Each agent follows Stable-Baselines3's ``PolicyPredictor`` protocol,
+``predict(observation, state=None, episode_start=None, deterministic=True) -> (action, state)``,
+so a classical controller and a trained policy go through the same evaluation code.
+
+Agents are built from a nominal model (anything with ``n_joints`` and ``inertia(q)``) and a
+control period; they know nothing of the simulator. The observation layout they read is the
+smcspo-gym one: ``[q_measured, q_ref, qd_ref, qdd_ref]`` (``4n``), plus ``qd_measured`` with a
+velocity sensor (``5n``). Torques are ``u = I(q_measured) @ a`` for a commanded acceleration
+``a`` (eqs. (12), (52)).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from agents.design import PAPER_GAINS, Gains, design
+from agents.observers import SlidingObserver, SlidingPerturbationObserver
+
+
+class NominalModel(Protocol):
+    """What an agent may know of the plant: the inertia matrix ``I(q)``."""
+
+    n_joints: int
+
+    def inertia(self, q: np.ndarray) -> np.ndarray:
+        """Inertia matrix at ``q``, shape (n, n)."""
+        ...
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The latest observer output of an SMCSPO agent, arrays of shape (n,).
+
+    Attributes:
+        q_hat: Position estimate ``x1^``, rad.
+        qd_hat: Velocity estimate ``x2^``, rad/s.
+        perturbation_hat: Perturbation estimate ``Psi^``, rad/s^2 (zero for the SO variant).
+        s_hat: Estimated sliding function ``s^``, eq. (31), rad/s.
+    """
+
+    q_hat: np.ndarray
+    qd_hat: np.ndarray
+    perturbation_hat: np.ndarray
+    s_hat: np.ndarray
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return getattr(self, key)
+
+
+def _paper_defaults(model: Any, lambda_d: Any, robust_gain: Any) -> tuple[Any, Any]:
+    robot = getattr(model, "robot", None)
+    paper = PAPER_GAINS.get(robot, {}) if isinstance(robot, str) else {}
+    if lambda_d is None:
+        lambda_d = paper.get("lambda_d")
+    if robust_gain is None:
+        robust_gain = paper.get("robust_gain")
+    if lambda_d is None or robust_gain is None:
+        raise ValueError(
+            f"no paper defaults for robot {robot!r}: pass lambda_d and robust_gain explicitly"
+        )
+    return lambda_d, robust_gain
+
+
+def _env_parts(env: Any, nominal: str | NominalModel) -> tuple[NominalModel, float, int]:
+    """Read the nominal model, control period and observation size of an env, by name only."""
+    base = env.unwrapped
+    if isinstance(nominal, str):
+        models = getattr(base, "nominal_models", {"paper": base.nominal_model})
+        if nominal not in models:
+            raise ValueError(f"nominal must be one of {sorted(models)}, got {nominal!r}")
+        model = models[nominal]
+    else:
+        model = nominal
+    return model, float(base.dt), int(np.prod(env.observation_space.shape))
+
+
+class _Agent:
+    """Observation parsing, batching and reset handling shared by the three controllers."""
+
+    needs_velocity = False
+
+    def __init__(self, nominal_model: NominalModel, dt: float) -> None:
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive control period in seconds, got {dt!r}")
+        self.nominal_model = nominal_model
+        self.dt = float(dt)
+        self.n = int(nominal_model.n_joints)
+        self._needs_reset = True
+
+    def _check_obs_size(self, size: int) -> None:
+        n = self.n
+        allowed = (5 * n,) if self.needs_velocity else (4 * n, 5 * n)
+        if size in allowed:
+            return
+        name = type(self).__name__
+        if self.needs_velocity and size == 4 * n:
+            raise ValueError(
+                f"{name} uses measured joint velocity (eq. (53)/(54), the paper's tachometers), "
+                f"but the observation has only {size} = 4n entries (position-only): make the env "
+                f"with velocity_sensor=True, e.g. gym.make(env_id, velocity_sensor=True)"
+            )
+        raise ValueError(
+            f"{name} expects an observation of {' or '.join(map(str, allowed))} entries "
+            f"([q, q_ref, qd_ref, qdd_ref{', qd_measured' if self.needs_velocity else ''}] with "
+            f"n = {n} joints), got {size}"
+        )
+
+    def reset(self) -> None:
+        """Clear all internal state; the next ``predict`` starts a new episode."""
+        self._needs_reset = True
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """Joint torques (N*m) for an observation, SB3 ``PolicyPredictor`` style.
+
+        A batch of one observation (shape ``(1, d)``, as from a one-env VecEnv) gives a batch of
+        one action. ``episode_start[0]`` true resets the agent first; so does the first call.
+
+        Args:
+            observation: The env's observation, shape ``(d,)`` or ``(1, d)``.
+            state: Unused (the agent keeps its own state); returned as given.
+            episode_start: Optional array of one bool.
+            deterministic: Unused: the controllers are deterministic.
+
+        Returns:
+            The torques and ``state``.
+
+        Raises:
+            ValueError: For an observation of the wrong size, a non-finite one, or a batch of
+                more than one (an agent holds one observer: use one agent per env).
+        """
+        obs = np.asarray(observation, dtype=float)
+        batched = obs.ndim == 2
+        if batched:
+            if obs.shape[0] != 1:
+                raise ValueError(
+                    f"{type(self).__name__} is stateful and serves one env; got a batch of "
+                    f"{obs.shape[0]} observations: use one agent per env"
+                )
+            obs = obs[0]
+        if obs.ndim != 1:
+            raise ValueError(f"observation must be 1-D (or a batch of one), got shape {obs.shape}")
+        self._check_obs_size(obs.size)
+        if not np.all(np.isfinite(obs)):
+            raise ValueError(f"observation has non-finite entries: {obs}")
+        if episode_start is not None and bool(np.asarray(episode_start).ravel()[0]):
+            self._needs_reset = True
+        action = self._act(obs)
+        return (action[None, :] if batched else action), state
+
+    def _split(self, obs: np.ndarray) -> tuple[np.ndarray, ...]:
+        n = self.n
+        return tuple(obs[i * n : (i + 1) * n] for i in range(obs.size // n))
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+
+class SMCSPO(_Agent):
+    """Sliding Mode Control with Sliding Perturbation Observer, eqs. (21)-(22) and (31)-(37).
+
+    Uses measured positions only. Per joint, with the SPO's estimates (``x1^``, ``x2^``, ``Psi^``)
+    and ``x1~ = x1^ - x1``:
+
+    - eq. (31): ``s^ = e^' + c e^``, ``e^ = x1^ - x1d``, ``e^' = x2^ - k1 sat(x1~) - x1d'``
+      (ERRATA: the derivative of ``e^`` is taken along the observer, not ``x2^ - x1d'``);
+    - eq. (37): ``alpha3 u_bar = -K sat(s^) + [k2/eps_o + c k1/eps_o - (k1/eps_o)^2] x1~ + x1d''
+      - c (x2^ - x1d') - Psi^``;
+    - eq. (12) with ``B = I^-1``: the torque ``u = I(q) (alpha3 u_bar)``.
+
+    Outside the observer boundary layer the bracketed term becomes ``(k2 + c k1) sat(x1~)``, the
+    same derivation with ``d sat / dt = 0``.
+
+    Args:
+        nominal_model: ``I(q)`` that the controller may know.
+        dt: Control period, s.
+        lambda_d: Pole location, rad/s. Default: the paper's for ``nominal_model.robot``.
+        robust_gain: Upper bound of ``|Psi|``, rad/s^2, per joint. Default: the paper's.
+        observer: ``"spo"`` (eqs. (21)-(22), the paper's SMCSPO) or ``"so"`` (eq. (15): SMC on
+            sliding-observer estimates, no perturbation estimate).
+        discretisation: The observer's, see :mod:`agents.observers` (default ``"foh"``).
+    """
+
+    def __init__(
+        self,
+        nominal_model: NominalModel,
+        dt: float,
+        lambda_d: float | Sequence[float] | None = None,
+        robust_gain: float | Sequence[float] | None = None,
+        observer: str = "spo",
+        discretisation: str = "foh",
+    ) -> None:
+        super().__init__(nominal_model, dt)
+        lambda_d, robust_gain = _paper_defaults(nominal_model, lambda_d, robust_gain)
+        gains = design(np.broadcast_to(lambda_d, (self.n,)), np.broadcast_to(robust_gain, (self.n,)))
+        self.gains: Gains = gains
+        self.lambda_d = gains.lambda_d
+        if observer == "spo":
+            self.observer: SlidingObserver = SlidingPerturbationObserver(gains, dt, discretisation)
+        elif observer == "so":
+            self.observer = SlidingObserver(gains, dt, discretisation)
+        else:
+            raise ValueError(f"observer must be 'spo' or 'so', got {observer!r}")
+        g = gains
+        self._x1_gain = g.k2 / g.eps_o + g.c * g.k1 / g.eps_o - (g.k1 / g.eps_o) ** 2
+        self._v = np.zeros(self.n)
+        self._s_hat = np.zeros(self.n)
+
+    @classmethod
+    def from_env(cls, env: Any, nominal: str | NominalModel = "paper", **kwargs: Any) -> SMCSPO:
+        """Build from ``env.unwrapped.nominal_model`` (or ``nominal_models[nominal]``) and ``dt``.
+
+        Args:
+            env: A smcspo-gym env (or any env exposing those attributes).
+            nominal: ``"paper"``, ``"paper+motor"`` (PUMA: plus reflected rotor inertia), or a
+                nominal model.
+            **kwargs: Passed to the constructor (``lambda_d``, ``robust_gain``, ...).
+        """
+        model, dt, size = _env_parts(env, nominal)
+        agent = cls(model, dt, **kwargs)
+        agent._check_obs_size(size)
+        return agent
+
+    @property
+    def estimate(self) -> Estimate:
+        """The latest ``q_hat``, ``qd_hat``, ``perturbation_hat`` and ``s_hat``."""
+        obs = self.observer
+        return Estimate(obs.q_hat, obs.qd_hat, obs.perturbation_hat, self._s_hat.copy())
+
+    def reset(
+        self, qd_hat: np.ndarray | None = None, perturbation_hat: np.ndarray | None = None
+    ) -> None:
+        """Clear all observer state. The next observation initialises the observer.
+
+        Args:
+            qd_hat: Initial velocity estimate (default zero).
+            perturbation_hat: Initial perturbation estimate (default zero).
+        """
+        super().reset()
+        self._init = (qd_hat, perturbation_hat)
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        q, q_ref, qd_ref, qdd_ref = self._split(obs)[:4]
+        if self._needs_reset:
+            init = getattr(self, "_init", (None, None))
+            self.observer.reset(q, *init)
+            self._needs_reset = False
+        else:
+            self.observer.update(q, self._v)
+        g, ob = self.gains, self.observer
+        x2 = ob.qd_hat
+        x1_err = ob.error
+        sat_o = ob.sat_error
+        inside = np.abs(x1_err) <= g.eps_o
+        correction = np.where(inside, self._x1_gain * x1_err, (g.k2 + g.c * g.k1) * sat_o)
+        e_hat = ob.q_hat - q_ref
+        edot_hat = x2 - g.k1 * sat_o - qd_ref
+        s_hat = edot_hat + g.c * e_hat
+        sat_s = np.clip(s_hat / g.eps_c, -1.0, 1.0)
+        v = -g.K * sat_s + correction + qdd_ref - g.c * (x2 - qd_ref) - ob.perturbation_hat
+        self._s_hat = s_hat
+        self._v = v
+        return self.nominal_model.inertia(q) @ v
+
+
+class SMC(_Agent):
+    """Conventional sliding mode control with measured velocity, eq. (53).
+
+    ``u = I(q) [-K sat(s / eps) - c e' + x1d'']`` with ``s = e' + c e``, ``e = q - q_d`` and
+    ``e' = qd_measured - qd_d`` (the paper's tachometers). Gains: ``K`` is the robust gain (an
+    upper bound of ``|Psi|``, as in eq. (49)) and ``K / eps = c = lambda_d``.
+
+    Args:
+        nominal_model: ``I(q)`` that the controller may know.
+        dt: Control period, s.
+        lambda_d: Pole location, rad/s. Default: the paper's.
+        robust_gain: ``K`` per joint, rad/s^2. Default: the paper's.
+    """
+
+    needs_velocity = True
+
+    def __init__(
+        self,
+        nominal_model: NominalModel,
+        dt: float,
+        lambda_d: float | Sequence[float] | None = None,
+        robust_gain: float | Sequence[float] | None = None,
+    ) -> None:
+        super().__init__(nominal_model, dt)
+        lambda_d, robust_gain = _paper_defaults(nominal_model, lambda_d, robust_gain)
+        lam, k = np.broadcast_arrays(
+            np.broadcast_to(np.asarray(lambda_d, float), (self.n,)),
+            np.broadcast_to(np.asarray(robust_gain, float), (self.n,)),
+        )
+        if np.any(lam <= 0) or np.any(k <= 0):
+            raise ValueError("lambda_d and robust_gain must be positive")
+        self.lambda_d = lam.copy()
+        self.gains = {"K": k.copy(), "eps": k / lam, "c": lam.copy()}
+
+    @classmethod
+    def from_env(cls, env: Any, nominal: str | NominalModel = "paper", **kwargs: Any) -> SMC:
+        """Build from an env; raises ValueError for a position-only env."""
+        model, dt, size = _env_parts(env, nominal)
+        agent = cls(model, dt, **kwargs)
+        agent._check_obs_size(size)
+        return agent
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        q, q_ref, qd_ref, qdd_ref, qd = self._split(obs)
+        self._needs_reset = False
+        g = self.gains
+        e, edot = q - q_ref, qd - qd_ref
+        s = edot + g["c"] * e
+        a = -g["K"] * np.clip(s / g["eps"], -1.0, 1.0) - g["c"] * edot + qdd_ref
+        return self.nominal_model.inertia(q) @ a
+
+
+class CTM(_Agent):
+    """The computed torque method with measured velocity, eq. (54).
+
+    ``u = I(q) [x1d'' - Kp e - Kv e']``, ``Kp = lambda_d^2``, ``Kv = 2 lambda_d``: the error
+    dynamics of eq. (56) have a double pole at ``-lambda_d``.
+
+    Args:
+        nominal_model: ``I(q)`` that the controller may know.
+        dt: Control period, s.
+        lambda_d: Pole location, rad/s. Default: the paper's.
+    """
+
+    needs_velocity = True
+
+    def __init__(
+        self, nominal_model: NominalModel, dt: float, lambda_d: float | Sequence[float] | None = None
+    ) -> None:
+        super().__init__(nominal_model, dt)
+        lambda_d, _ = _paper_defaults(nominal_model, lambda_d, 1.0)
+        lam = np.broadcast_to(np.asarray(lambda_d, float), (self.n,)).copy()
+        if np.any(lam <= 0):
+            raise ValueError("lambda_d must be positive")
+        self.lambda_d = lam
+        self.gains = {"Kp": lam * lam, "Kv": 2.0 * lam}
+
+    @classmethod
+    def from_env(cls, env: Any, nominal: str | NominalModel = "paper", **kwargs: Any) -> CTM:
+        """Build from an env; raises ValueError for a position-only env."""
+        model, dt, size = _env_parts(env, nominal)
+        agent = cls(model, dt, **kwargs)
+        agent._check_obs_size(size)
+        return agent
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        q, q_ref, qd_ref, qdd_ref, qd = self._split(obs)
+        self._needs_reset = False
+        g = self.gains
+        a = qdd_ref - g["Kp"] * (q - q_ref) - g["Kv"] * (qd - qd_ref)
+        return self.nominal_model.inertia(q) @ a

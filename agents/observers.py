@@ -1,0 +1,264 @@
+"""The sliding observer (SO, eq. (15)) and the sliding perturbation observer (SPO, eqs. (21)-(22)).
+
+Both estimate, per joint, the position ``x1`` and velocity ``x2`` from the measured position
+alone; the SPO also estimates the perturbation ``Psi`` of eq. (13),
+``x1'' = alpha3 u_bar + Psi``. The input of both is the nominal acceleration ``v = alpha3 u_bar``
+(``I(q)^-1 u`` for a torque ``u``). The switching terms use the saturation of eq. (27) with
+boundary layer ``eps_o``, and the attractivity gains ``alpha1 = alpha2 = 0`` (Section 4.4).
+
+Discretisation
+--------------
+Between two samples the control is held (zero-order hold) and the position moves smoothly.
+Inside the boundary layer the observer is linear, so it can be integrated exactly over a sample
+period. Three choices are offered (``discretisation=``), compared in
+``tests/test_observers.py::test_discretisation_choices``:
+
+- ``"foh"`` (default): exact integration with the measurement interpolated linearly between the
+  previous and the current sample (first-order hold). It is causal because the observer is
+  advanced to the current sample only once that sample is read. This is the consistent choice:
+  on SCARA-v0 the measured ``x2~`` and ``s`` follow eqs. (45) and (48) to about 1 %.
+- ``"zoh"``: exact integration with the previous measurement held over the period. It lags the
+  measurement by half a sample.
+- ``"euler"``: one forward-Euler step, the naive choice.
+
+When ``|x1~|`` leaves the boundary layer during a period (the saturated, reaching regime), that
+period is integrated by RK4 substeps of the nonlinear equations instead.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from agents.design import Gains
+
+DISCRETISATIONS = ("foh", "zoh", "euler")
+
+
+def expm(a: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring of a Taylor series (small dense matrices)."""
+    norm = float(np.max(np.sum(np.abs(a), axis=1)))
+    squarings = max(0, int(math.ceil(math.log2(norm))) + 1) if norm > 0.5 else 0
+    scaled = a / (2.0**squarings)
+    result = np.eye(len(a))
+    term = np.eye(len(a))
+    for k in range(1, 30):
+        term = term @ scaled / k
+        result = result + term
+        if float(np.max(np.abs(term))) < 1e-18 * float(np.max(np.abs(result))):
+            break
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
+class SlidingObserver:
+    """The sliding observer, eq. (15), with ``alpha1 = alpha2 = 0`` and saturation (27).
+
+    ``dx1^/dt = x2^ - k1 sat(x1~)``, ``dx2^/dt = v - k2 sat(x1~)``, ``x1~ = x1^ - x1``. Its
+    velocity error inside the boundary layer is eq. (30), or (46) with the design of eq. (43).
+
+    Args:
+        gains: The design, from :func:`agents.design` (uses ``k1``, ``k2``, ``eps_o``).
+        dt: Sampling period, s.
+        discretisation: ``"foh"``, ``"zoh"`` or ``"euler"`` (see the module docstring).
+    """
+
+    n_states = 2
+
+    def __init__(self, gains: Gains, dt: float, discretisation: str = "foh") -> None:
+        if discretisation not in DISCRETISATIONS:
+            raise ValueError(
+                f"discretisation must be one of {DISCRETISATIONS}, got {discretisation!r}"
+            )
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive sampling period in seconds, got {dt!r}")
+        self.gains = gains
+        self.dt = float(dt)
+        self.discretisation = discretisation
+        self.n = gains.n_joints
+        self._k1 = gains.k1
+        self._k2 = gains.k2
+        self._eps = gains.eps_o
+        self._phi, self._gamma0, self._gamma1 = self._discretise()
+        self.z = np.zeros((self.n, self.n_states))
+        self._y = np.zeros(self.n)
+
+    # ---------------------------------------------------------------- model
+    def _linear(self, j: int) -> tuple[np.ndarray, np.ndarray]:
+        """Boundary-layer matrices of joint j: ``dz/dt = A z + B [y, v]``."""
+        a = self._k1[j] / self._eps[j]
+        b = self._k2[j] / self._eps[j]
+        return np.array([[-a, 1.0], [-b, 0.0]]), np.array([[a, 0.0], [b, 1.0]])
+
+    def _rhs(self, z: np.ndarray, y: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Nonlinear right-hand side for all joints, shape (n, n_states)."""
+        sat = np.clip((z[:, 0] - y) / self._eps, -1.0, 1.0)
+        return np.stack([z[:, 1] - self._k1 * sat, v - self._k2 * sat], axis=1)
+
+    def _discretise(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        ns, h = self.n_states, self.dt
+        phi = np.zeros((self.n, ns, ns))
+        g0 = np.zeros((self.n, ns, 2))
+        g1 = np.zeros((self.n, ns, 2))
+        for j in range(self.n):
+            a, b = self._linear(j)
+            if self.discretisation == "euler":
+                phi[j] = np.eye(ns) + h * a
+                g0[j] = h * b
+                continue
+            big = np.zeros((ns + 4, ns + 4))
+            big[:ns, :ns] = a * h
+            big[:ns, ns : ns + 2] = b * h
+            big[ns : ns + 2, ns + 2 :] = np.eye(2)
+            e = expm(big)
+            phi[j] = e[:ns, :ns]
+            g0[j] = e[:ns, ns : ns + 2]
+            if self.discretisation == "foh":
+                g1[j] = e[:ns, ns + 2 :]
+        return phi, g0, g1
+
+    # ---------------------------------------------------------------- API
+    def reset(
+        self, y: np.ndarray, qd_hat: np.ndarray | None = None,
+        perturbation_hat: np.ndarray | None = None,
+    ) -> None:
+        """Start at the measured position ``y``, zero velocity (or ``qd_hat``) estimate."""
+        self.z = np.zeros((self.n, self.n_states))
+        self.z[:, 0] = y
+        if qd_hat is not None:
+            self.z[:, 1] = qd_hat
+        self._y = np.array(y, dtype=float)
+
+    def update(self, y: np.ndarray, v: np.ndarray) -> None:
+        """Advance one sample period to the new measurement ``y``, ``v`` held over the period.
+
+        Args:
+            y: Measured positions at the end of the period, rad.
+            v: Nominal acceleration ``alpha3 u_bar`` applied over the period, rad/s^2.
+        """
+        y0 = self._y
+        u0 = np.stack([y0, v], axis=1)
+        du = np.stack([y - y0, np.zeros_like(v)], axis=1)
+        z_new = (
+            np.einsum("jab,jb->ja", self._phi, self.z)
+            + np.einsum("jab,jb->ja", self._gamma0, u0)
+            + np.einsum("jab,jb->ja", self._gamma1, du)
+        )
+        inside = np.all(np.abs(self.z[:, 0] - y0) <= self._eps) and np.all(
+            np.abs(z_new[:, 0] - y) <= self._eps
+        )
+        if not inside and self.discretisation != "euler":
+            z_new = self._integrate_nonlinear(y0, y, v)
+        elif not inside:
+            z_new = self.z + self.dt * self._rhs(self.z, y0, v)
+        self.z = z_new
+        self._y = np.array(y, dtype=float)
+
+    def _integrate_nonlinear(self, y0: np.ndarray, y1: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """RK4 over the period with the measurement interpolated as the discretisation says."""
+        substeps = 20
+        h = self.dt / substeps
+        z = self.z.copy()
+        slope = (y1 - y0) if self.discretisation == "foh" else np.zeros_like(y0)
+
+        def y_at(frac: float) -> np.ndarray:
+            return y0 + frac * slope
+
+        for i in range(substeps):
+            f0 = i / substeps
+            fm = (i + 0.5) / substeps
+            f1 = (i + 1) / substeps
+            k1 = self._rhs(z, y_at(f0), v)
+            k2 = self._rhs(z + 0.5 * h * k1, y_at(fm), v)
+            k3 = self._rhs(z + 0.5 * h * k2, y_at(fm), v)
+            k4 = self._rhs(z + h * k3, y_at(f1), v)
+            z = z + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        return z
+
+    @property
+    def q_hat(self) -> np.ndarray:
+        """Position estimate ``x1^``, rad."""
+        return self.z[:, 0].copy()
+
+    @property
+    def qd_hat(self) -> np.ndarray:
+        """Velocity estimate ``x2^``, rad/s."""
+        return self.z[:, 1].copy()
+
+    @property
+    def perturbation_hat(self) -> np.ndarray:
+        """Perturbation estimate: always zero for the SO, which has none."""
+        return np.zeros(self.n)
+
+    @property
+    def error(self) -> np.ndarray:
+        """``x1~ = x1^ - x1`` against the last measurement, rad."""
+        return self.z[:, 0] - self._y
+
+    @property
+    def sat_error(self) -> np.ndarray:
+        """``sat(x1~)`` of eq. (27)."""
+        return np.clip(self.error / self._eps, -1.0, 1.0)
+
+
+class SlidingPerturbationObserver(SlidingObserver):
+    """The sliding perturbation observer, eqs. (21)-(22), with saturation (27).
+
+    ``dx1^/dt = x2^ - k1 sat(x1~)``,
+    ``dx2^/dt = v - k2 sat(x1~) + Psi^``,
+    ``dx3^/dt = alpha3^2 (-x3^ + alpha3 x2^ + u_bar)``, with ``u_bar = v / alpha3``,
+    ``Psi^ = alpha3 (-x3^ + alpha3 x2^)``.
+
+    With the design of eq. (43) its errors inside the boundary layer follow eqs. (44) and (45):
+    a constant perturbation is estimated without steady-state error, through the triple pole
+    at ``-lambda_d``.
+
+    Args:
+        gains: The design, from :func:`agents.design`.
+        dt: Sampling period, s.
+        discretisation: ``"foh"``, ``"zoh"`` or ``"euler"`` (see the module docstring).
+    """
+
+    n_states = 3
+
+    def __init__(self, gains: Gains, dt: float, discretisation: str = "foh") -> None:
+        self._alpha = gains.alpha3
+        super().__init__(gains, dt, discretisation)
+
+    def _linear(self, j: int) -> tuple[np.ndarray, np.ndarray]:
+        a = self._k1[j] / self._eps[j]
+        b = self._k2[j] / self._eps[j]
+        al = self._alpha[j]
+        mat = np.array([[-a, 1.0, 0.0], [-b, al * al, -al], [0.0, al**3, -al * al]])
+        return mat, np.array([[a, 0.0], [b, 1.0], [0.0, al]])
+
+    def _rhs(self, z: np.ndarray, y: np.ndarray, v: np.ndarray) -> np.ndarray:
+        al = self._alpha
+        sat = np.clip((z[:, 0] - y) / self._eps, -1.0, 1.0)
+        psi = al * (-z[:, 2] + al * z[:, 1])
+        return np.stack(
+            [
+                z[:, 1] - self._k1 * sat,
+                v - self._k2 * sat + psi,
+                al * al * (-z[:, 2] + al * z[:, 1]) + al * v,
+            ],
+            axis=1,
+        )
+
+    def reset(
+        self, y: np.ndarray, qd_hat: np.ndarray | None = None,
+        perturbation_hat: np.ndarray | None = None,
+    ) -> None:
+        """Start at ``y`` with zero (or the given) velocity and perturbation estimates."""
+        super().reset(y, qd_hat)
+        psi = np.zeros(self.n) if perturbation_hat is None else np.asarray(perturbation_hat, float)
+        # Psi^ = alpha3 (-x3^ + alpha3 x2^)  =>  x3^ = alpha3 x2^ - Psi^ / alpha3, eq. (16).
+        self.z[:, 2] = self._alpha * self.z[:, 1] - psi / self._alpha
+
+    @property
+    def perturbation_hat(self) -> np.ndarray:
+        """Perturbation estimate ``Psi^``, eq. (22), rad/s^2."""
+        al = self._alpha
+        return al * (-self.z[:, 2] + al * self.z[:, 1])
