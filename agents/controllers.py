@@ -203,7 +203,9 @@ class SMCSPO(_Agent):
     ) -> None:
         super().__init__(nominal_model, dt)
         lambda_d, robust_gain = _paper_defaults(nominal_model, lambda_d, robust_gain)
-        gains = design(np.broadcast_to(lambda_d, (self.n,)), np.broadcast_to(robust_gain, (self.n,)))
+        gains = design(
+            np.broadcast_to(lambda_d, (self.n,)), np.broadcast_to(robust_gain, (self.n,))
+        )
         self.gains: Gains = gains
         self.lambda_d = gains.lambda_d
         if observer == "spo":
@@ -214,7 +216,10 @@ class SMCSPO(_Agent):
             raise ValueError(f"observer must be 'spo' or 'so', got {observer!r}")
         g = gains
         self._x1_gain = g.k2 / g.eps_o + g.c * g.k1 / g.eps_o - (g.k1 / g.eps_o) ** 2
-        self._v = np.zeros(self.n)
+        self._gain_lists = [
+            [float(x) for x in a] for a in (g.k1, g.k2, g.eps_o, g.K, g.eps_c, g.c, self._x1_gain)
+        ]
+        self._v = [0.0] * self.n
         self._s_hat = np.zeros(self.n)
 
     @classmethod
@@ -251,27 +256,38 @@ class SMCSPO(_Agent):
         self._init = (qd_hat, perturbation_hat)
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
-        q, q_ref, qd_ref, qdd_ref = self._split(obs)[:4]
+        n = self.n
+        q = obs[:n]
+        ref = obs[n : 4 * n].tolist()
+        ob = self.observer
         if self._needs_reset:
             init = getattr(self, "_init", (None, None))
-            self.observer.reset(q, *init)
+            ob.reset(q, *init)
             self._needs_reset = False
         else:
-            self.observer.update(q, self._v)
-        g, ob = self.gains, self.observer
-        x2 = ob.qd_hat
-        x1_err = ob.error
-        sat_o = ob.sat_error
-        inside = np.abs(x1_err) <= g.eps_o
-        correction = np.where(inside, self._x1_gain * x1_err, (g.k2 + g.c * g.k1) * sat_o)
-        e_hat = ob.q_hat - q_ref
-        edot_hat = x2 - g.k1 * sat_o - qd_ref
-        s_hat = edot_hat + g.c * e_hat
-        sat_s = np.clip(s_hat / g.eps_c, -1.0, 1.0)
-        v = -g.K * sat_s + correction + qdd_ref - g.c * (x2 - qd_ref) - ob.perturbation_hat
-        self._s_hat = s_hat
+            ob.update(q, self._v)
+        z, y, psi = ob._z, ob._y, ob.psi_list()
+        k1, k2, eps_o, big_k, eps_c, c, x1_gain = self._gain_lists
+        v = [0.0] * n
+        s_hat = [0.0] * n
+        for j in range(n):
+            q_ref, qd_ref, qdd_ref = ref[j], ref[n + j], ref[2 * n + j]
+            x1, x2 = z[j][0], z[j][1]
+            x1_err = x1 - y[j]
+            sat_o = min(max(x1_err / eps_o[j], -1.0), 1.0)
+            if abs(x1_err) <= eps_o[j]:
+                correction = x1_gain[j] * x1_err
+            else:
+                correction = (k2[j] + c[j] * k1[j]) * sat_o
+            # eq. (31) with the observer-consistent derivative (ERRATA).
+            s = x2 - k1[j] * sat_o - qd_ref + c[j] * (x1 - q_ref)
+            sat_s = min(max(s / eps_c[j], -1.0), 1.0)
+            # eq. (37), times alpha3.
+            v[j] = -big_k[j] * sat_s + correction + qdd_ref - c[j] * (x2 - qd_ref) - psi[j]
+            s_hat[j] = s
+        self._s_hat = np.array(s_hat)
         self._v = v
-        return self.nominal_model.inertia(q) @ v
+        return self.nominal_model.inertia(q) @ np.array(v)
 
 
 class SMC(_Agent):
@@ -341,7 +357,10 @@ class CTM(_Agent):
     needs_velocity = True
 
     def __init__(
-        self, nominal_model: NominalModel, dt: float, lambda_d: float | Sequence[float] | None = None
+        self,
+        nominal_model: NominalModel,
+        dt: float,
+        lambda_d: float | Sequence[float] | None = None,
     ) -> None:
         super().__init__(nominal_model, dt)
         lambda_d, _ = _paper_defaults(nominal_model, lambda_d, 1.0)

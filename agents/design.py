@@ -75,8 +75,14 @@ def design(lambda_d: ArrayLike, robust_gain: ArrayLike) -> Gains:
     big_k = k1 * k1 / eps_o  # eq. (39) at equality
     eps_c = big_k / lam  # K/eps_c = lambda_d
     return Gains(
-        lambda_d=lam.copy(), k1=k1, k2=k2.copy(), eps_o=eps_o, alpha3=alpha3, K=big_k,
-        eps_c=eps_c, c=lam.copy(),
+        lambda_d=lam.copy(),
+        k1=k1,
+        k2=k2.copy(),
+        eps_o=eps_o,
+        alpha3=alpha3,
+        K=big_k,
+        eps_c=eps_c,
+        c=lam.copy(),
     )
 
 

@@ -81,9 +81,15 @@ class SlidingObserver:
         self._k1 = gains.k1
         self._k2 = gains.k2
         self._eps = gains.eps_o
-        self._phi, self._gamma0, self._gamma1 = self._discretise()
-        self.z = np.zeros((self.n, self.n_states))
-        self._y = np.zeros(self.n)
+        self._eps_list = [float(x) for x in self._eps]
+        phi, gamma0, gamma1 = self._discretise()
+        # One row matrix per joint, acting on [z..., y0, v, y1 - y0].
+        self._update_rows = [
+            np.concatenate([phi[j], gamma0[j], gamma1[j][:, :1]], axis=1).tolist()
+            for j in range(self.n)
+        ]
+        self._z: list[list[float]] = [[0.0] * self.n_states for _ in range(self.n)]
+        self._y: list[float] = [0.0] * self.n
 
     # ---------------------------------------------------------------- model
     def _linear(self, j: int) -> tuple[np.ndarray, np.ndarray]:
@@ -121,15 +127,27 @@ class SlidingObserver:
 
     # ---------------------------------------------------------------- API
     def reset(
-        self, y: np.ndarray, qd_hat: np.ndarray | None = None,
+        self,
+        y: np.ndarray,
+        qd_hat: np.ndarray | None = None,
         perturbation_hat: np.ndarray | None = None,
     ) -> None:
         """Start at the measured position ``y``, zero velocity (or ``qd_hat``) estimate."""
-        self.z = np.zeros((self.n, self.n_states))
-        self.z[:, 0] = y
+        z = np.zeros((self.n, self.n_states))
+        z[:, 0] = y
         if qd_hat is not None:
-            self.z[:, 1] = qd_hat
-        self._y = np.array(y, dtype=float)
+            z[:, 1] = qd_hat
+        self.z = z
+        self._y = [float(x) for x in y]
+
+    @property
+    def z(self) -> np.ndarray:
+        """The observer state, shape (n, n_states): ``x1^``, ``x2^`` (and ``x3^`` for the SPO)."""
+        return np.array(self._z)
+
+    @z.setter
+    def z(self, value: np.ndarray) -> None:
+        self._z = np.asarray(value, dtype=float).tolist()
 
     def update(self, y: np.ndarray, v: np.ndarray) -> None:
         """Advance one sample period to the new measurement ``y``, ``v`` held over the period.
@@ -138,29 +156,41 @@ class SlidingObserver:
             y: Measured positions at the end of the period, rad.
             v: Nominal acceleration ``alpha3 u_bar`` applied over the period, rad/s^2.
         """
+        y1 = [float(x) for x in y]
+        vl = [float(x) for x in v]
         y0 = self._y
-        u0 = np.stack([y0, v], axis=1)
-        du = np.stack([y - y0, np.zeros_like(v)], axis=1)
-        z_new = (
-            np.einsum("jab,jb->ja", self._phi, self.z)
-            + np.einsum("jab,jb->ja", self._gamma0, u0)
-            + np.einsum("jab,jb->ja", self._gamma1, du)
-        )
-        inside = np.all(np.abs(self.z[:, 0] - y0) <= self._eps) and np.all(
-            np.abs(z_new[:, 0] - y) <= self._eps
-        )
-        if not inside and self.discretisation != "euler":
-            z_new = self._integrate_nonlinear(y0, y, v)
-        elif not inside:
-            z_new = self.z + self.dt * self._rhs(self.z, y0, v)
-        self.z = z_new
-        self._y = np.array(y, dtype=float)
+        eps = self._eps_list
+        inside = True
+        z_new = []
+        for j in range(self.n):
+            zj = self._z[j]
+            if abs(zj[0] - y0[j]) > eps[j]:
+                inside = False
+            u = [*zj, y0[j], vl[j], y1[j] - y0[j]]
+            row = []
+            for coeffs in self._update_rows[j]:
+                acc = 0.0
+                for c, x in zip(coeffs, u):
+                    acc += c * x
+                row.append(acc)
+            if abs(row[0] - y1[j]) > eps[j]:
+                inside = False
+            z_new.append(row)
+        if inside:
+            self._z = z_new
+        else:
+            y0a, y1a, va = np.array(y0), np.array(y1), np.array(vl)
+            if self.discretisation == "euler":
+                self.z = self.z + self.dt * self._rhs(self.z, y0a, va)
+            else:
+                self.z = self._integrate_nonlinear(y0a, y1a, va)
+        self._y = y1
 
     def _integrate_nonlinear(self, y0: np.ndarray, y1: np.ndarray, v: np.ndarray) -> np.ndarray:
         """RK4 over the period with the measurement interpolated as the discretisation says."""
         substeps = 20
         h = self.dt / substeps
-        z = self.z.copy()
+        z = self.z
         slope = (y1 - y0) if self.discretisation == "foh" else np.zeros_like(y0)
 
         def y_at(frac: float) -> np.ndarray:
@@ -180,12 +210,12 @@ class SlidingObserver:
     @property
     def q_hat(self) -> np.ndarray:
         """Position estimate ``x1^``, rad."""
-        return self.z[:, 0].copy()
+        return np.array([zj[0] for zj in self._z])
 
     @property
     def qd_hat(self) -> np.ndarray:
         """Velocity estimate ``x2^``, rad/s."""
-        return self.z[:, 1].copy()
+        return np.array([zj[1] for zj in self._z])
 
     @property
     def perturbation_hat(self) -> np.ndarray:
@@ -195,7 +225,11 @@ class SlidingObserver:
     @property
     def error(self) -> np.ndarray:
         """``x1~ = x1^ - x1`` against the last measurement, rad."""
-        return self.z[:, 0] - self._y
+        return np.array([zj[0] - yj for zj, yj in zip(self._z, self._y)])
+
+    def psi_list(self) -> list[float]:
+        """Perturbation estimate as plain floats (the controllers' hot path)."""
+        return [0.0] * self.n
 
     @property
     def sat_error(self) -> np.ndarray:
@@ -225,6 +259,7 @@ class SlidingPerturbationObserver(SlidingObserver):
 
     def __init__(self, gains: Gains, dt: float, discretisation: str = "foh") -> None:
         self._alpha = gains.alpha3
+        self._alpha_list = [float(a) for a in gains.alpha3]
         super().__init__(gains, dt, discretisation)
 
     def _linear(self, j: int) -> tuple[np.ndarray, np.ndarray]:
@@ -248,17 +283,24 @@ class SlidingPerturbationObserver(SlidingObserver):
         )
 
     def reset(
-        self, y: np.ndarray, qd_hat: np.ndarray | None = None,
+        self,
+        y: np.ndarray,
+        qd_hat: np.ndarray | None = None,
         perturbation_hat: np.ndarray | None = None,
     ) -> None:
         """Start at ``y`` with zero (or the given) velocity and perturbation estimates."""
         super().reset(y, qd_hat)
         psi = np.zeros(self.n) if perturbation_hat is None else np.asarray(perturbation_hat, float)
         # Psi^ = alpha3 (-x3^ + alpha3 x2^)  =>  x3^ = alpha3 x2^ - Psi^ / alpha3, eq. (16).
-        self.z[:, 2] = self._alpha * self.z[:, 1] - psi / self._alpha
+        z = self.z
+        z[:, 2] = self._alpha * z[:, 1] - psi / self._alpha
+        self.z = z
 
     @property
     def perturbation_hat(self) -> np.ndarray:
         """Perturbation estimate ``Psi^``, eq. (22), rad/s^2."""
-        al = self._alpha
-        return al * (-self.z[:, 2] + al * self.z[:, 1])
+        return np.array(self.psi_list())
+
+    def psi_list(self) -> list[float]:
+        """Perturbation estimate as plain floats (the controllers' hot path)."""
+        return [a * (-zj[2] + a * zj[1]) for a, zj in zip(self._alpha_list, self._z)]

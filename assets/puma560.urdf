@@ -8,8 +8,8 @@
   <material name="grey"><color rgba="0.6 0.6 0.65 1"/></material>
   <material name="orange"><color rgba="0.9 0.5 0.1 1"/></material>
   <link name="base">
-    <visual><origin xyz="0 0 0.3" rpy="0 0 0"/><geometry><cylinder radius="0.1" length="0.6"/></geometry>
-      <material name="grey"/></visual>
+    <visual><origin xyz="0 0 0.3" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.1" length="0.6"/></geometry><material name="grey"/></visual>
   </link>
 
   <link name="link1">

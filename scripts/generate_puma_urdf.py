@@ -27,8 +27,8 @@ HEADER = """<?xml version="1.0"?>
   <material name="grey"><color rgba="0.6 0.6 0.65 1"/></material>
   <material name="orange"><color rgba="0.9 0.5 0.1 1"/></material>
   <link name="base">
-    <visual><origin xyz="0 0 0.3" rpy="0 0 0"/><geometry><cylinder radius="0.1" length="0.6"/></geometry>
-      <material name="grey"/></visual>
+    <visual><origin xyz="0 0 0.3" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.1" length="0.6"/></geometry><material name="grey"/></visual>
   </link>
 """
 
@@ -96,7 +96,8 @@ def main() -> None:
                 f'  <joint name="{JOINT_NAMES[i]}" type="revolute">'
                 f'<parent link="{parent}"/><child link="{name}"/>'
                 f'<origin xyz="{fmt(xyz)}" rpy="{rpy_x:.15g} 0 0"/><axis xyz="0 0 1"/>'
-                f'<limit lower="{lo:.12g}" upper="{hi:.12g}" effort="{EFFORT[i]:.6g}" velocity="10"/>'
+                f'<limit lower="{lo:.12g}" upper="{hi:.12g}" effort="{EFFORT[i]:.6g}"'
+                ' velocity="10"/>'
                 '<dynamics damping="0" friction="0"/></joint>'
             )
         else:
@@ -117,7 +118,8 @@ def main() -> None:
         "  </link>"
     )
     text.append(
-        f'  <joint name="payload_mount" type="fixed"><parent link="{parent}"/><child link="payload"/>'
+        '  <joint name="payload_mount" type="fixed">'
+        f'<parent link="{parent}"/><child link="payload"/>'
         f'<origin xyz="{fmt(xyz)}" rpy="{rpy_x:.15g} 0 0"/></joint>'
     )
     text.append("</robot>\n")

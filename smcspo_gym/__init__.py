@@ -19,7 +19,7 @@ ENV_IDS: tuple[str, ...] = ("SCARA-v0", "PUMA560-v0")
 
 
 def make_tracking_env(robot: str, **kwargs: Any) -> gym.Env:
-    """Entry point of the registered ids: an ArmTrackingEnv in a TimeLimit of ``episode_seconds``."""
+    """Entry point of the registered ids: an ArmTrackingEnv in a TimeLimit of its episode."""
     from gymnasium.wrappers import TimeLimit
 
     from smcspo_gym.env import ArmTrackingEnv

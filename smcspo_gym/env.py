@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from smcspo_gym import nominal, trajectories
+from smcspo_gym import linalg, nominal, trajectories
 from smcspo_gym.robots import ROBOTS, RobotSpec
 from smcspo_gym.sensors import Encoder, Tachometer
 from smcspo_gym.sim import Simulator
@@ -164,18 +164,32 @@ class ArmTrackingEnv(gym.Env):
         n = spec.n_joints
         self.spec_robot = spec
         self._init_kwargs = dict(
-            robot=spec.name, control_hz=control_hz, physics_hz=physics_hz,
-            episode_seconds=episode_seconds, gravity=gravity, viscous_friction=viscous_friction,
-            armature=armature, coulomb_friction=coulomb_friction,
-            velocity_sensor=velocity_sensor, encoder_counts=encoder_counts,
-            payload_kg=payload_kg, trajectory=trajectory, initial_offset=initial_offset,
-            render_mode=render_mode, tachometer_ripple=tachometer_ripple,
-            reward_error_scale=reward_error_scale, reward_torque_weight=reward_torque_weight,
+            robot=spec.name,
+            control_hz=control_hz,
+            physics_hz=physics_hz,
+            episode_seconds=episode_seconds,
+            gravity=gravity,
+            viscous_friction=viscous_friction,
+            armature=armature,
+            coulomb_friction=coulomb_friction,
+            velocity_sensor=velocity_sensor,
+            encoder_counts=encoder_counts,
+            payload_kg=payload_kg,
+            trajectory=trajectory,
+            initial_offset=initial_offset,
+            render_mode=render_mode,
+            tachometer_ripple=tachometer_ripple,
+            reward_error_scale=reward_error_scale,
+            reward_torque_weight=reward_torque_weight,
         )
 
         # ---- rates
-        self.control_hz = _positive("control_hz", spec.control_hz if control_hz is None else control_hz)
-        self.physics_hz = _positive("physics_hz", spec.physics_hz if physics_hz is None else physics_hz)
+        self.control_hz = _positive(
+            "control_hz", spec.control_hz if control_hz is None else control_hz
+        )
+        self.physics_hz = _positive(
+            "physics_hz", spec.physics_hz if physics_hz is None else physics_hz
+        )
         ratio = self.physics_hz / self.control_hz
         self.n_substeps = round(ratio)
         if self.n_substeps < 1 or abs(ratio - self.n_substeps) > 1e-9 * ratio:
@@ -273,8 +287,22 @@ class ArmTrackingEnv(gym.Env):
         if callable(reset):
             reset(rng)
 
+    def _nominal_inverse(self, q: np.ndarray) -> np.ndarray:
+        return np.array(linalg.inv(self.nominal_model.inertia(q).tolist()))
+
     def _reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return trajectories.evaluate(self.trajectory, t, self.spec_robot.n_joints)
+        """The reference at ``t``; fully validated at reset, shape- and finiteness-checked here."""
+        n = self.spec_robot.n_joints
+        try:
+            q, qd, qdd = self.trajectory(t)
+            ref = (np.asarray(q, float), np.asarray(qd, float), np.asarray(qdd, float))
+        except (TypeError, ValueError):
+            return trajectories.evaluate(self.trajectory, t, n)
+        if ref[0].shape != (n,) or ref[1].shape != (n,) or ref[2].shape != (n,):
+            return trajectories.evaluate(self.trajectory, t, n)
+        if not math.isfinite(float(ref[0].sum() + ref[1].sum() + ref[2].sum())):
+            return trajectories.evaluate(self.trajectory, t, n)
+        return ref
 
     def _observe(self, ref: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
         parts = [self.encoder.read(self._q), *ref]
@@ -293,33 +321,39 @@ class ArmTrackingEnv(gym.Env):
         }
 
     def _failure(self, q: np.ndarray, qd: np.ndarray) -> str | None:
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+        ql, qdl = q.tolist(), qd.tolist()
+        if not math.isfinite(sum(ql) + sum(qdl)):
             return "non-finite state: the physics diverged"
         names = self.spec_robot.joint_names
-        for j in range(len(q)):
-            if not self.sim.lower[j] <= q[j] <= self.sim.upper[j]:
+        vmax = self.spec_robot.velocity_limit
+        for j, (qj, qdj, lo, hi) in enumerate(zip(ql, qdl, self._lower, self._upper)):
+            if not lo <= qj <= hi:
+                return f"{names[j]} left its limits [{lo:.4g}, {hi:.4g}] rad: q = {qj:.4g}"
+            if abs(qdj) > vmax:
                 return (
-                    f"{names[j]} left its limits [{self.sim.lower[j]:.4g}, "
-                    f"{self.sim.upper[j]:.4g}] rad: q = {q[j]:.4g}"
-                )
-            if abs(qd[j]) > self.spec_robot.velocity_limit:
-                return (
-                    f"{names[j]} speed {qd[j]:.4g} rad/s exceeds the velocity limit "
-                    f"{self.spec_robot.velocity_limit:.4g} rad/s: unstable physics"
+                    f"{names[j]} speed {qdj:.4g} rad/s exceeds the velocity limit "
+                    f"{vmax:.4g} rad/s: unstable physics"
                 )
         return None
 
     def _check_action(self, action: Any) -> np.ndarray:
+        shape = self.action_space.shape
+        if (
+            isinstance(action, np.ndarray)
+            and action.shape == shape
+            and action.dtype.kind == "f"
+            and np.isfinite(action).all()
+        ):
+            return np.clip(action, -self.torque_limit, self.torque_limit).astype(float)
         try:
             a = np.asarray(action, dtype=float)
         except (TypeError, ValueError):
             raise ValueError(
-                f"action must be {self.action_space.shape} joint torques in N*m, got {action!r}"
+                f"action must be {shape} joint torques in N*m, got {action!r}"
             ) from None
-        if a.shape != self.action_space.shape:
+        if a.shape != shape:
             raise ValueError(
-                f"action must have shape {self.action_space.shape} (joint torques in N*m), "
-                f"got shape {a.shape}"
+                f"action must have shape {shape} (joint torques in N*m), got shape {a.shape}"
             )
         bad = np.flatnonzero(~np.isfinite(a))
         if bad.size:
@@ -356,11 +390,12 @@ class ArmTrackingEnv(gym.Env):
         ref = self._reference(0.0)
         q0 = ref[0] + offset
         self.sim.reset(q0, ref[1])
+        self._lower, self._upper = self.sim.lower.tolist(), self.sim.upper.tolist()
         self._q, self._qd = self.sim.state()
         failure = self._failure(self._q, self._qd)
         if failure is not None:
             raise ValueError(f"the initial state is invalid: {failure}")
-        self._inv_nominal = np.linalg.inv(self.nominal_model.inertia(self._q))
+        self._inv_nominal = self._nominal_inverse(self._q)
         self._obs = self._observe(ref)
         self._needs_reset = False
         return self._obs.copy(), self._info(ref)
@@ -378,9 +413,11 @@ class ArmTrackingEnv(gym.Env):
         ref = self._reference(self._t)
         if failure is None:
             self._q, self._qd = q, qd
-            self._inv_nominal = np.linalg.inv(self.nominal_model.inertia(q))
+            self._inv_nominal = self._nominal_inverse(q)
             self._obs = self._observe(ref)
-        perturbation = (self._qd - qd_prev) / self.dt - 0.5 * (inv_prev + self._inv_nominal) @ torque
+        perturbation = (self._qd - qd_prev) / self.dt - 0.5 * (
+            inv_prev + self._inv_nominal
+        ) @ torque
         info = self._info(ref)
         info.update(self._reward_terms(ref[0], torque), torque=torque, perturbation=perturbation)
         reward = info["reward_tracking"] + info["reward_torque"]
@@ -393,8 +430,8 @@ class ArmTrackingEnv(gym.Env):
         e = (self._q - q_ref) / self.reward_error_scale
         u = torque / self.torque_limit
         return {
-            "reward_tracking": -float(e @ e),
-            "reward_torque": -self.reward_torque_weight * float(u @ u),
+            "reward_tracking": -float(np.dot(e, e)),
+            "reward_torque": -self.reward_torque_weight * float(np.dot(u, u)),
         }
 
     def render(self) -> np.ndarray | None:

@@ -48,7 +48,9 @@ class ScaraInertia:
         i22 = i2 + self.m2 * self.lg2**2
         i12 = i22 + self.m2 * self.l1 * self.lg2 * c2
         i11 = (
-            i1 + i2 + self.m1 * self.lg1**2
+            i1
+            + i2
+            + self.m1 * self.lg1**2
             + self.m2 * (self.l1**2 + self.lg2**2 + 2.0 * self.l1 * self.lg2 * c2)
         )
         return np.array([[i11, i12], [i12, i22]])
@@ -94,6 +96,10 @@ class PumaSlenderRod:
     name: str = "paper"
     n_joints: int = field(default=3, init=False)
 
+    def __post_init__(self) -> None:
+        # Cache the per-call constants (the controllers evaluate I(q) at every step).
+        object.__setattr__(self, "_rods", self.link_inertias())
+
     def link_inertias(self) -> tuple[tuple[float, float, float], ...]:
         """(Ix, Iy, Iz) of each rod about its centre of mass, kg*m^2 (paper: all m l^2 / 12)."""
         if self.rod_inertia is not None:
@@ -105,7 +111,7 @@ class PumaSlenderRod:
         _, m2, m3 = self.m
         _, l2, l3 = self.lengths
         ld = self.ld
-        (_, _, iz1), (ix2, iy2, iz2), (ix3, iy3, iz3) = self.link_inertias()
+        (_, _, iz1), (ix2, iy2, iz2), (ix3, iy3, iz3) = self._rods
         t2 = float(q[1]) - self.q_zero[1]
         t3 = float(q[2]) - self.q_zero[2]
         s2, c2 = math.sin(t2), math.cos(t2)
@@ -113,8 +119,13 @@ class PumaSlenderRod:
         c3 = math.cos(t3)
         r3 = l2 * c2 + 0.5 * l3 * c23
         i11 = (
-            iz1 + m2 * (ld * ld + 0.25 * l2 * l2 * c2 * c2) + ix2 * s2 * s2 + iy2 * c2 * c2
-            + m3 * (ld * ld + r3 * r3) + ix3 * s23 * s23 + iy3 * c23 * c23
+            iz1
+            + m2 * (ld * ld + 0.25 * l2 * l2 * c2 * c2)
+            + ix2 * s2 * s2
+            + iy2 * c2 * c2
+            + m3 * (ld * ld + r3 * r3)
+            + ix3 * s23 * s23
+            + iy3 * c23 * c23
         )
         i22 = 0.25 * m2 * l2 * l2 + iz2 + m3 * (l2 * l2 + l2 * l3 * c3 + 0.25 * l3 * l3) + iz3
         i33 = iz3 + 0.25 * m3 * l3 * l3

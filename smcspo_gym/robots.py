@@ -86,7 +86,7 @@ class RobotSpec:
 
     @property
     def coulomb(self) -> np.ndarray:
-        """Link-side Coulomb levels, shape (n, 2): column 0 for qd > 0 (>= 0), 1 for qd < 0 (<= 0)."""
+        """Link-side Coulomb levels, shape (n, 2): column 0 for qd > 0 (>= 0), 1 for qd < 0."""
         return np.array(
             [(abs(g) * tp, abs(g) * tn) for (tp, tn), g in zip(self.coulomb_motor, self.gear_ratio)]
         )

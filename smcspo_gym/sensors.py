@@ -23,7 +23,9 @@ class Encoder:
         if counts is None:
             self.resolution = None
         else:
-            self.resolution = 2.0 * math.pi / (float(counts) * np.abs(np.asarray(gear_ratio, float)))
+            self.resolution = (
+                2.0 * math.pi / (float(counts) * np.abs(np.asarray(gear_ratio, float)))
+            )
 
     def read(self, q: np.ndarray) -> np.ndarray:
         """The measured joint angles, rad."""

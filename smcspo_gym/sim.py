@@ -7,7 +7,8 @@ What PyBullet lacks, and how it is added here (see REFERENCE.md, section 2):
 
 - Rotor inertia (armature) ``A = diag(Jm G^2)``, exactly. With ``M`` PyBullet's mass matrix and
   ``h`` its bias torque (gravity, Coriolis), the torque handed to PyBullet is
-  ``tau' = M (M + A)^-1 (tau - h) + h``, so that PyBullet's acceleration is ``(M + A)^-1 (tau - h)``.
+  ``tau' = M (M + A)^-1 (tau - h) + h``, so that PyBullet's acceleration is
+  ``(M + A)^-1 (tau - h)``.
 - Viscous friction ``-B qd``, applied explicitly at every physics step (the URDF damping is 0), so
   that it acts through ``M + A`` like every other torque.
 - Coulomb friction with true stick/slip, as a velocity-level complementarity problem, the way
@@ -35,6 +36,8 @@ import numpy as np
 import pybullet
 from pybullet_utils import bullet_client
 
+from smcspo_gym import linalg
+from smcspo_gym.linalg import Matrix
 from smcspo_gym.robots import RobotSpec
 
 GRAVITY = 9.81
@@ -72,8 +75,8 @@ def _quiet_stdout() -> Iterator[None]:
 
 
 def solve_box_friction(
-    w: np.ndarray, v_free: np.ndarray, lo: np.ndarray, hi: np.ndarray, f0: np.ndarray
-) -> np.ndarray:
+    w: Matrix, v_free: list[float], lo: list[float], hi: list[float], f0: list[float]
+) -> list[float]:
     """Solve the joint-friction complementarity problem by projected Gauss-Seidel.
 
     Finds ``f`` with ``lo <= f <= hi`` such that, with ``v = v_free - w @ f``, each joint has
@@ -81,33 +84,33 @@ def solve_box_friction(
     and ``f_j = lo_j`` (slip).
 
     Args:
-        w: Delassus matrix ``dt (M + A)^-1``, symmetric positive definite, shape (n, n).
-        v_free: Joint velocities after the step without friction, shape (n,).
-        lo: Lower friction bounds (``Tc-``, <= 0), shape (n,).
-        hi: Upper friction bounds (``Tc+``, >= 0), shape (n,).
-        f0: Warm start, shape (n,).
+        w: Delassus matrix ``dt (M + A)^-1``, symmetric positive definite, (n, n).
+        v_free: Joint velocities after the step without friction, (n,).
+        lo: Lower friction bounds (``Tc-``, <= 0), (n,).
+        hi: Upper friction bounds (``Tc+``, >= 0), (n,).
+        f0: Warm start, (n,).
 
     Returns:
-        The friction torques, shape (n,).
+        The friction torques, (n,).
     """
     n = len(v_free)
-    f = [min(max(float(f0[j]), float(lo[j])), float(hi[j])) for j in range(n)]
-    wl = w.tolist()
-    vf = v_free.tolist()
-    lol = lo.tolist()
-    hil = hi.tolist()
-    scale = max(1e-300, max(abs(x) for x in hil + lol))
+    f = [min(max(f0[j], lo[j]), hi[j]) for j in range(n)]
+    tol = 1e-13 * max(1e-300, max(max(hi), -min(lo)))
     for _ in range(100):
         change = 0.0
         for j in range(n):
-            row = wl[j]
-            v = vf[j] - sum(row[i] * f[i] for i in range(n))
-            new = min(max(f[j] + v / row[j], lol[j]), hil[j])
-            change = max(change, abs(new - f[j]))
+            row = w[j]
+            v = v_free[j]
+            for i in range(n):
+                v -= row[i] * f[i]
+            new = min(max(f[j] + v / row[j], lo[j]), hi[j])
+            d = abs(new - f[j])
+            if d > change:
+                change = d
             f[j] = new
-        if change <= 1e-13 * scale:
+        if change <= tol:
             break
-    return np.array(f)
+    return f
 
 
 class Simulator:
@@ -140,19 +143,28 @@ class Simulator:
         self.n = spec.n_joints
         self.physics_dt = 1.0 / physics_hz
         self.gravity = gravity
-        self.viscous = None if viscous is None or not np.any(viscous) else np.asarray(viscous, float)
-        self.coulomb = None if coulomb is None or not np.any(coulomb) else np.asarray(coulomb, float)
+        self.viscous = (
+            None if viscous is None or not np.any(viscous) else np.asarray(viscous, float)
+        )
+        self.coulomb = (
+            None if coulomb is None or not np.any(coulomb) else np.asarray(coulomb, float)
+        )
         self.armature = (
             None if armature is None or not np.any(armature) else np.asarray(armature, float)
         )
         self.payload_kg = float(payload_kg)
+        # Plain-float copies for the per-physics-step hot path.
+        self._viscous = None if self.viscous is None else self.viscous.tolist()
+        self._armature = None if self.armature is None else self.armature.tolist()
+        self._coulomb_hi = None if self.coulomb is None else self.coulomb[:, 0].tolist()
+        self._coulomb_lo = None if self.coulomb is None else self.coulomb[:, 1].tolist()
         mode = pybullet.GUI if gui else pybullet.DIRECT
         with _quiet_stdout():
             self._client = bullet_client.BulletClient(connection_mode=mode)
         self._cid = self._client._client
         self._body = -1
         self._joints: list[int] = []
-        self._friction = np.zeros(self.n)
+        self._friction = [0.0] * self.n
         self._zeros = [0.0] * self.n
 
     # ------------------------------------------------------------------ set-up
@@ -209,7 +221,9 @@ class Simulator:
             pb.changeDynamics(body, link, localInertiaDiagonal=list(diagonal), physicsClientId=cid)
         if self.payload_kg > 0.0:
             pb.changeDynamics(
-                body, names["link:" + self.spec.payload_link], mass=self.payload_kg,
+                body,
+                names["link:" + self.spec.payload_link],
+                mass=self.payload_kg,
                 physicsClientId=cid,
             )
         # Every joint starts with a velocity motor that holds it; switch it off once.
@@ -218,7 +232,7 @@ class Simulator:
         )
         for j, qj, qdj in zip(self._joints, q, qd):
             pb.resetJointState(body, j, float(qj), float(qdj), physicsClientId=cid)
-        self._friction = np.zeros(self.n)
+        self._friction = [0.0] * self.n
 
     # ------------------------------------------------------------------ dynamics
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -239,43 +253,69 @@ class Simulator:
         """Gravity plus Coriolis/centrifugal torque ``h(q, qd)`` (inverse dynamics at qdd = 0)."""
         return np.array(
             pybullet.calculateInverseDynamics(
-                self._body, list(map(float, q)), list(map(float, qd)), self._zeros,
+                self._body,
+                list(map(float, q)),
+                list(map(float, qd)),
+                self._zeros,
                 physicsClientId=self._cid,
             )
         )
 
-    def joint_torque(self, tau: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    def joint_torque(self, tau: list[float], q: list[float], qd: list[float]) -> list[float]:
         """The torque to hand PyBullet for one physics step, given the motor torque ``tau``.
 
         Adds viscous and Coulomb friction and the rotor-inertia correction described in the
-        module docstring.
+        module docstring. With ``qdd = (M + A)^-1 (tau_net - h)``, the armature torque
+        ``M (M + A)^-1 (tau_net - h) + h`` equals ``tau_net - A qdd``, which is what is computed.
+        Plain floats: this runs at every physics step.
         """
-        net = tau if self.viscous is None else tau - self.viscous * qd
-        if self.armature is None and self.coulomb is None:
+        visc = self._viscous
+        net = list(tau) if visc is None else [t - b * v for t, b, v in zip(tau, visc, qd)]
+        arm = self._armature
+        hi = self._coulomb_hi
+        if arm is None and hi is None:
             return net
-        m = self.mass_matrix(q)
-        h = self.bias_torque(q, qd)
-        m_total = m if self.armature is None else m + np.diag(self.armature)
-        if self.coulomb is not None:
-            w = self.physics_dt * np.linalg.inv(m_total)
-            v_free = qd + w @ (net - h)
-            self._friction = solve_box_friction(
-                w, v_free, self.coulomb[:, 1], self.coulomb[:, 0], self._friction
-            )
-            net = net - self._friction
-        if self.armature is None:
+        cid = self._cid
+        m = pybullet.calculateMassMatrix(self._body, q, physicsClientId=cid)
+        h = pybullet.calculateInverseDynamics(self._body, q, qd, self._zeros, physicsClientId=cid)
+        if arm is not None:
+            m = [
+                [x + arm[i] if i == j else x for j, x in enumerate(row)] for i, row in enumerate(m)
+            ]
+        m_inv = linalg.inv(m)
+        qdd = linalg.matvec(m_inv, [a - b for a, b in zip(net, h)])
+        if hi is not None:
+            lo = self._coulomb_lo
+            dt = self.physics_dt
+            v_free = [v + dt * a for v, a in zip(qd, qdd)]
+            # Fast path: every joint slips in the direction of its free motion.
+            f = [u if v > 0.0 else lw for u, lw, v in zip(hi, lo, v_free)]
+            dv = linalg.matvec(m_inv, f)
+            for vf, d in zip(v_free, dv):
+                if (vf - dt * d) * vf <= 0.0:
+                    w = [[dt * x for x in row] for row in m_inv]
+                    f = solve_box_friction(w, v_free, lo, hi, self._friction)
+                    dv = linalg.matvec(m_inv, f)
+                    break
+            self._friction = f
+            net = [a - b for a, b in zip(net, f)]
+            qdd = [a - b for a, b in zip(qdd, dv)]
+        if arm is None:
             return net
-        return m @ np.linalg.solve(m_total, net - h) + h
+        return [t - a * x for t, a, x in zip(net, arm, qdd)]
 
     def step(self, tau: np.ndarray, n_substeps: int) -> None:
         """Hold the motor torque ``tau`` (N*m) for ``n_substeps`` physics steps."""
         pb, cid, body, joints = pybullet, self._cid, self._body, self._joints
-        tau = np.asarray(tau, dtype=float)
+        torque_mode = pybullet.TORQUE_CONTROL
+        tau_list = [float(x) for x in tau]
         for _ in range(n_substeps):
-            q, qd = self.state()
-            applied = self.joint_torque(tau, q, qd)
+            states = pb.getJointStates(body, joints, physicsClientId=cid)
+            q = [s[0] for s in states]
+            qd = [s[1] for s in states]
+            applied = self.joint_torque(tau_list, q, qd)
             pb.setJointMotorControlArray(
-                body, joints, pb.TORQUE_CONTROL, forces=applied.tolist(), physicsClientId=cid
+                body, joints, torque_mode, forces=applied, physicsClientId=cid
             )
             pb.stepSimulation(physicsClientId=cid)
 
@@ -292,8 +332,13 @@ class Simulator:
         raise KeyError(link_name)
 
     def render(
-        self, width: int, height: int, target: tuple[float, float, float], distance: float,
-        yaw: float, pitch: float,
+        self,
+        width: int,
+        height: int,
+        target: tuple[float, float, float],
+        distance: float,
+        yaw: float,
+        pitch: float,
     ) -> np.ndarray:
         """An RGB image, shape (height, width, 3), uint8, from PyBullet's TinyRenderer."""
         view = pybullet.computeViewMatrixFromYawPitchRoll(
@@ -303,7 +348,11 @@ class Simulator:
             50.0, width / height, 0.05, 20.0, physicsClientId=self._cid
         )
         _, _, rgba, _, _ = pybullet.getCameraImage(
-            width, height, view, proj, renderer=pybullet.ER_TINY_RENDERER,
+            width,
+            height,
+            view,
+            proj,
+            renderer=pybullet.ER_TINY_RENDERER,
             physicsClientId=self._cid,
         )
         rgba = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
@@ -321,4 +370,3 @@ class Simulator:
     def connected(self) -> bool:
         """Whether the PyBullet connection is open."""
         return self._cid >= 0 and pybullet.getConnectionInfo(self._cid)["isConnected"] == 1
-

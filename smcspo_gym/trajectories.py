@@ -40,19 +40,28 @@ class Harmonic:
     phase: Sequence[float]
 
     def __post_init__(self) -> None:
-        arrays = [np.asarray(v, dtype=float).ravel() for v in
-                  (self.offset, self.amplitude, self.omega, self.phase)]
+        arrays = [
+            np.asarray(v, dtype=float).ravel()
+            for v in (self.offset, self.amplitude, self.omega, self.phase)
+        ]
         n = max(len(a) for a in arrays)
         self._offset, self._amplitude, self._omega, self._phase = (
             np.broadcast_to(a, (n,)).copy() for a in arrays
         )
+        self._rows = list(
+            zip(*(a.tolist() for a in (self._offset, self._amplitude, self._omega, self._phase)))
+        )
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        arg = self._omega * t + self._phase
-        s, c = np.sin(arg), np.cos(arg)
-        a = self._amplitude
-        w = self._omega
-        return self._offset + a * s, a * w * c, -a * w * w * s
+        """Reference position, velocity and acceleration at time ``t`` (s)."""
+        q, qd, qdd = [], [], []
+        for off, a, w, ph in self._rows:
+            arg = w * t + ph
+            s, c = math.sin(arg), math.cos(arg)
+            q.append(off + a * s)
+            qd.append(a * w * c)
+            qdd.append(-a * w * w * s)
+        return np.array(q), np.array(qd), np.array(qdd)
 
 
 def paper_scara() -> Harmonic:
@@ -118,11 +127,14 @@ class RandomHarmonic:
         amplitude = rng.uniform(*self.amplitude_range, size=n)
         omega = 2.0 * math.pi / rng.uniform(*self.period_range)
         if self.cosine:
-            self._current = Harmonic(np.asarray(self.base) + amplitude, amplitude, omega, -math.pi / 2)
+            self._current = Harmonic(
+                np.asarray(self.base) + amplitude, amplitude, omega, -math.pi / 2
+            )
         else:
             self._current = Harmonic(self.base, amplitude, omega, self.phase)
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The current draw's reference at time ``t`` (s)."""
         if self._current is None:
             self.reset(np.random.default_rng(0))
         assert self._current is not None
