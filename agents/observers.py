@@ -28,6 +28,7 @@ period is integrated by RK4 substeps of the nonlinear equations instead.
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 
@@ -164,15 +165,11 @@ class SlidingObserver:
         z_new = []
         for j in range(self.n):
             zj = self._z[j]
-            if abs(zj[0] - y0[j]) > eps[j]:
+            y0j = y0[j]
+            if abs(zj[0] - y0j) > eps[j]:
                 inside = False
-            u = [*zj, y0[j], vl[j], y1[j] - y0[j]]
-            row = []
-            for coeffs in self._update_rows[j]:
-                acc = 0.0
-                for c, x in zip(coeffs, u):
-                    acc += c * x
-                row.append(acc)
+            u = (*zj, y0j, vl[j], y1[j] - y0j)
+            row = [sum(map(operator.mul, coeffs, u)) for coeffs in self._update_rows[j]]
             if abs(row[0] - y1[j]) > eps[j]:
                 inside = False
             z_new.append(row)
