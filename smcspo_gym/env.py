@@ -65,8 +65,11 @@ class ArmTrackingEnv(gym.Env):
 
     Each control step holds the torque for ``physics_hz / control_hz`` physics steps. The default
     physics rates were chosen from measured accuracy (``tests/test_physics_accuracy.py``):
-    against a DOP853 integration of the same model, the PUMA's position error over a 1 s open-loop
-    run is about 1e-4 rad at 6 kHz, and the SCARA's about 1e-5 rad at 10 kHz.
+    against a DOP853 integration of the same model over a 1 s open-loop run at constant torque,
+    the largest position error is 2.2e-4 rad for the PUMA at 6 kHz (0.05 % of the 0.43 rad
+    travelled) and 5.5e-5 rad for the SCARA at 10 kHz; the error is first order in the step
+    (PUMA 1.1e-3 rad at 1.2 kHz, 1.1e-4 at 12 kHz). The budget is 0.1 % of the travel: about two
+    orders of magnitude below the model errors the controllers must reject.
 
     ## Action Space
     ``Box(-limit, limit, (n,), float64)``: joint torques in N*m. Limits are PUMA

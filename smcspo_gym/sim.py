@@ -220,11 +220,12 @@ class Simulator:
         for link, diagonal in self.spec.restore_inertia.items():
             pb.changeDynamics(body, link, localInertiaDiagonal=list(diagonal), physicsClientId=cid)
         if self.payload_kg > 0.0:
+            payload = names["link:" + self.spec.payload_link]
+            pb.changeDynamics(body, payload, mass=self.payload_kg, physicsClientId=cid)
+            # A point mass: PyBullet gives a shapeless link a small inertia of its own with the
+            # mass; zero it (in a call of its own, before any mass-matrix query).
             pb.changeDynamics(
-                body,
-                names["link:" + self.spec.payload_link],
-                mass=self.payload_kg,
-                physicsClientId=cid,
+                body, payload, localInertiaDiagonal=[0.0, 0.0, 0.0], physicsClientId=cid
             )
         # Every joint starts with a velocity motor that holds it; switch it off once.
         pb.setJointMotorControlArray(
@@ -276,6 +277,16 @@ class Simulator:
         if arm is None and hi is None:
             return net
         cid = self._cid
+        if hi is not None and not any(qd):
+            # At rest: if friction can hold every joint, its exact solution is the static torque
+            # (no viscous term at rest), and the arm stays exactly still.
+            h = pybullet.calculateInverseDynamics(
+                self._body, q, qd, self._zeros, physicsClientId=cid
+            )
+            static = [t - x for t, x in zip(net, h)]
+            if all(lw <= s <= u for s, lw, u in zip(static, self._coulomb_lo, hi)):
+                self._friction = static
+                return list(h)
         m = pybullet.calculateMassMatrix(self._body, q, physicsClientId=cid)
         h = pybullet.calculateInverseDynamics(self._body, q, qd, self._zeros, physicsClientId=cid)
         if arm is not None:

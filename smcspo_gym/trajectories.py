@@ -48,19 +48,30 @@ class Harmonic:
         self._offset, self._amplitude, self._omega, self._phase = (
             np.broadcast_to(a, (n,)).copy() for a in arrays
         )
-        self._rows = list(
-            zip(*(a.tolist() for a in (self._offset, self._amplitude, self._omega, self._phase)))
-        )
+        # a sin(w t + phase) = (a cos phase) sin(w t) + (a sin phase) cos(w t); phases that are
+        # whole multiples of pi/2 get exact 0/1 coefficients, so that eq. (57) starts exactly
+        # at rest (qd(0) == 0), not at a rounding error of cos(-pi/2).
+        self._rows = []
+        for off, a, w, ph in zip(
+            *(x.tolist() for x in (self._offset, self._amplitude, self._omega, self._phase))
+        ):
+            quarter = ph / (math.pi / 2)
+            if abs(quarter - round(quarter)) < 1e-12:
+                cos_ph, sin_ph = ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))[
+                    round(quarter) % 4
+                ]
+            else:
+                cos_ph, sin_ph = math.cos(ph), math.sin(ph)
+            self._rows.append((off, a * cos_ph, a * sin_ph, w))
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Reference position, velocity and acceleration at time ``t`` (s)."""
         q, qd, qdd = [], [], []
-        for off, a, w, ph in self._rows:
-            arg = w * t + ph
-            s, c = math.sin(arg), math.cos(arg)
-            q.append(off + a * s)
-            qd.append(a * w * c)
-            qdd.append(-a * w * w * s)
+        for off, a_sin, a_cos, w in self._rows:
+            s, c = math.sin(w * t), math.cos(w * t)
+            q.append(off + a_sin * s + a_cos * c)
+            qd.append(w * (a_sin * c - a_cos * s))
+            qdd.append(-w * w * (a_sin * s + a_cos * c))
         return np.array(q), np.array(qd), np.array(qdd)
 
 
