@@ -21,6 +21,15 @@ from smcspo_gym.sensors import Encoder, Tachometer
 from smcspo_gym.sim import Simulator
 
 _DEFAULT: Any = "default"
+#: Most physics steps one control step may hold (a guard against nonsensical rates).
+MAX_SUBSTEPS = 10_000
+
+
+def _flag(name: str, value: Any) -> bool:
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise ValueError(f"{name} must be True or False, got {value!r}")
+
 
 CAMERAS = {
     "PUMA560": dict(target=(0.2, 0.0, 0.6), distance=2.0, yaw=50.0, pitch=-20.0),
@@ -164,10 +173,17 @@ class ArmTrackingEnv(gym.Env):
                 raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
             robot = ROBOTS[robot]
         spec = robot
+        if spec.name not in CAMERAS:
+            raise ValueError(
+                f"robot spec name must be one of {sorted(CAMERAS)} (it selects the nominal model "
+                f"and the default reference), got {spec.name!r}"
+            )
         n = spec.n_joints
         self.spec_robot = spec
+        if isinstance(encoder_counts, str) and encoder_counts == _DEFAULT:
+            encoder_counts = spec.encoder_counts
         self._init_kwargs = dict(
-            robot=spec.name,
+            robot=spec,
             control_hz=control_hz,
             physics_hz=physics_hz,
             episode_seconds=episode_seconds,
@@ -200,12 +216,20 @@ class ArmTrackingEnv(gym.Env):
                 f"physics_hz ({self.physics_hz:g}) must be a whole multiple of control_hz "
                 f"({self.control_hz:g}); their ratio is {ratio:g}"
             )
+        if self.n_substeps > MAX_SUBSTEPS:
+            raise ValueError(
+                f"physics_hz / control_hz = {ratio:g} physics steps per control step; at most "
+                f"{MAX_SUBSTEPS} are allowed (control_hz {self.control_hz:g} Hz is too low, or "
+                f"physics_hz {self.physics_hz:g} Hz too high)"
+            )
         self.dt = 1.0 / self.control_hz
         self.episode_seconds = _positive("episode_seconds", episode_seconds)
         self.max_episode_steps = max(1, round(self.episode_seconds * self.control_hz))
 
         # ---- plant options
-        self.gravity = spec.gravity_default if gravity is None else bool(gravity)
+        self.gravity = spec.gravity_default if gravity is None else _flag("gravity", gravity)
+        viscous_friction = _flag("viscous_friction", viscous_friction)
+        armature = _flag("armature", armature)
         if coulomb_friction is None:
             coulomb_friction = spec.coulomb_default
         if isinstance(coulomb_friction, (bool, np.bool_)):
@@ -215,12 +239,15 @@ class ArmTrackingEnv(gym.Env):
             coulomb = np.stack([level, -level], axis=1)
         self.coulomb = coulomb
         self.payload_kg = float(_per_joint("payload_kg", payload_kg, 1)[0])
-        if encoder_counts is _DEFAULT:
-            encoder_counts = spec.encoder_counts
         if encoder_counts is not None:
             encoder_counts = _positive("encoder_counts", encoder_counts)
+            if encoder_counts < 1:
+                raise ValueError(
+                    f"encoder_counts must be at least 1 count per motor revolution (or None "
+                    f"for ideal positions), got {encoder_counts!r}"
+                )
         self.encoder = Encoder(encoder_counts, np.array(spec.gear_ratio))
-        self.velocity_sensor = bool(velocity_sensor)
+        self.velocity_sensor = _flag("velocity_sensor", velocity_sensor)
         ripple = float(_per_joint("tachometer_ripple", tachometer_ripple, 1)[0])
         self.tachometer = Tachometer(ripple, np.array(spec.gear_ratio), spec.tachometer_segments)
         self.initial_offset = _per_joint("initial_offset", initial_offset, n, minimum=-math.inf)
@@ -283,6 +310,20 @@ class ArmTrackingEnv(gym.Env):
         self._qd = np.zeros(n)
         self._inv_nominal = np.eye(n)
         self._needs_reset = True
+        self._closed = False
+        # Check the initial state against the URDF's joint limits now, not at the first reset.
+        start = trajectories.evaluate(self.trajectory, 0.0, n)
+        self.sim.reset(start[0] + self.initial_offset, start[1])
+        lower, upper = self.sim.lower, self.sim.upper
+        q0 = start[0] + self.initial_offset
+        for j in range(n):
+            if not lower[j] <= q0[j] <= upper[j]:
+                self.sim.close()
+                raise ValueError(
+                    f"initial_offset puts {spec.joint_names[j]} at {q0[j]:.4g} rad, outside its "
+                    f"limits [{lower[j]:.4g}, {upper[j]:.4g}] rad (reference start "
+                    f"{start[0][j]:.4g} rad + offset {self.initial_offset[j]:.4g} rad)"
+                )
 
     # ------------------------------------------------------------------ helpers
     def _reset_trajectory(self, rng: np.random.Generator) -> None:
@@ -341,6 +382,10 @@ class ArmTrackingEnv(gym.Env):
 
     def _check_action(self, action: Any) -> np.ndarray:
         shape = self.action_space.shape
+        if isinstance(action, np.ndarray) and action.dtype.kind not in "biuf":
+            raise ValueError(
+                f"action must be {shape} real joint torques in N*m, got dtype {action.dtype}"
+            )
         if (
             isinstance(action, np.ndarray)
             and action.shape == shape
@@ -349,11 +394,14 @@ class ArmTrackingEnv(gym.Env):
         ):
             return np.clip(action, -self.torque_limit, self.torque_limit).astype(float)
         try:
-            a = np.asarray(action, dtype=float)
+            a = np.asarray(action)
         except (TypeError, ValueError):
+            a = None
+        if a is None or a.dtype.kind not in "biuf":
             raise ValueError(
-                f"action must be {shape} joint torques in N*m, got {action!r}"
+                f"action must be {shape} real joint torques in N*m, got {action!r}"
             ) from None
+        a = a.astype(float)
         if a.shape != shape:
             raise ValueError(
                 f"action must have shape {shape} (joint torques in N*m), got shape {a.shape}"
@@ -377,13 +425,21 @@ class ArmTrackingEnv(gym.Env):
             initial_offset: Overrides the constructor's for this episode, rad.
             trajectory: Replaces the reference from this episode on.
         """
+        if self._closed:
+            raise RuntimeError("this env is closed; make a new one")
+        self._needs_reset = True
         super().reset(seed=seed)
         options = options or {}
         n = self.spec_robot.n_joints
         if "trajectory" in options:
-            if not callable(options["trajectory"]):
+            new = options["trajectory"]
+            if not callable(new):
                 raise ValueError("options['trajectory'] must be a callable t -> (q, qd, qdd)")
-            self.trajectory = options["trajectory"]
+            reset = getattr(new, "reset", None)
+            if callable(reset):
+                reset(self.np_random)
+            trajectories.evaluate(new, 0.0, n)
+            self.trajectory = new
         offset = self.initial_offset
         if "initial_offset" in options:
             offset = _per_joint("initial_offset", options["initial_offset"], n, minimum=-math.inf)
@@ -405,22 +461,24 @@ class ArmTrackingEnv(gym.Env):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Apply joint torques for one control period; see the class docstring."""
+        if self._closed:
+            raise RuntimeError("this env is closed; make a new one")
         if self._needs_reset:
             raise RuntimeError("call reset() before step()")
         torque = self._check_action(action)
+        ref = self._reference(self._t + self.dt)  # before the physics: a bad reference stops here
         qd_prev, inv_prev = self._qd, self._inv_nominal
         self.sim.step(torque, self.n_substeps)
         q, qd = self.sim.state()
         failure = self._failure(q, qd)
         self._t += self.dt
-        ref = self._reference(self._t)
         if failure is None:
             self._q, self._qd = q, qd
             self._inv_nominal = self._nominal_inverse(q)
             self._obs = self._observe(ref)
-        perturbation = (self._qd - qd_prev) / self.dt - 0.5 * (
-            inv_prev + self._inv_nominal
-        ) @ torque
+            perturbation = (qd - qd_prev) / self.dt - 0.5 * (inv_prev + self._inv_nominal) @ torque
+        else:
+            perturbation = np.zeros_like(qd_prev)  # meaningless across a failure
         info = self._info(ref)
         info.update(self._reward_terms(ref[0], torque), torque=torque, perturbation=perturbation)
         reward = info["reward_tracking"] + info["reward_torque"]
@@ -444,9 +502,10 @@ class ArmTrackingEnv(gym.Env):
         return self.sim.render(480, 360, **CAMERAS[self.spec_robot.name])
 
     def close(self) -> None:
-        """Disconnect this env's PyBullet client."""
+        """Disconnect this env's PyBullet client. Safe to call twice."""
         if hasattr(self, "sim"):
             self.sim.close()
+        self._closed = True
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, Any]:

@@ -1,0 +1,686 @@
+"""The speed benchmark of issue 6: env steps and controller cost against a raw PyBullet loop.
+
+One :func:`run` measures, on one machine and in one process (plus its vector-env workers):
+
+1. a raw PyBullet loop with the env's URDF, the same physics substeps, a torque command and a
+   joint read at every substep and no Gymnasium: control steps/s, the floor;
+2. ``gym.make(env_id).step`` with default options, and with Coulomb friction, armature and
+   encoders off: steps/s and the ratio to (1);
+3. the mean and p99 time of ``SMCSPO.predict``, ``SMC.predict`` and ``CTM.predict``, in us;
+4. the closed loop, env + SMCSPO: steps/s, ratio to (1), and real-time factor (simulated
+   seconds per wall second);
+5. ``gymnasium.vector.AsyncVectorEnv`` with 1 and 2 workers: env steps/s in total.
+
+Every timed loop runs ``repeats`` times and the best (fastest) repeat is reported, which is the
+usual way to read throughput on a shared machine. Env resets are excluded from the timings.
+The env loops replay the torques of an SMCSPO closed loop recorded beforehand, so the arm
+follows the paper's motion and never leaves its limits.
+
+:func:`format_table` gives the printed table and :func:`to_json` the same figures as a dict;
+:func:`write_json_atomic` writes that without ever leaving a half-written file. The command line
+is :mod:`smcspo_gym.cli.bench` (``smcspo-bench``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import json
+import math
+import os
+import platform
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import asdict, dataclass, field
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pybullet
+
+import smcspo_gym
+from agents import CTM, SMC, SMCSPO
+from smcspo_gym import trajectories
+from smcspo_gym.robots import ROBOTS, RobotSpec
+from smcspo_gym.sim import GRAVITY, asset_path
+
+#: Env ids benchmarked by default, and the RobotSpec name behind each.
+ENV_ROBOTS: dict[str, str] = {"PUMA560-v0": "PUMA560", "SCARA-v0": "SCARA"}
+
+#: The options of row 2b: exact Coulomb friction, armature and encoders off.
+EXTRAS_OFF: dict[str, Any] = {"coulomb_friction": False, "armature": False, "encoder_counts": None}
+
+#: Vector-env worker counts of section 5.
+WORKERS: tuple[int, ...] = (1, 2)
+
+#: Schema version of the JSON output.
+SCHEMA = 1
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """What to measure and how long.
+
+    Attributes:
+        steps: Control steps per timed loop (env loops, raw loop, vector loops) and recorded
+            observations per ``predict`` timing.
+        repeats: Repeats of every timed loop; the best is reported.
+        env_ids: Env ids to benchmark (keys of :data:`ENV_ROBOTS`).
+        workers: Worker counts of the vector-env rows.
+    """
+
+    steps: int = 2000
+    repeats: int = 3
+    env_ids: tuple[str, ...] = tuple(ENV_ROBOTS)
+    workers: tuple[int, ...] = WORKERS
+
+    def __post_init__(self) -> None:
+        if int(self.steps) != self.steps or self.steps < 1:
+            raise ValueError(f"steps must be a positive integer, got {self.steps!r}")
+        if int(self.repeats) != self.repeats or self.repeats < 1:
+            raise ValueError(f"repeats must be a positive integer, got {self.repeats!r}")
+        unknown = [e for e in self.env_ids if e not in ENV_ROBOTS]
+        if unknown or not self.env_ids:
+            raise ValueError(f"env_ids must be some of {sorted(ENV_ROBOTS)}, got {self.env_ids!r}")
+        if not self.workers or any(int(w) != w or w < 1 for w in self.workers):
+            raise ValueError(f"workers must be positive integers, got {self.workers!r}")
+
+
+@dataclass(frozen=True)
+class Row:
+    """One figure of the table.
+
+    Attributes:
+        section: The issue's item number, 1 to 5.
+        key: A stable machine-readable name, e.g. ``"env_step_default"``.
+        label: The human-readable measurement.
+        env: The env id.
+        value: The figure.
+        unit: Its unit.
+        ratio: ``value`` over the reference named by ``ratio_to``, or ``None``.
+        ratio_to: ``"raw loop"``, ``"1 worker"`` or ``""``.
+    """
+
+    section: int
+    key: str
+    label: str
+    env: str
+    value: float
+    unit: str
+    ratio: float | None = None
+    ratio_to: str = ""
+
+
+@dataclass
+class BenchResult:
+    """A whole benchmark run: the machine, the settings and the rows."""
+
+    machine: dict[str, Any]
+    config: BenchConfig
+    rows: list[Row] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+# ---------------------------------------------------------------------------- machine
+def _package_version(name: str) -> str:
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def cpu_model() -> str:
+    """The CPU model name from ``/proc/cpuinfo``, else what :mod:`platform` knows."""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine() or "unknown"
+
+
+def machine_info() -> dict[str, Any]:
+    """CPU, core count, load, OS and the versions of Python, pybullet, numpy and gymnasium."""
+    try:
+        load = [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        load = []
+    return {
+        "cpu": cpu_model(),
+        "cores": os.cpu_count(),
+        "load_average": load,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "pybullet": _package_version("pybullet"),
+        "numpy": np.__version__,
+        "gymnasium": gym.__version__,
+        "smcspo_gym": smcspo_gym.__version__,
+    }
+
+
+# ---------------------------------------------------------------------------- helpers
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Silence PyBullet's C-level prints (its build banner, 'Bad inertia tensor') meanwhile."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), fd)
+            yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+
+
+def _substeps(spec: RobotSpec) -> int:
+    return round(spec.physics_hz / spec.control_hz)
+
+
+def _reference_start(spec: RobotSpec) -> list[float]:
+    trajectory = trajectories.paper_puma() if spec.name == "PUMA560" else trajectories.paper_scara()
+    return [float(x) for x in trajectory(0.0)[0]]
+
+
+def _qualified(env_id: str) -> str:
+    """``smcspo_gym:<id>``: makes the id resolvable in a worker under any start method."""
+    return f"smcspo_gym:{env_id}"
+
+
+# ---------------------------------------------------------------------------- 1. raw loop
+def raw_pybullet_rate(spec: RobotSpec, steps: int, repeats: int) -> float:
+    """Control steps/s of a bare PyBullet loop on the env's URDF and substeps.
+
+    The world is set up as the simulator sets it up (inertia from the file, the restored
+    inertias, no damping, the velocity motors off), and held at the reference's start pose by a
+    constant gravity-compensating torque. Each control step runs ``physics_hz / control_hz``
+    physics steps, each with a ``getJointStates`` read, a ``TORQUE_CONTROL`` command and a
+    ``stepSimulation``, all called with ``physicsClientId=`` (no ``BulletClient`` wrapper).
+
+    Args:
+        spec: The arm.
+        steps: Control steps per repeat.
+        repeats: Repeats; the fastest is reported.
+
+    Returns:
+        Control steps per second.
+    """
+    pb = pybullet
+    with _quiet_stdout():
+        cid = pb.connect(pb.DIRECT)
+    try:
+        pb.setTimeStep(1.0 / spec.physics_hz, physicsClientId=cid)
+        pb.setPhysicsEngineParameter(numSubSteps=0, physicsClientId=cid)
+        pb.setGravity(0.0, 0.0, -GRAVITY if spec.gravity_default else 0.0, physicsClientId=cid)
+        with _quiet_stdout():
+            body = pb.loadURDF(
+                asset_path(spec.urdf),
+                useFixedBase=True,
+                flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=cid,
+            )
+        names = {
+            pb.getJointInfo(body, j, physicsClientId=cid)[1].decode(): j
+            for j in range(pb.getNumJoints(body, physicsClientId=cid))
+        }
+        joints = [names[name] for name in spec.joint_names]
+        for link in range(-1, pb.getNumJoints(body, physicsClientId=cid)):
+            pb.changeDynamics(
+                body,
+                link,
+                linearDamping=0.0,
+                angularDamping=0.0,
+                jointDamping=0.0,
+                physicsClientId=cid,
+            )
+        for link, diagonal in spec.restore_inertia.items():
+            pb.changeDynamics(body, link, localInertiaDiagonal=list(diagonal), physicsClientId=cid)
+        zeros = [0.0] * len(joints)
+        pb.setJointMotorControlArray(
+            body, joints, pb.VELOCITY_CONTROL, forces=zeros, physicsClientId=cid
+        )
+        q0 = _reference_start(spec)
+        for j, qj in zip(joints, q0, strict=True):
+            pb.resetJointState(body, j, qj, 0.0, physicsClientId=cid)
+        hold = list(pb.calculateInverseDynamics(body, q0, zeros, zeros, physicsClientId=cid))
+        substeps = range(_substeps(spec))
+        torque = pb.TORQUE_CONTROL
+        read, command, step = pb.getJointStates, pb.setJointMotorControlArray, pb.stepSimulation
+        best = math.inf
+        for _ in range(repeats):
+            start = time.perf_counter()
+            for _ in range(steps):
+                for _ in substeps:
+                    read(body, joints, physicsClientId=cid)
+                    command(body, joints, torque, forces=hold, physicsClientId=cid)
+                    step(physicsClientId=cid)
+            best = min(best, time.perf_counter() - start)
+        return steps / best
+    finally:
+        pb.disconnect(physicsClientId=cid)
+
+
+# ---------------------------------------------------------------------------- 2-4. env loops
+@dataclass
+class Recording:
+    """What an agent's closed loop saw and did in its first episode.
+
+    Attributes:
+        actions: The torques of the first episode (at most ``steps`` of them).
+        observations: Every observation handed to the agent, in order (all episodes).
+        seconds: Wall time of the fastest repeat, resets excluded.
+        steps: Control steps per repeat.
+        dt: Control period, s.
+    """
+
+    actions: list[np.ndarray]
+    observations: list[np.ndarray]
+    seconds: float
+    steps: int
+    dt: float
+
+
+def closed_loop(
+    env_id: str,
+    agent_cls: type[SMCSPO] | type[SMC] | type[CTM],
+    steps: int,
+    repeats: int,
+    **env_kwargs: Any,
+) -> Recording:
+    """Time ``steps`` control steps of env + agent, and record the first repeat.
+
+    The env is ``gym.make(env_id, **env_kwargs)`` reset with seed 0; at every episode end it and
+    the agent are reset (outside the timing).
+
+    Args:
+        env_id: The env id.
+        agent_cls: ``SMCSPO``, ``SMC`` or ``CTM``.
+        steps: Control steps per repeat.
+        repeats: Repeats; the fastest is reported.
+        **env_kwargs: Env options.
+
+    Returns:
+        The recording.
+    """
+    with _quiet_stdout():
+        env = gym.make(env_id, **env_kwargs)
+    try:
+        agent = agent_cls.from_env(env)
+        actions: list[np.ndarray] = []
+        observations: list[np.ndarray] = []
+        best = math.inf
+        for repeat in range(repeats):
+            first = repeat == 0
+            first_episode = first
+            obs, _ = env.reset(seed=0)
+            agent.reset()
+            elapsed = 0.0
+            start = time.perf_counter()
+            for _ in range(steps):
+                action, _ = agent.predict(obs)
+                if first:
+                    observations.append(obs)
+                    if first_episode:
+                        actions.append(action)
+                obs, _, terminated, truncated, _ = env.step(action)
+                if terminated or truncated:
+                    elapsed += time.perf_counter() - start
+                    obs, _ = env.reset()
+                    agent.reset()
+                    first_episode = False
+                    start = time.perf_counter()
+            elapsed += time.perf_counter() - start
+            best = min(best, elapsed)
+        return Recording(actions, observations, best, steps, float(env.unwrapped.dt))
+    finally:
+        env.close()
+
+
+def replay_rate(
+    env_id: str, actions: Sequence[np.ndarray], steps: int, repeats: int, **env_kwargs: Any
+) -> float:
+    """Steps/s of ``gym.make(env_id, **env_kwargs).step`` replaying recorded torques.
+
+    The env is reset (outside the timing) at every episode end and whenever the recorded
+    episode runs out, so each replayed episode starts where the recorded one did.
+
+    Args:
+        env_id: The env id.
+        actions: One recorded episode of torques.
+        steps: Control steps per repeat.
+        repeats: Repeats; the fastest is reported.
+        **env_kwargs: Env options.
+
+    Returns:
+        Env steps per second.
+    """
+    with _quiet_stdout():
+        env = gym.make(env_id, **env_kwargs)
+    try:
+        step = env.step
+        best = math.inf
+        for _ in range(repeats):
+            env.reset(seed=0)
+            index = 0
+            elapsed = 0.0
+            start = time.perf_counter()
+            for _ in range(steps):
+                _, _, terminated, truncated, _ = step(actions[index])
+                index += 1
+                if terminated or truncated or index == len(actions):
+                    elapsed += time.perf_counter() - start
+                    env.reset(seed=0)
+                    index = 0
+                    start = time.perf_counter()
+            elapsed += time.perf_counter() - start
+            best = min(best, elapsed)
+        return steps / best
+    finally:
+        env.close()
+
+
+def predict_timing(
+    make_agent: Callable[[], Any], observations: Sequence[np.ndarray], repeats: int
+) -> tuple[float, float]:
+    """Mean and p99 time of ``predict`` over recorded observations, us.
+
+    Each repeat builds a fresh agent and replays every observation; the repeat with the lowest
+    mean is reported.
+
+    Args:
+        make_agent: Builds the agent.
+        observations: The observations, in the order the agent saw them.
+        repeats: Repeats.
+
+    Returns:
+        ``(mean_us, p99_us)``.
+    """
+    best: tuple[float, float] = (math.inf, math.inf)
+    clock = time.perf_counter_ns
+    for _ in range(repeats):
+        agent = make_agent()
+        predict = agent.predict
+        samples = np.empty(len(observations))
+        for i, obs in enumerate(observations):
+            start = clock()
+            predict(obs)
+            samples[i] = clock() - start
+        mean = float(np.mean(samples)) / 1e3
+        if mean < best[0]:
+            best = (mean, float(np.percentile(samples, 99)) / 1e3)
+    return best
+
+
+# ---------------------------------------------------------------------------- 5. vector env
+def vector_rate(
+    env_id: str, workers: int, actions: Sequence[np.ndarray], steps: int, repeats: int
+) -> float:
+    """Env steps/s, all workers together, of a ``gymnasium.vector.AsyncVectorEnv``.
+
+    Every worker replays the recorded episode. With the vector env's next-step autoreset, the
+    step after an episode end resets that worker, and its replay starts over.
+
+    Args:
+        env_id: The env id.
+        workers: Number of worker processes.
+        actions: One recorded episode of torques.
+        steps: Vector steps per repeat (each is ``workers`` env steps).
+        repeats: Repeats; the fastest is reported.
+
+    Returns:
+        Env steps per second (``workers * steps / seconds``).
+    """
+    make = functools.partial(gym.make, _qualified(env_id))
+    with _quiet_stdout():
+        venv = gym.vector.AsyncVectorEnv([make] * workers)
+    try:
+        table = np.stack(list(actions))
+        best = math.inf
+        for _ in range(repeats):
+            venv.reset(seed=0)
+            index = np.zeros(workers, dtype=int)
+            restart = np.zeros(workers, dtype=bool)
+            start = time.perf_counter()
+            for _ in range(steps):
+                _, _, terminated, truncated, _ = venv.step(table[index])
+                # A worker whose last step ended its episode has just been reset.
+                index = np.where(restart, 0, (index + 1) % len(table))
+                restart = terminated | truncated
+            best = min(best, time.perf_counter() - start)
+        return workers * steps / best
+    finally:
+        venv.close()
+
+
+# ---------------------------------------------------------------------------- the run
+def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> list[Row]:
+    spec = ROBOTS[ENV_ROBOTS[env_id]]
+    steps, repeats = config.steps, config.repeats
+    rows: list[Row] = []
+
+    def add(
+        section: int,
+        key: str,
+        label: str,
+        value: float,
+        unit: str,
+        ref: float | None = None,
+        ratio_to: str = "",
+    ) -> None:
+        ratio = None if ref is None else value / ref
+        rows.append(Row(section, key, label, env_id, value, unit, ratio, ratio_to))
+
+    log(f"{env_id}: raw PyBullet loop")
+    raw = raw_pybullet_rate(spec, steps, repeats)
+    add(
+        1,
+        "raw_pybullet",
+        f"raw PyBullet loop, {_substeps(spec)} substeps",
+        raw,
+        "steps/s",
+        raw,
+        "raw loop",
+    )
+
+    log(f"{env_id}: closed loop env + SMCSPO")
+    loop = closed_loop(env_id, SMCSPO, steps, repeats)
+    log(f"{env_id}: env.step, default options")
+    add(
+        2,
+        "env_step_default",
+        "env.step, default options",
+        replay_rate(env_id, loop.actions, steps, repeats),
+        "steps/s",
+        raw,
+        "raw loop",
+    )
+    log(f"{env_id}: env.step, extras off")
+    loop_off = closed_loop(env_id, SMCSPO, steps, 1, **EXTRAS_OFF)
+    add(
+        2,
+        "env_step_extras_off",
+        "env.step, friction/armature/encoder off",
+        replay_rate(env_id, loop_off.actions, steps, repeats, **EXTRAS_OFF),
+        "steps/s",
+        raw,
+        "raw loop",
+    )
+
+    log(f"{env_id}: predict timings")
+    with _quiet_stdout():
+        probe = gym.make(env_id)
+        probe_vel = gym.make(env_id, velocity_sensor=True)
+    try:
+        mean, p99 = predict_timing(lambda: SMCSPO.from_env(probe), loop.observations, repeats)
+        add(3, "smcspo_predict_mean", "SMCSPO.predict, mean", mean, "us")
+        add(3, "smcspo_predict_p99", "SMCSPO.predict, p99", p99, "us")
+        for cls in (SMC, CTM):
+            obs = closed_loop(env_id, cls, steps, 1, velocity_sensor=True).observations
+            mean, p99 = predict_timing(functools.partial(cls.from_env, probe_vel), obs, repeats)
+            name = cls.__name__
+            add(3, f"{name.lower()}_predict_mean", f"{name}.predict, mean", mean, "us")
+            add(3, f"{name.lower()}_predict_p99", f"{name}.predict, p99", p99, "us")
+    finally:
+        probe.close()
+        probe_vel.close()
+
+    closed_rate = loop.steps / loop.seconds
+    add(
+        4, "closed_loop_smcspo", "env + SMCSPO closed loop", closed_rate, "steps/s", raw, "raw loop"
+    )
+    add(
+        4,
+        "closed_loop_smcspo_rtf",
+        "env + SMCSPO real-time factor",
+        closed_rate * loop.dt,
+        "sim s/wall s",
+    )
+
+    reference: tuple[float, str] | None = None
+    for workers in config.workers:
+        log(f"{env_id}: AsyncVectorEnv, {workers} worker(s)")
+        rate = vector_rate(env_id, workers, loop.actions, steps, repeats)
+        name = f"{workers} worker" + ("s" if workers > 1 else "")
+        reference = reference or (rate, name)
+        add(
+            5,
+            f"async_vector_{workers}",
+            f"AsyncVectorEnv, {name}",
+            rate,
+            "steps/s",
+            reference[0],
+            reference[1],
+        )
+    return rows
+
+
+def run(config: BenchConfig | None = None, log: Callable[[str], None] | None = None) -> BenchResult:
+    """Run every measurement of the module docstring.
+
+    Args:
+        config: Sizes and env ids (default :class:`BenchConfig`).
+        log: Progress messages (e.g. ``print`` to stderr); default silent.
+
+    Returns:
+        The machine, the settings and the rows, in table order.
+    """
+    config = config or BenchConfig()
+    log = log or (lambda message: None)
+    start = time.perf_counter()
+    result = BenchResult(machine_info(), config)
+    for env_id in config.env_ids:
+        result.rows.extend(_env_rows(env_id, config, log))
+    result.rows.sort(key=lambda row: row.section)  # stable: env order kept within a section
+    result.seconds = time.perf_counter() - start
+    return result
+
+
+# ---------------------------------------------------------------------------- output
+def _format_value(value: float) -> str:
+    if value >= 1000:
+        return f"{value:,.0f}"
+    if value >= 10:
+        return f"{value:.1f}"
+    return f"{value:.2f}"
+
+
+def format_table(result: BenchResult) -> str:
+    """The machine lines, then one table of every row, then the settings line."""
+    m = result.machine
+    lines = [
+        f"CPU: {m['cpu']} ({m['cores']} cores, load average "
+        f"{' '.join(map(str, m['load_average'])) or 'n/a'})",
+        f"Python {m['python']} | pybullet {m['pybullet']} | numpy {m['numpy']} | "
+        f"gymnasium {m['gymnasium']} | {m['platform']}",
+        "",
+    ]
+    header = ("#", "measurement", "env", "value", "unit", "ratio", "ratio to")
+    body = [
+        (
+            str(r.section),
+            r.label,
+            r.env,
+            _format_value(r.value),
+            r.unit,
+            "" if r.ratio is None else f"{r.ratio:.2f}",
+            r.ratio_to,
+        )
+        for r in result.rows
+    ]
+    widths = [max(len(row[i]) for row in [header, *body]) for i in range(len(header))]
+    right = {0, 3, 5}
+
+    def fmt(cells: Sequence[str]) -> str:
+        return " | ".join(
+            c.rjust(w) if i in right else c.ljust(w) for i, (c, w) in enumerate(zip(cells, widths))
+        ).rstrip()
+
+    lines.append(fmt(header))
+    lines.append("-+-".join("-" * w for w in widths))
+    previous = None
+    for row, cells in zip(result.rows, body, strict=True):
+        if previous is not None and row.section != previous:
+            lines.append("-+-".join("-" * w for w in widths))
+        lines.append(fmt(cells))
+        previous = row.section
+    c = result.config
+    lines.append("")
+    lines.append(
+        f"{c.steps} control steps per loop, best of {c.repeats} repeat(s), resets excluded; "
+        f"total {result.seconds:.1f} s"
+    )
+    return "\n".join(lines)
+
+
+def to_json(result: BenchResult) -> dict[str, Any]:
+    """The same figures as :func:`format_table`, as a JSON-ready dict."""
+    return {
+        "schema": SCHEMA,
+        "machine": result.machine,
+        "settings": {
+            "steps": result.config.steps,
+            "repeats": result.config.repeats,
+            "env_ids": list(result.config.env_ids),
+            "workers": list(result.config.workers),
+            "statistic": "best of repeats; resets excluded",
+        },
+        "seconds": result.seconds,
+        "rows": [asdict(row) for row in result.rows],
+    }
+
+
+def write_json_atomic(path: str | os.PathLike[str], data: Any) -> None:
+    """Write ``data`` as JSON to ``path`` through a temporary file and ``os.replace``.
+
+    The temporary file lives in the target's directory, so the rename is atomic: a reader
+    sees the old file or the new one, never a half-written one, and a failure leaves the old
+    file as it was and no temporary file behind.
+
+    Args:
+        path: The target file.
+        data: Anything :func:`json.dumps` accepts.
+    """
+    target = Path(path)
+    text = json.dumps(data, indent=2, allow_nan=False) + "\n"
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # the usual mode of a new file, not mkstemp's 0600
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            handle.write(text)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise

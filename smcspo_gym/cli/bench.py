@@ -1,0 +1,111 @@
+"""``smcspo-bench``: argument parsing for :mod:`smcspo_gym.bench` (the speed benchmark).
+
+Examples:
+    smcspo-bench                        # both envs, 2000 steps per loop, best of 3
+    smcspo-bench --json bench.json      # the same figures as JSON too (written atomically)
+    smcspo-bench --quick                # a tiny run: a smoke test, not a measurement
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+#: ``--quick`` sizes, unless ``--steps`` / ``--repeats`` are given too.
+QUICK_STEPS = 30
+QUICK_REPEATS = 1
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``smcspo-bench`` argument parser."""
+    from smcspo_gym.bench import ENV_ROBOTS, BenchConfig
+
+    defaults = BenchConfig()
+    parser = argparse.ArgumentParser(
+        prog="smcspo-bench",
+        description=(
+            "Benchmark env steps and controller cost against a raw PyBullet loop; print one "
+            "table (issue 6)."
+        ),
+    )
+    parser.add_argument(
+        "--steps",
+        type=_positive_int,
+        default=None,
+        help=f"control steps per timed loop (default {defaults.steps}; --quick: {QUICK_STEPS})",
+    )
+    parser.add_argument(
+        "--repeats",
+        type=_positive_int,
+        default=None,
+        help=f"repeats of every timed loop, best reported (default {defaults.repeats}; "
+        f"--quick: {QUICK_REPEATS})",
+    )
+    parser.add_argument(
+        "--quick", action="store_true", help="a tiny size: checks that it runs, measures nothing"
+    )
+    parser.add_argument(
+        "--env",
+        dest="env_ids",
+        action="append",
+        choices=sorted(ENV_ROBOTS),
+        default=None,
+        help="env id to benchmark (repeatable; default all)",
+    )
+    parser.add_argument(
+        "--json", metavar="PATH", default=None, help="also write the figures to PATH as JSON"
+    )
+    parser.add_argument("--progress", action="store_true", help="print progress messages to stderr")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark, print the table, optionally write JSON.
+
+    Args:
+        argv: Arguments without the program name (default ``sys.argv[1:]``).
+
+    Returns:
+        The exit status: 0 on success, 1 if the JSON file cannot be written (checked before
+        the run where possible: its directory must exist).
+    """
+    from smcspo_gym import bench
+
+    args = build_parser().parse_args(argv)
+    steps = args.steps or (QUICK_STEPS if args.quick else bench.BenchConfig.steps)
+    repeats = args.repeats or (QUICK_REPEATS if args.quick else bench.BenchConfig.repeats)
+    env_ids = tuple(dict.fromkeys(args.env_ids)) if args.env_ids else tuple(bench.ENV_ROBOTS)
+    config = bench.BenchConfig(steps=steps, repeats=repeats, env_ids=env_ids)
+    if args.json and not Path(args.json).resolve().parent.is_dir():
+        # Fail before the run, not after it.
+        print(f"smcspo-bench: cannot write {args.json}: no such directory", file=sys.stderr)
+        return 1
+
+    def log(message: str) -> None:
+        print(message, file=sys.stderr, flush=True)
+
+    result = bench.run(config, log=log if args.progress else None)
+    print(bench.format_table(result), flush=True)
+    if args.json:
+        try:
+            bench.write_json_atomic(args.json, bench.to_json(result))
+        except OSError as exc:
+            print(f"smcspo-bench: cannot write {args.json}: {exc}", file=sys.stderr)
+            return 1
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

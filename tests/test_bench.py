@@ -1,0 +1,229 @@
+"""The benchmark of issue 6 at a tiny size, so that it cannot rot.
+
+These tests check the structure of the table and the JSON and that every figure is a positive
+finite number; they never assert a speed (timings on a shared machine are noise).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from smcspo_gym import bench
+from smcspo_gym.cli import bench as cli
+
+ROOT = Path(__file__).resolve().parents[1]
+KEYS = [
+    "raw_pybullet",
+    "env_step_default",
+    "env_step_extras_off",
+    "smcspo_predict_mean",
+    "smcspo_predict_p99",
+    "smc_predict_mean",
+    "smc_predict_p99",
+    "ctm_predict_mean",
+    "ctm_predict_p99",
+    "closed_loop_smcspo",
+    "closed_loop_smcspo_rtf",
+    "async_vector_1",
+    "async_vector_2",
+]
+SECTIONS = dict(zip(KEYS, [1, 2, 2, 3, 3, 3, 3, 3, 3, 4, 4, 5, 5], strict=True))
+RATIO_TO = {
+    "raw_pybullet": "raw loop",
+    "env_step_default": "raw loop",
+    "env_step_extras_off": "raw loop",
+    "closed_loop_smcspo": "raw loop",
+    "async_vector_1": "1 worker",
+    "async_vector_2": "1 worker",
+}
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, str, dict[str, Any], Path]:
+    """One ``smcspo-bench --quick --json PATH`` run, shared by the structure tests."""
+    folder = tmp_path_factory.mktemp("bench")
+    path = folder / "bench.json"
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = cli.main(["--quick", "--json", str(path)])
+    return code, out.getvalue(), json.loads(path.read_text()), folder
+
+
+def _rows(data: dict[str, Any]) -> dict[tuple[str, str], dict[str, Any]]:
+    return {(row["env"], row["key"]): row for row in data["rows"]}
+
+
+def test_quick_run_exits_zero_and_leaves_no_temp_file(quick_run: Any) -> None:
+    code, _, _, folder = quick_run
+    assert code == 0
+    assert sorted(p.name for p in folder.iterdir()) == ["bench.json"]
+
+
+def test_json_has_every_row_with_positive_finite_figures(quick_run: Any) -> None:
+    _, _, data, _ = quick_run
+    assert data["schema"] == bench.SCHEMA
+    assert data["settings"]["steps"] == cli.QUICK_STEPS
+    assert data["settings"]["repeats"] == cli.QUICK_REPEATS
+    rows = _rows(data)
+    assert len(rows) == len(data["rows"])  # no duplicate (env, key)
+    assert set(rows) == {(env, key) for env in bench.ENV_ROBOTS for key in KEYS}
+    for (_env, key), row in rows.items():
+        assert row["section"] == SECTIONS[key], key
+        assert isinstance(row["value"], float) and math.isfinite(row["value"]), key
+        assert row["value"] > 0, key
+        assert row["unit"] and row["label"]
+        if key in RATIO_TO:
+            assert row["ratio_to"] == RATIO_TO[key]
+            assert math.isfinite(row["ratio"]) and row["ratio"] > 0
+        else:
+            assert row["ratio"] is None and row["ratio_to"] == ""
+    assert [row["section"] for row in data["rows"]] == sorted(r["section"] for r in data["rows"])
+
+
+def test_ratios_and_real_time_factor_are_consistent(quick_run: Any) -> None:
+    _, _, data, _ = quick_run
+    rows = _rows(data)
+    dt = {"PUMA560-v0": 1 / 600, "SCARA-v0": 1 / 1000}
+    for env in bench.ENV_ROBOTS:
+        raw = rows[env, "raw_pybullet"]["value"]
+        assert rows[env, "raw_pybullet"]["ratio"] == 1.0
+        for key in ("env_step_default", "env_step_extras_off", "closed_loop_smcspo"):
+            assert rows[env, key]["ratio"] == pytest.approx(rows[env, key]["value"] / raw)
+        loop = rows[env, "closed_loop_smcspo"]["value"]
+        assert rows[env, "closed_loop_smcspo_rtf"]["value"] == pytest.approx(loop * dt[env])
+        one = rows[env, "async_vector_1"]["value"]
+        assert rows[env, "async_vector_1"]["ratio"] == 1.0
+        assert rows[env, "async_vector_2"]["ratio"] == pytest.approx(
+            rows[env, "async_vector_2"]["value"] / one
+        )
+
+
+def test_machine_lines_come_above_one_table_of_the_same_figures(quick_run: Any) -> None:
+    _, out, data, _ = quick_run
+    lines = out.splitlines()
+    machine = data["machine"]
+    assert lines[0].startswith(f"CPU: {bench.cpu_model()}")
+    assert f"Python {platform.python_version()}" in lines[1]
+    assert f"pybullet {machine['pybullet']}" in lines[1] and machine["pybullet"] != "unknown"
+    assert f"numpy {np.__version__}" in lines[1]
+    headers = [i for i, line in enumerate(lines) if line.startswith("# | measurement")]
+    assert len(headers) == 1 and headers[0] > 1
+    table = [line for line in lines[headers[0] + 1 :] if line[:1].isdigit() and " | " in line]
+    assert len(table) == len(data["rows"])
+    for line, row in zip(table, data["rows"], strict=True):
+        cells = [cell.strip() for cell in line.split(" | ")]
+        assert cells[:5] == [
+            str(row["section"]),
+            row["label"],
+            row["env"],
+            bench._format_value(row["value"]),
+            row["unit"],
+        ]
+
+
+def test_steps_and_env_options_override_quick(tmp_path: Path, capsys: Any) -> None:
+    path = tmp_path / "out.json"
+    assert cli.main(["--quick", "--steps", "3", "--env", "SCARA-v0", "--json", str(path)]) == 0
+    data = json.loads(path.read_text())
+    assert data["settings"]["steps"] == 3 and data["settings"]["env_ids"] == ["SCARA-v0"]
+    assert {row["env"] for row in data["rows"]} == {"SCARA-v0"}
+    assert "SCARA-v0" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv", [["--steps", "0"], ["--steps", "x"], ["--repeats", "-1"], ["--env", "Nope-v0"]]
+)
+def test_bad_arguments_exit_with_usage_error(argv: list[str], capsys: Any) -> None:
+    with pytest.raises(SystemExit) as excinfo:
+        cli.main(argv)
+    assert excinfo.value.code == 2
+    assert "smcspo-bench" in capsys.readouterr().err
+
+
+def test_unwritable_json_is_a_one_line_error(tmp_path: Path, capsys: Any) -> None:
+    target = tmp_path / "missing-folder" / "bench.json"
+    assert (
+        cli.main(["--steps", "2", "--repeats", "1", "--env", "SCARA-v0", "--json", str(target)])
+        == 1
+    )
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("smcspo-bench: cannot write")
+    assert captured.out == ""  # refused before the run, not after it
+    assert not target.parent.exists()
+
+
+def test_config_rejects_nonsense() -> None:
+    for kwargs in (
+        {"steps": 0},
+        {"repeats": 0},
+        {"env_ids": ("CartPole-v1",)},
+        {"env_ids": ()},
+        {"workers": (0,)},
+    ):
+        with pytest.raises(ValueError):
+            bench.BenchConfig(**kwargs)
+
+
+def test_write_json_atomic_keeps_the_old_file_when_writing_fails(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    target = tmp_path / "result.json"
+    bench.write_json_atomic(target, {"old": 1})
+    assert json.loads(target.read_text()) == {"old": 1}
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask
+
+    with pytest.raises(ValueError):  # NaN is not JSON: refused before anything is written
+        bench.write_json_atomic(target, {"new": float("nan")})
+
+    def broken_fsync(fd: int) -> None:
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "fsync", broken_fsync)
+    with pytest.raises(OSError, match="disk full"):
+        bench.write_json_atomic(target, {"new": 2})
+    assert json.loads(target.read_text()) == {"old": 1}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json"]
+
+    monkeypatch.undo()
+    bench.write_json_atomic(target, {"new": 3})
+    assert json.loads(target.read_text()) == {"new": 3}
+
+
+def test_scripts_bench_is_the_same_entry_point(tmp_path: Path) -> None:
+    path = tmp_path / "script.json"
+    done = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "scripts" / "bench.py"),
+            "--steps",
+            "2",
+            "--repeats",
+            "1",
+            "--env",
+            "SCARA-v0",
+            "--json",
+            str(path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "# | measurement" in done.stdout
+    assert {row["key"] for row in json.loads(path.read_text())["rows"]} == set(KEYS)
