@@ -1,0 +1,199 @@
+"""``smcspo-eval``: argument parsing for :func:`smcspo_gym.evaluation.evaluate`.
+
+Examples::
+
+    smcspo-eval                                   # both envs, all classical agents, seed 0
+    smcspo-eval --env PUMA560-v0 --agents smcspo smc ctm --episodes 5 --seed 0 --out results/
+    smcspo-eval --set payload_kg=2 --set coulomb_friction=false
+    smcspo-eval --agents smcspo residual:runs/sac/model.zip
+
+Bad input (an unknown env, agent or option, a bad option value, a missing model file) prints one
+line on stderr and exits with status 2 before any file is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from smcspo_gym import ENV_IDS, __version__
+from smcspo_gym.evaluation import (
+    CLASSICAL_AGENTS,
+    DEFAULT_WINDOW_START,
+    evaluate,
+    markdown_claims,
+    markdown_tables,
+    write_results,
+)
+
+PROG = "smcspo-eval"
+DEFAULT_AGENTS = tuple(CLASSICAL_AGENTS)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line on stderr (exit status 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``smcspo-eval`` argument parser."""
+    p = _Parser(
+        prog=PROG,
+        description="Run the paper's controllers (and trained policies) on the smcspo-gym envs, "
+        "print per-joint error tables and the paper-vs-measured claims, and write "
+        "results.json, results.csv and the paper's figures.",
+    )
+    p.add_argument(
+        "--env",
+        nargs="+",
+        default=list(ENV_IDS),
+        metavar="ENV_ID",
+        help=f"env ids (default: {' '.join(ENV_IDS)})",
+    )
+    p.add_argument(
+        "--agents",
+        nargs="+",
+        default=list(DEFAULT_AGENTS),
+        metavar="AGENT",
+        help="smcspo, smcspo-so, smc, ctm, residual:PATH, rl:PATH "
+        f"(default: {' '.join(DEFAULT_AGENTS)})",
+    )
+    p.add_argument(
+        "--episodes",
+        type=int,
+        default=1,
+        help="episodes per agent and env, seeds SEED..SEED+N-1 (default: 1)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="first seed (default: 0)")
+    p.add_argument(
+        "--out", type=Path, default=Path("results"), help="output folder (default: results/)"
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="env option, repeatable, e.g. --set payload_kg=2",
+    )
+    p.add_argument(
+        "--nominal",
+        nargs="+",
+        default=None,
+        metavar="MODEL",
+        help="nominal models of the classical agents, e.g. paper paper+motor "
+        "(default: every model each env has)",
+    )
+    p.add_argument(
+        "--window-start",
+        type=float,
+        default=DEFAULT_WINDOW_START,
+        metavar="SECONDS",
+        help=f"metrics window start, s (default: {DEFAULT_WINDOW_START:g}, as the paper)",
+    )
+    p.add_argument(
+        "--no-claims",
+        action="store_true",
+        help="skip the paper-vs-measured claims and the extra runs they need",
+    )
+    p.add_argument("--no-figures", action="store_true", help="write no PNG figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    return p
+
+
+def _import_pybullet_quietly() -> None:
+    """Import pybullet with fd 2 silenced: its build banner would add a line to every error."""
+    if "pybullet" in sys.modules:
+        return
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+        with contextlib.suppress(ImportError):  # reported where pybullet is first needed
+            import pybullet  # noqa: F401
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def _missing_eval_extra(figures: bool) -> str | None:
+    """The first module of the [eval] extra that cannot be imported, if any."""
+    import importlib.util
+
+    for name in ("scipy", "tqdm", *(("matplotlib",) if figures else ())):
+        if importlib.util.find_spec(name) is None:
+            return name
+    return None
+
+
+def _fail(message: object, status: int = 2) -> int:
+    text = " ".join(str(message).split()) or type(message).__name__
+    print(f"{PROG}: error: {text}", file=sys.stderr)
+    return status
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``smcspo-eval``; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    _import_pybullet_quietly()
+    if args.episodes < 1:
+        return _fail(f"--episodes must be at least 1, got {args.episodes}")
+    if args.out.exists() and not args.out.is_dir():
+        return _fail(f"--out {args.out} exists and is not a folder")
+    missing = _missing_eval_extra(figures=not args.no_figures)
+    if missing:
+        return _fail(f'{missing} is missing: install the eval extra, pip install ".[eval]"')
+    from smcspo_gym.options import parse_set_options  # imports the env, hence pybullet
+
+    start = time.perf_counter()
+    try:
+        ev = evaluate(
+            args.env,
+            args.agents,
+            options=parse_set_options(args.set),
+            seeds=range(args.seed, args.seed + args.episodes),
+            nominals=args.nominal,
+            window_start=args.window_start,
+            claims=not args.no_claims,
+            progress=not args.quiet,
+        )
+    except (ValueError, FileNotFoundError, ImportError) as exc:
+        return _fail(exc)
+    except KeyboardInterrupt:
+        return _fail("interrupted; no results written", 130)
+    print(markdown_tables(ev))
+    if ev.claims:
+        print(markdown_claims(ev))
+    try:
+        figures: list[Path] = []
+        if not args.no_figures:
+            from smcspo_gym.figures import write_figures
+
+            figures, skipped = write_figures(ev, args.out)
+            for note in skipped:
+                print(f"skipped {note}", file=sys.stderr)
+        extra = {
+            "command": [PROG, *(sys.argv[1:] if argv is None else argv)],
+            "wall_seconds": round(time.perf_counter() - start, 2),
+        }
+        results = write_results(ev, args.out, extra)
+    except OSError as exc:
+        return _fail(f"cannot write to {args.out}: {exc}", 1)
+    except KeyboardInterrupt:
+        return _fail("interrupted; results.json not written", 130)
+    written = [*(str(p) for p in results), f"{len(figures)} figures"]
+    print(f"wrote {', '.join(written)} in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
