@@ -33,8 +33,6 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import pybullet
-from pybullet_utils import bullet_client
 
 from smcspo_gym import linalg
 from smcspo_gym.linalg import Matrix
@@ -56,22 +54,33 @@ def asset_path(name: str) -> str:
 
 
 @contextlib.contextmanager
-def _quiet_stdout() -> Iterator[None]:
-    """Silence PyBullet's C-level prints (the known 'Bad inertia tensor' warnings) while loading."""
+def _silenced(fd: int) -> Iterator[None]:
+    """Silence C-level prints on file descriptor ``fd`` (PyBullet's banner and load warnings)."""
+    stream = sys.stdout if fd == 1 else sys.stderr
     try:
-        fd = sys.stdout.fileno()
+        stream.flush()
+        saved = os.dup(fd)
     except (AttributeError, OSError, ValueError):
         yield
         return
-    sys.stdout.flush()
-    saved = os.dup(fd)
     try:
         with open(os.devnull, "w") as devnull:
             os.dup2(devnull.fileno(), fd)
-            yield
+        yield
     finally:
         os.dup2(saved, fd)
         os.close(saved)
+
+
+def _quiet_stdout() -> contextlib.AbstractContextManager[None]:
+    """Silence PyBullet's stdout prints (the known 'Bad inertia tensor' warnings, 'argv[0]=')."""
+    return _silenced(1)
+
+
+# pybullet prints its build banner on stderr when imported; keep it out of every error message.
+with _silenced(2):
+    import pybullet
+    from pybullet_utils import bullet_client
 
 
 def solve_box_friction(

@@ -14,8 +14,6 @@ line on stderr and exits with status 2 before any file is written.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import os
 import sys
 import time
 from collections.abc import Sequence
@@ -109,22 +107,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _import_pybullet_quietly() -> None:
-    """Import pybullet with fd 2 silenced: its build banner would add a line to every error."""
-    if "pybullet" in sys.modules:
-        return
-    sys.stderr.flush()
-    saved = os.dup(2)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-        with contextlib.suppress(ImportError):  # reported where pybullet is first needed
-            import pybullet  # noqa: F401
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-
-
 def _missing_eval_extra(figures: bool) -> str | None:
     """The first module of the [eval] extra that cannot be imported, if any."""
     import importlib.util
@@ -144,7 +126,6 @@ def _fail(message: object, status: int = 2) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``smcspo-eval``; returns the exit status."""
     args = build_parser().parse_args(argv)
-    _import_pybullet_quietly()
     if args.episodes < 1:
         return _fail(f"--episodes must be at least 1, got {args.episodes}")
     if args.out.exists() and not args.out.is_dir():
