@@ -7,7 +7,7 @@
 - Fig. 6: the actual perturbations ``Psi`` on SCARA (``info["perturbation"]``), first 2 s.
 - Figs. 7 and 8: actual and predicted ``x2~ = qd_hat - qd`` and ``s`` on SCARA; the predictions
   feed the recorded ``Psi`` through eqs. (45) and (48)
-  (:func:`smcspo_gym.evaluation.transfer_function_check`).
+  (:func:`smcspo_gym.claims.transfer_function_check`).
 - Figs. 11-13: PUMA tracking errors and torques of CTM, SMC and SMCSPO, with the reference's
   velocity reversals marked.
 
@@ -25,9 +25,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from smcspo_gym.evaluation import (
-    Evaluation,
-    Trace,
+from smcspo_gym.claims import (
     crossover,
     magnitude,
     tf_smc_sliding,
@@ -36,8 +34,9 @@ from smcspo_gym.evaluation import (
     tf_spo_velocity_error,
     transfer_function_check,
     velocity_reversals,
-    write_atomic,
 )
+from smcspo_gym.records import Evaluation, Trace
+from smcspo_gym.report import write_atomic
 
 #: Section 8 shows the first two seconds of the simulation (Fig. 6).
 SCARA_PLOT_SECONDS = 2.0

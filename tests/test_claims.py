@@ -18,7 +18,7 @@ from typing import Any
 
 import pytest
 
-from smcspo_gym import evaluation
+from smcspo_gym import claims, evaluation
 from smcspo_gym.cli.evaluate import main
 
 
@@ -56,12 +56,12 @@ def test_order_of_magnitude_without_coulomb_friction(tmp_path: Path) -> None:
 
 
 def test_analytic_crossovers() -> None:
-    claims = {c.id: c for c in evaluation.analytic_claims()}
-    spo = claims["spo_vs_so/analytic"]
+    by_id = {c.id: c for c in claims.analytic_claims()}
+    spo = by_id["spo_vs_so/analytic"]
     # |45| = |46| where x^2 (9 + 3x^2 + x^4) = (1 + x^2)^3, i.e. x = omega/lambda_d = 1/sqrt(6).
     assert spo.values["crossover_omega_over_lambda"] == pytest.approx(1 / math.sqrt(6), rel=1e-6)
     assert spo.reproduced
-    smc = claims["smcspo_vs_smc/analytic"]
+    smc = by_id["smcspo_vs_smc/analytic"]
     # |48| = |50| where 97 x^2 + 2 x^4 = 1.
     x2 = (-97 + math.sqrt(97**2 + 8)) / 4
     assert smc.values["crossover_omega_over_lambda"] == pytest.approx(math.sqrt(x2), rel=1e-6)
@@ -77,6 +77,6 @@ def test_section8_predictions_on_scara() -> None:
     )
     run = ev.find("SCARA-v0", "smcspo")
     assert run is not None
-    mismatch = evaluation.prediction_mismatch(ev.traces(run)[0], 0.5)
+    mismatch = claims.prediction_mismatch(ev.traces(run)[0], 0.5)
     assert mismatch["x2"].max() < 0.02
     assert mismatch["s"].max() < 0.02

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from smcspo_gym import ENV_IDS, __version__, evaluation
+from smcspo_gym import ENV_IDS, __version__, evaluation, report
 from smcspo_gym.cli.evaluate import main
 
 SHORT = ["--set", "episode_seconds=0.6", "--window-start", "0.2"]
@@ -145,7 +145,7 @@ def test_json_claims(default_run: dict[str, Any]) -> None:
 # ---------------------------------------------------------------------------- csv, stdout
 def test_csv_matches_json(default_run: dict[str, Any]) -> None:
     rows = list(csv.DictReader((default_run["out"] / "results.csv").open()))
-    assert tuple(rows[0]) == evaluation.CSV_FIELDS
+    assert tuple(rows[0]) == report.CSV_FIELDS
     doc = default_run["json"]
     expected = sum(len(e["agents"]) * len(e["joint_names"]) for e in doc["envs"].values())
     assert len(rows) == expected
@@ -332,7 +332,7 @@ def test_failed_write_keeps_the_old_file(tmp_path: Path, monkeypatch: pytest.Mon
             raise OSError("disk full")
         real_replace(src, dst)
 
-    monkeypatch.setattr(evaluation.os, "replace", failing_replace)
+    monkeypatch.setattr(report.os, "replace", failing_replace)
     code, _, stderr = run_cli([*TINY, "--out", str(tmp_path)])
     assert code == 1 and "disk full" in stderr
     assert json.loads((tmp_path / "results.json").read_text()) == {"old": True}
@@ -341,7 +341,7 @@ def test_failed_write_keeps_the_old_file(tmp_path: Path, monkeypatch: pytest.Mon
 
 def test_write_atomic_leaves_no_temp_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     target = tmp_path / "sub" / "out.json"
-    evaluation.write_atomic(target, "first")
+    report.write_atomic(target, "first")
     assert target.read_text() == "first"
     umask = os.umask(0)
     os.umask(umask)
@@ -350,9 +350,9 @@ def test_write_atomic_leaves_no_temp_file(tmp_path: Path, monkeypatch: pytest.Mo
     def no_fsync(_: int) -> None:
         raise OSError("fsync failed")
 
-    monkeypatch.setattr(evaluation.os, "fsync", no_fsync)
+    monkeypatch.setattr(report.os, "fsync", no_fsync)
     with pytest.raises(OSError, match="fsync failed"):
-        evaluation.write_atomic(target, "second")
+        report.write_atomic(target, "second")
     assert target.read_text() == "first"
     assert [p.name for p in target.parent.iterdir()] == ["out.json"]
 

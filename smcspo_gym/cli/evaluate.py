@@ -21,14 +21,9 @@ from pathlib import Path
 from typing import NoReturn
 
 from smcspo_gym import ENV_IDS, __version__
-from smcspo_gym.evaluation import (
-    CLASSICAL_AGENTS,
-    DEFAULT_WINDOW_START,
-    evaluate,
-    markdown_claims,
-    markdown_tables,
-    write_results,
-)
+from smcspo_gym.evaluation import DEFAULT_WINDOW_START, evaluate
+from smcspo_gym.records import CLASSICAL_AGENTS
+from smcspo_gym.report import markdown_claims, markdown_tables, write_results
 
 PROG = "smcspo-eval"
 DEFAULT_AGENTS = tuple(CLASSICAL_AGENTS)
