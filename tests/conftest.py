@@ -11,6 +11,7 @@ The references are what the simulation is tested against:
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -221,3 +222,20 @@ def sim_rollout(
 def rollout() -> Callable[..., tuple[np.ndarray, np.ndarray]]:
     """``sim_rollout`` as a fixture, for the test modules."""
     return sim_rollout
+
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) -> Iterator[None]:
+    """In CI (``CI=true``) a skipped test fails: CI installs every extra the suite needs."""
+    outcome = yield
+    report = outcome.get_result()
+    if os.environ.get("CI") and report.skipped and not hasattr(report, "wasxfail"):
+        report.outcome = "failed"
+        report.longrepr = f"skipped in CI, where nothing may be skipped: {report.longrepr}"
+
+
+def pytest_collectreport(report: pytest.CollectReport) -> None:
+    """In CI, a module skipped at collection (a missing extra) fails too."""
+    if os.environ.get("CI") and report.skipped:
+        report.outcome = "failed"
