@@ -235,7 +235,11 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) ->
         report.longrepr = f"skipped in CI, where nothing may be skipped: {report.longrepr}"
 
 
-def pytest_collectreport(report: pytest.CollectReport) -> None:
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector: pytest.Collector) -> Iterator[None]:
     """In CI, a module skipped at collection (a missing extra) fails too."""
+    outcome = yield
+    report = outcome.get_result()
     if os.environ.get("CI") and report.skipped:
         report.outcome = "failed"
