@@ -21,6 +21,9 @@ from smcspo_gym.sensors import Encoder, Tachometer
 from smcspo_gym.sim import Simulator
 
 _DEFAULT: Any = "default"
+#: The package's own trajectory types, checked once at reset: finite arrays of shape (n,) by
+#: construction, so the per-step checks of a user callable are skipped for them.
+_TRUSTED_TRAJECTORIES = (trajectories.Harmonic, trajectories.RandomHarmonic)
 #: Most physics steps one control step may hold (a guard against nonsensical rates).
 MAX_SUBSTEPS = 10_000
 
@@ -289,6 +292,7 @@ class ArmTrackingEnv(gym.Env):
 
         # ---- spaces
         self.torque_limit = np.array(spec.torque_limit, dtype=float)
+        self._limit_list = self.torque_limit.tolist()
         self.action_space = spaces.Box(-self.torque_limit, self.torque_limit, dtype=np.float64)
         obs_dim = (5 if self.velocity_sensor else 4) * n
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_dim,), dtype=np.float64)
@@ -336,6 +340,8 @@ class ArmTrackingEnv(gym.Env):
 
     def _reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The reference at ``t``; fully validated at reset, shape- and finiteness-checked here."""
+        if type(self.trajectory) in _TRUSTED_TRAJECTORIES:
+            return self.trajectory(t)  # finite arrays of shape (n,) by construction
         n = self.spec_robot.n_joints
         try:
             q, qd, qdd = self.trajectory(t)
@@ -386,13 +392,13 @@ class ArmTrackingEnv(gym.Env):
             raise ValueError(
                 f"action must be {shape} real joint torques in N*m, got dtype {action.dtype}"
             )
-        if (
-            isinstance(action, np.ndarray)
-            and action.shape == shape
-            and action.dtype.kind == "f"
-            and np.isfinite(action).all()
-        ):
-            return np.clip(action, -self.torque_limit, self.torque_limit).astype(float)
+        if isinstance(action, np.ndarray) and action.shape == shape and action.dtype.kind == "f":
+            values = action.tolist()
+            if math.isfinite(sum(values)):
+                # Fast path in plain floats (this runs at every control step).
+                return np.array(
+                    [min(max(x, -lim), lim) for x, lim in zip(values, self._limit_list)]
+                )
         try:
             a = np.asarray(action)
         except (TypeError, ValueError):
@@ -476,7 +482,9 @@ class ArmTrackingEnv(gym.Env):
             self._q, self._qd = q, qd
             self._inv_nominal = self._nominal_inverse(q)
             self._obs = self._observe(ref)
-            perturbation = (qd - qd_prev) / self.dt - 0.5 * (inv_prev + self._inv_nominal) @ torque
+            perturbation = (qd - qd_prev) * self.control_hz - (inv_prev + self._inv_nominal) @ (
+                0.5 * torque
+            )
         else:
             perturbation = np.zeros_like(qd_prev)  # meaningless across a failure
         info = self._info(ref)
@@ -488,12 +496,10 @@ class ArmTrackingEnv(gym.Env):
         return self._obs.copy(), float(reward), failure is not None, False, info
 
     def _reward_terms(self, q_ref: np.ndarray, torque: np.ndarray) -> dict[str, float]:
-        e = (self._q - q_ref) / self.reward_error_scale
-        u = torque / self.torque_limit
-        return {
-            "reward_tracking": -float(np.dot(e, e)),
-            "reward_torque": -self.reward_torque_weight * float(np.dot(u, u)),
-        }
+        scale = self.reward_error_scale
+        e2 = sum(((q - r) / scale) ** 2 for q, r in zip(self._q.tolist(), q_ref.tolist()))
+        u2 = sum((u / lim) ** 2 for u, lim in zip(torque.tolist(), self._limit_list))
+        return {"reward_tracking": -e2, "reward_torque": -self.reward_torque_weight * u2}
 
     def render(self) -> np.ndarray | None:
         """An RGB frame (``"rgb_array"``), or nothing (``"human"``: the GUI shows the arm)."""

@@ -26,12 +26,14 @@ class Encoder:
             self.resolution = (
                 2.0 * math.pi / (float(counts) * np.abs(np.asarray(gear_ratio, float)))
             )
+            self._resolution_list = self.resolution.tolist()
 
     def read(self, q: np.ndarray) -> np.ndarray:
         """The measured joint angles, rad."""
         if self.resolution is None:
             return q.copy()
-        return np.round(q / self.resolution) * self.resolution
+        # Python's round is round-half-even, as numpy's: the same counts, in plain floats.
+        return np.array([round(x / r) * r for x, r in zip(q.tolist(), self._resolution_list)])
 
 
 class Tachometer:
