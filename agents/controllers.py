@@ -13,6 +13,7 @@ velocity sensor (``5n``). Torques are ``u = I(q_measured) @ a`` for a commanded 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -92,10 +93,12 @@ class _Agent:
         self.dt = float(dt)
         self.n = int(nominal_model.n_joints)
         self._needs_reset = True
+        n = self.n
+        self._sizes = (5 * n,) if self.needs_velocity else (4 * n, 5 * n)
 
     def _check_obs_size(self, size: int) -> None:
         n = self.n
-        allowed = (5 * n,) if self.needs_velocity else (4 * n, 5 * n)
+        allowed = self._sizes
         if size in allowed:
             return
         name = type(self).__name__
@@ -140,6 +143,15 @@ class _Agent:
             ValueError: For an observation of the wrong size, a non-finite one, or a batch of
                 more than one (an agent holds one observer: use one agent per env).
         """
+        if (
+            episode_start is None
+            and type(observation) is np.ndarray
+            and observation.ndim == 1
+            and observation.size in self._sizes
+            and observation.dtype == np.float64
+            and math.isfinite(sum(observation.tolist()))
+        ):
+            return self._act(observation), state  # fast path: one valid observation
         obs = np.asarray(observation, dtype=float)
         batched = obs.ndim == 2
         if batched:
@@ -258,7 +270,8 @@ class SMCSPO(_Agent):
     def _act(self, obs: np.ndarray) -> np.ndarray:
         n = self.n
         q = obs[:n]
-        ref = obs[n : 4 * n].tolist()
+        values = obs.tolist()
+        ref = values[n : 4 * n]
         ob = self.observer
         if self._needs_reset:
             init = getattr(self, "_init", (None, None))

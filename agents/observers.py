@@ -157,8 +157,8 @@ class SlidingObserver:
             y: Measured positions at the end of the period, rad.
             v: Nominal acceleration ``alpha3 u_bar`` applied over the period, rad/s^2.
         """
-        y1 = [float(x) for x in y]
-        vl = [float(x) for x in v]
+        y1 = y.tolist() if isinstance(y, np.ndarray) else [float(x) for x in y]
+        vl = v if isinstance(v, list) else [float(x) for x in v]
         y0 = self._y
         eps = self._eps_list
         inside = True
