@@ -40,13 +40,12 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import pybullet
 
 import smcspo_gym
 from agents import CTM, SMC, SMCSPO
 from smcspo_gym import trajectories
 from smcspo_gym.robots import ROBOTS, RobotSpec
-from smcspo_gym.sim import GRAVITY, asset_path
+from smcspo_gym.sim import GRAVITY, asset_path, pybullet  # pybullet imported quietly
 
 #: Env ids benchmarked by default, and the RobotSpec name behind each.
 ENV_ROBOTS: dict[str, str] = {"PUMA560-v0": "PUMA560", "SCARA-v0": "SCARA"}
