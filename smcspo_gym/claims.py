@@ -118,12 +118,14 @@ def _main_tables(tables: Sequence[Table], env_id: str) -> list[Table]:
 def claim_runs(tables: Sequence[Table]) -> list[Run]:
     """The runs :func:`paper_claims` needs beyond the tables, given the tables' conditions.
 
-    - PUMA: SMCSPO, SMC and CTM at each level of :data:`COULOMB_LEVELS`, for each nominal model
-      of the tables (Section 9, the order-of-magnitude claim measured three ways);
+    - PUMA: SMCSPO, SMC and CTM at each level of :data:`COULOMB_LEVELS`, for the first table's
+      nominal model (Section 9, the order-of-magnitude claim measured three ways; pass
+      ``--nominal paper+motor`` to measure it on that model: one model keeps the default run
+      under a minute);
     - each env's first table: SMCSPO and SMCSPO on the SO (eqs. (45)/(46)), SMC and CTM.
     """
     runs: list[Run] = []
-    for table in _main_tables(tables, _PUMA):
+    for table in _main_tables(tables, _PUMA)[:1]:
         for level, _ in COULOMB_LEVELS.values():
             cond = table.condition.with_options(coulomb_friction=level)
             runs += [Run(cond, AgentSpec(a), table.nominal) for a in _COMPARED]
@@ -144,7 +146,7 @@ ORDER_OF_MAGNITUDE = (
 
 def _order_of_magnitude(ev: Evaluation) -> list[Claim]:
     out = []
-    for table in _main_tables(ev.tables, _PUMA):
+    for table in _main_tables(ev.tables, _PUMA)[:1]:
         for name, (level, label) in COULOMB_LEVELS.items():
             cond = table.condition.with_options(coulomb_friction=level)
             s = {a: ev.summary(Run(cond, AgentSpec(a), table.nominal)) for a in _COMPARED}

@@ -112,9 +112,10 @@ def test_json_claims(default_run: dict[str, Any]) -> None:
     ids = [c["id"] for c in claims]
     assert len(ids) == len(set(ids))
     for level in ("no_coulomb", "coulomb_3Nm", "coulomb_corke"):
-        for nominal in ("paper", "paper+motor"):
-            claim = next(c for c in claims if c["id"] == f"order_of_magnitude/{level}/{nominal}")
-            assert claim["values"]["ratio_vs_smc"] > 0
+        claim = next(c for c in claims if c["id"] == f"order_of_magnitude/{level}/paper")
+        assert claim["values"]["ratio_vs_smc"] > 0
+    # Measured three ways on the first nominal model only, to keep the default run short.
+    assert not [c for c in ids if c.startswith("order_of_magnitude/") and c.endswith("+motor")]
     expected = {
         "smc_equals_ctm",
         "dc_offset/smc_ctm",
