@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Protocol, Self
 
 import numpy as np
 
@@ -95,6 +95,25 @@ class _Agent:
         self._needs_reset = True
         n = self.n
         self._sizes = (5 * n,) if self.needs_velocity else (4 * n, 5 * n)
+
+    @classmethod
+    def from_env(cls, env: Any, nominal: str | NominalModel = "paper", **kwargs: Any) -> Self:
+        """Build from ``env.unwrapped.nominal_model`` (or ``nominal_models[nominal]``) and ``dt``.
+
+        Args:
+            env: A smcspo-gym env (or any env exposing those attributes).
+            nominal: ``"paper"``, ``"paper+motor"`` (PUMA: plus reflected rotor inertia), or a
+                nominal model.
+            **kwargs: Passed to the constructor (``lambda_d``, ``robust_gain``, ...).
+
+        Raises:
+            ValueError: If the env's observation does not suit the agent, e.g. SMC or CTM on a
+                position-only env.
+        """
+        model, dt, size = _env_parts(env, nominal)
+        agent = cls(model, dt, **kwargs)
+        agent._check_obs_size(size)
+        return agent
 
     def _check_obs_size(self, size: int) -> None:
         n = self.n
@@ -234,21 +253,6 @@ class SMCSPO(_Agent):
         self._v = [0.0] * self.n
         self._s_hat = np.zeros(self.n)
 
-    @classmethod
-    def from_env(cls, env: Any, nominal: str | NominalModel = "paper", **kwargs: Any) -> SMCSPO:
-        """Build from ``env.unwrapped.nominal_model`` (or ``nominal_models[nominal]``) and ``dt``.
-
-        Args:
-            env: A smcspo-gym env (or any env exposing those attributes).
-            nominal: ``"paper"``, ``"paper+motor"`` (PUMA: plus reflected rotor inertia), or a
-                nominal model.
-            **kwargs: Passed to the constructor (``lambda_d``, ``robust_gain``, ...).
-        """
-        model, dt, size = _env_parts(env, nominal)
-        agent = cls(model, dt, **kwargs)
-        agent._check_obs_size(size)
-        return agent
-
     @property
     def estimate(self) -> Estimate:
         """The latest ``q_hat``, ``qd_hat``, ``perturbation_hat`` and ``s_hat``."""
@@ -337,14 +341,6 @@ class SMC(_Agent):
         self.lambda_d = lam.copy()
         self.gains = {"K": k.copy(), "eps": k / lam, "c": lam.copy()}
 
-    @classmethod
-    def from_env(cls, env: Any, nominal: str | NominalModel = "paper", **kwargs: Any) -> SMC:
-        """Build from an env; raises ValueError for a position-only env."""
-        model, dt, size = _env_parts(env, nominal)
-        agent = cls(model, dt, **kwargs)
-        agent._check_obs_size(size)
-        return agent
-
     def _act(self, obs: np.ndarray) -> np.ndarray:
         q, q_ref, qd_ref, qdd_ref, qd = self._split(obs)
         self._needs_reset = False
@@ -382,14 +378,6 @@ class CTM(_Agent):
             raise ValueError("lambda_d must be positive")
         self.lambda_d = lam
         self.gains = {"Kp": lam * lam, "Kv": 2.0 * lam}
-
-    @classmethod
-    def from_env(cls, env: Any, nominal: str | NominalModel = "paper", **kwargs: Any) -> CTM:
-        """Build from an env; raises ValueError for a position-only env."""
-        model, dt, size = _env_parts(env, nominal)
-        agent = cls(model, dt, **kwargs)
-        agent._check_obs_size(size)
-        return agent
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         q, q_ref, qd_ref, qdd_ref, qd = self._split(obs)

@@ -29,10 +29,9 @@ import json
 import math
 import os
 import platform
-import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -46,6 +45,7 @@ from agents import CTM, SMC, SMCSPO
 from smcspo_gym import trajectories
 from smcspo_gym.robots import ROBOTS, RobotSpec
 from smcspo_gym.sim import GRAVITY, asset_path, pybullet  # pybullet imported quietly
+from smcspo_gym.sim import quiet_stdout as _quiet_stdout
 
 #: Env ids benchmarked by default, and the RobotSpec name behind each.
 ENV_ROBOTS: dict[str, str] = {"PUMA560-v0": "PUMA560", "SCARA-v0": "SCARA"}
@@ -161,25 +161,6 @@ def machine_info() -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------- helpers
-@contextlib.contextmanager
-def _quiet_stdout() -> Iterator[None]:
-    """Silence PyBullet's C-level prints (its build banner, 'Bad inertia tensor') meanwhile."""
-    try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):
-        yield
-        return
-    sys.stdout.flush()
-    saved = os.dup(fd)
-    try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), fd)
-            yield
-    finally:
-        os.dup2(saved, fd)
-        os.close(saved)
-
-
 def _substeps(spec: RobotSpec) -> int:
     return round(spec.physics_hz / spec.control_hz)
 

@@ -72,7 +72,7 @@ def _silenced(fd: int) -> Iterator[None]:
         os.close(saved)
 
 
-def _quiet_stdout() -> contextlib.AbstractContextManager[None]:
+def quiet_stdout() -> contextlib.AbstractContextManager[None]:
     """Silence PyBullet's stdout prints (the known 'Bad inertia tensor' warnings, 'argv[0]=')."""
     return _silenced(1)
 
@@ -168,7 +168,7 @@ class Simulator:
         self._coulomb_hi = None if self.coulomb is None else self.coulomb[:, 0].tolist()
         self._coulomb_lo = None if self.coulomb is None else self.coulomb[:, 1].tolist()
         mode = pybullet.GUI if gui else pybullet.DIRECT
-        with _quiet_stdout():
+        with quiet_stdout():
             self._client = bullet_client.BulletClient(connection_mode=mode)
         self._cid = self._client._client
         self._body = -1
@@ -195,7 +195,7 @@ class Simulator:
             numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=cid
         )
         pb.setGravity(0.0, 0.0, -GRAVITY if self.gravity else 0.0, physicsClientId=cid)
-        with _quiet_stdout():
+        with quiet_stdout():
             body = pb.loadURDF(
                 asset_path(self.spec.urdf),
                 useFixedBase=True,
