@@ -1,0 +1,172 @@
+"""``smcspo-train``: train a residual (on SMCSPO) or pure-RL Stable-Baselines3 policy.
+
+Argument parsing only; the work is :func:`smcspo_gym.training.train`. Examples::
+
+    smcspo-train --env PUMA560-v0 --algo sac --timesteps 30000 --seed 0 --out runs/sac-residual
+    smcspo-train --env PUMA560-v0 --algo sac --no-residual --out runs/sac-pure
+    smcspo-train --out runs/sac-residual --resume
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import gymnasium as gym
+
+from smcspo_gym.options import parse_set_options
+
+
+def _numbers(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}"
+        ) from None
+    return values
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+class _UsageError(Exception):
+    """A bad command line, reported as one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise _UsageError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``smcspo-train``."""
+    from smcspo_gym.training import TrainConfig
+
+    d = TrainConfig()
+    p = _Parser(
+        prog="smcspo-train",
+        description="Train a Stable-Baselines3 policy: a torque residual on top of SMCSPO "
+        "(default) or pure RL (--no-residual); writes model.zip, config.json and "
+        "evaluation.json to --out.",
+    )
+    p.add_argument("--env", default=d.env_id, help=f"env id (default {d.env_id})")
+    p.add_argument("--algo", default=d.algo, choices=("sac", "td3", "ppo"))
+    p.add_argument(
+        "--timesteps",
+        type=_positive_int,
+        default=None,
+        help="total agent steps; a residual step is --hold-steps control steps (default "
+        f"{d.timesteps}; with --resume, the run's own)",
+    )
+    p.add_argument("--seed", type=int, default=d.seed)
+    p.add_argument("--out", default=d.out, help=f"run directory (default {d.out})")
+    p.add_argument("--no-residual", action="store_true", help="pure RL: the policy is the torque")
+    p.add_argument("--n-envs", type=_positive_int, default=d.n_envs)
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="env option for training and evaluation, as for smcspo-eval (repeatable)",
+    )
+    p.add_argument(
+        "--scale",
+        type=_numbers,
+        default=d.scale,
+        help="residual torque per unit action, N*m, one or one per joint (default "
+        f"{','.join(f'{s:g}' for s in d.scale)})",
+    )
+    p.add_argument(
+        "--hold-steps",
+        type=_positive_int,
+        default=d.hold_steps,
+        help=f"control steps each residual action is held (default {d.hold_steps})",
+    )
+    p.add_argument(
+        "--pure-rl",
+        default=None,
+        metavar="RUN|train",
+        help="pure-RL comparison in evaluation.json: a pure-RL run directory, or 'train' to "
+        "train one in OUT/pure-rl in this call (default: none)",
+    )
+    p.add_argument("--checkpoint-freq", type=_positive_int, default=d.checkpoint_freq)
+    p.add_argument(
+        "--eval-freq",
+        type=int,
+        default=d.eval_freq,
+        help=f"agent steps between learning-curve points, 0 for none (default {d.eval_freq})",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out from its last checkpoint, with its saved settings",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
+    return p
+
+
+def _error(exc: BaseException) -> int:
+    message = " ".join(str(exc).split())
+    print(f"smcspo-train: error: {message}", file=sys.stderr)
+    return 2
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``smcspo-train``; returns the exit code (0 done, 130 interrupted, 2 bad input)."""
+    try:
+        args = build_parser().parse_args(argv)
+    except _UsageError as exc:
+        return _error(exc)
+    try:
+        from smcspo_gym.rl_evaluation import summary_table
+        from smcspo_gym.training import TrainConfig, saved_config, train
+
+        steps = {} if args.timesteps is None else {"timesteps": args.timesteps}
+        shown = {"progress_bar": not args.quiet, "verbose": not args.quiet}
+        if args.resume:  # the run's own settings; only --timesteps (if given) and --quiet apply
+            config = saved_config(args.out, resume=True, **steps, **shown)
+        else:
+            config = TrainConfig(
+                env_id=args.env,
+                algo=args.algo,
+                seed=args.seed,
+                out=args.out,
+                residual=not args.no_residual,
+                n_envs=args.n_envs,
+                env_kwargs=parse_set_options(args.set),
+                scale=tuple(args.scale),
+                hold_steps=args.hold_steps,
+                checkpoint_freq=args.checkpoint_freq,
+                eval_freq=args.eval_freq,
+                pure_rl=args.pure_rl,
+                **steps,
+                **shown,
+            )
+        result = train(config)
+    except KeyboardInterrupt:  # outside model.learn (evaluation, pure-RL comparison, start-up)
+        print(f"smcspo-train: interrupted; what was saved is in {args.out}", file=sys.stderr)
+        return 130
+    except (ValueError, FileNotFoundError, ImportError, gym.error.Error) as exc:
+        return _error(exc)
+    if result["status"] == "interrupted":
+        return 130
+    if not args.quiet:
+        print(summary_table(result["evaluation"]))
+        print(
+            f"wrote {config.out}/model.zip, config.json, evaluation.json "
+            f"({result['timesteps']} steps in {result['wall_s']:.0f} s)"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

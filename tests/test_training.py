@@ -1,0 +1,350 @@
+"""smcspo-train: a short run writes, loads and evaluates a model; resume; Ctrl-C; replay buffer."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+import smcspo_gym  # noqa: E402, F401 - registers the envs
+from smcspo_gym import rl_evaluation, training  # noqa: E402
+from smcspo_gym.cli.train import main  # noqa: E402
+from smcspo_gym.policies import load_trained  # noqa: E402
+from smcspo_gym.training import TrainConfig, latest_checkpoint, train  # noqa: E402
+
+pytestmark = pytest.mark.rl
+
+SHORT = {"episode_seconds": 0.25}  # 150 control steps per episode
+
+
+def _config(out: str, **kwargs: object) -> TrainConfig:
+    base = dict(
+        out=out,
+        timesteps=600,
+        hold_steps=2,
+        env_kwargs=dict(SHORT),
+        checkpoint_freq=250,
+        eval_freq=0,
+        progress_bar=False,
+        verbose=False,
+        hyperparameters={"learning_starts": 100, "batch_size": 32, "buffer_size": 5_000},
+    )
+    return TrainConfig(**(base | kwargs))  # type: ignore[arg-type]
+
+
+def test_short_smcspo_train_run_writes_loads_and_evaluates(tmp_path, capsys) -> None:
+    out = str(tmp_path / "run")
+    code = main(
+        [
+            "--env",
+            "PUMA560-v0",
+            "--algo",
+            "sac",
+            "--timesteps",
+            "2500",
+            "--seed",
+            "0",
+            "--out",
+            out,
+            "--hold-steps",
+            "2",
+            "--set",
+            "episode_seconds=0.25",
+            "--checkpoint-freq",
+            "1000",
+            "--eval-freq",
+            "1250",
+            "--quiet",
+        ]
+    )
+    assert code == 0
+    for name in ("model.zip", "config.json", "evaluation.json", "curve.csv", "episodes.csv"):
+        assert os.path.isfile(os.path.join(out, name)), name
+    with open(os.path.join(out, "config.json")) as f:
+        config = json.load(f)
+    assert config["algo"] == "sac" and config["env_id"] == "PUMA560-v0"
+    assert config["env_kwargs"] == {"episode_seconds": 0.25}
+    assert config["residual"]["hold_steps"] == 2
+    assert config["residual"]["scale"] == [30.0, 15.0, 8.0]
+    with open(os.path.join(out, "evaluation.json")) as f:
+        evaluation = json.load(f)
+    assert [r["name"] for r in evaluation["references"]] == [
+        "paper",
+        *(f"held-out-{i}" for i in range(1, 6)),
+    ]
+    for set_name in ("paper", "held_out"):
+        summary = evaluation["sets"][set_name]
+        for agent in ("smcspo", "residual"):
+            assert summary[agent]["rms_error"] > 0 and summary[agent]["rms_torque"] > 0
+        assert summary["pure_rl"] is None  # not asked for
+        assert set(summary["residual_vs_smcspo"]) == {"error_reduction", "torque_increase"}
+    assert evaluation["training"]["timesteps"] == 2500
+
+    env, model = load_trained(out, "PUMA560-v0", dict(SHORT))
+    assert model.num_timesteps == 2500
+    obs, _ = env.reset(seed=0)
+    done, steps = False, 0
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        steps += len(info["step_infos"])
+        done = terminated or truncated
+    env.close()
+    assert steps == 150 and not terminated
+
+
+def test_resume_continues_the_step_count(tmp_path) -> None:
+    out = str(tmp_path / "run")
+    first = train(_config(out, timesteps=600))
+    assert first["timesteps"] == 600
+    found = latest_checkpoint(out)  # every 250 steps, and one at the end
+    assert found is not None and found[2] == 600 and found[1] is not None
+    # From the command line: the run's saved settings (hold 2, short episodes, ...) are used.
+    assert main(["--out", out, "--resume", "--timesteps", "900", "--quiet"]) == 0
+    with open(os.path.join(out, "evaluation.json")) as f:
+        # 600 from the checkpoint + 300 more, not 900 more
+        assert json.load(f)["training"]["timesteps"] == 900
+    env, model = load_trained(out, "PUMA560-v0", dict(SHORT))
+    env.close()
+    assert model.num_timesteps == 900
+    # The replay buffer came back with the checkpoint: the last one holds all 900 transitions.
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    assert latest_checkpoint(out)[1].endswith("replay_buffer_900_steps.pkl")
+    buffer = load_from_pkl(os.path.join(out, "checkpoints", "replay_buffer_900_steps.pkl"))
+    assert buffer.size() == 900
+    # Older checkpoints keep their model only.
+    assert sorted(os.listdir(os.path.join(out, "checkpoints"))) == [
+        "model_750_steps.zip",
+        "model_900_steps.zip",
+        "replay_buffer_900_steps.pkl",
+    ]
+
+
+def test_resume_without_checkpoint_is_a_one_line_error(tmp_path, capsys) -> None:
+    code = main(["--out", str(tmp_path / "none"), "--resume", "--quiet"])
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("smcspo-train: error:") and "\n" not in err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--set", "nope=1"],
+        ["--algo", "dqn"],
+        ["--timesteps", "-5"],
+        ["--env", "Nope-v0"],
+        ["--scale", "1,2"],
+    ],
+)
+def test_bad_input_is_a_one_line_error(tmp_path, capsys, argv) -> None:
+    code = main(
+        [*argv, "--out", str(tmp_path / "bad"), "--quiet", "--timesteps", "10"]
+        if "--timesteps" not in argv
+        else [*argv, "--out", str(tmp_path / "bad")]
+    )
+    assert code != 0
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("smcspo-train: error:") and "\n" not in err
+
+
+def test_ctrl_c_saves_a_checkpoint_that_resume_continues(tmp_path, monkeypatch) -> None:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Interrupt(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.model.num_timesteps >= 300:
+                raise KeyboardInterrupt
+            return True
+
+    out = str(tmp_path / "run")
+    monkeypatch.setattr(training, "_callbacks", lambda config, start: Interrupt())
+    result = train(_config(out, timesteps=600))
+    assert result["status"] == "interrupted" and result["timesteps"] == 300
+    assert latest_checkpoint(out)[2] == 300
+    assert not os.path.exists(os.path.join(out, "model.zip"))
+    monkeypatch.undo()
+    assert train(_config(out, timesteps=400, resume=True))["timesteps"] == 400
+
+
+def test_replay_buffer_stores_the_residual_action(tmp_path) -> None:
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from smcspo_gym.wrappers import ResidualAction
+
+    config = _config(str(tmp_path / "run"))
+    start = rl_evaluation.start_pose(config.env_id, config.env_kwargs)
+    vec = training._vec_env(config, start)
+    residuals: list[np.ndarray] = []
+
+    class Record(BaseCallback):
+        def _on_step(self) -> bool:
+            residuals.append(self.locals["infos"][0]["residual"])
+            return True
+
+    model = SAC("MlpPolicy", vec, learning_starts=50, batch_size=16, seed=0, device="cpu")
+    model.learn(120, callback=Record())
+    wrapper = vec.envs[0].env
+    assert isinstance(wrapper, ResidualAction)
+    stored = model.replay_buffer.actions[:120, 0]
+    assert np.all(np.abs(stored) <= 1.0)
+    # What is stored is the policy's action in [-1, 1], the residual divided by its scale;
+    # the total torque (tens of N*m) is not.
+    np.testing.assert_allclose(stored * wrapper.scale, np.array(residuals), rtol=1e-6, atol=1e-9)
+    vec.close()
+
+
+def test_untrained_residual_policy_is_smcspo_exactly(tmp_path) -> None:
+    from stable_baselines3 import SAC
+
+    config = _config(str(tmp_path / "run"))
+    start = rl_evaluation.start_pose(config.env_id, config.env_kwargs)
+    model = SAC("MlpPolicy", training._vec_env(config, start), seed=0, device="cpu")
+    training.zero_initial_action(model)
+    obs = np.random.default_rng(0).normal(size=(5, 21))
+    action, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(action, 0.0)
+
+
+def test_load_trained_errors(tmp_path) -> None:
+    with pytest.raises(FileNotFoundError):
+        load_trained(tmp_path / "missing.zip", "PUMA560-v0", {})
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "model.zip").write_bytes(b"not a zip")
+    with pytest.raises(FileNotFoundError, match="config.json"):
+        load_trained(bad, "PUMA560-v0", {})
+    (bad / "config.json").write_text('{"algo": "sac", "residual": null}')
+    with pytest.raises(ValueError, match="cannot read the model") as info:
+        load_trained(bad / "model.zip", "PUMA560-v0", {})
+    assert "\n" not in str(info.value)
+    (bad / "config.json").write_text("{not json")
+    with pytest.raises(ValueError, match="not a valid run config"):
+        load_trained(bad, "PUMA560-v0", {})
+
+
+def test_load_trained_rejects_an_env_of_another_shape(tmp_path) -> None:
+    out = str(tmp_path / "run")
+    train(_config(out, timesteps=150))
+    with pytest.raises(ValueError, match="shape"):
+        load_trained(out, "SCARA-v0", {"episode_seconds": 0.1})
+
+
+def test_pure_rl_run_and_comparison(tmp_path) -> None:
+    pure = str(tmp_path / "pure")
+    result = train(_config(pure, timesteps=300, residual=False))
+    env, model = load_trained(pure, "PUMA560-v0", dict(SHORT))
+    assert env.observation_space.shape == (12,) and env.action_space.shape == (3,)
+    env.close()
+    assert result["evaluation"]["sets"]["paper"]["pure_rl"] is not None
+    residual = train(_config(str(tmp_path / "res"), timesteps=300, pure_rl=pure))
+    sets = residual["evaluation"]["sets"]
+    assert sets["held_out"]["pure_rl"] is not None and sets["held_out"]["residual"] is not None
+
+
+@pytest.mark.parametrize(
+    ("algo", "hyper"),
+    [
+        ("td3", {"learning_starts": 100, "batch_size": 32}),
+        ("ppo", {"n_steps": 64, "batch_size": 32}),
+    ],
+)
+def test_td3_and_ppo_train_save_and_load(tmp_path, algo: str, hyper: dict) -> None:
+    out = str(tmp_path / algo)
+    result = train(_config(out, algo=algo, timesteps=200, hyperparameters=hyper))
+    assert result["status"] == "done" and result["timesteps"] >= 200
+    env, model = load_trained(out, "PUMA560-v0", dict(SHORT))
+    assert type(model).__name__ == algo.upper()
+    obs, _ = env.reset(seed=0)
+    action, _ = model.predict(obs, deterministic=True)
+    assert env.action_space.contains(action.astype(np.float32))
+    env.close()
+
+
+def test_sigint_to_smcspo_train_saves_and_exits_130(tmp_path) -> None:
+    import signal
+    import subprocess
+    import time
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "smcspo_gym.cli.train",
+            "--out",
+            str(out),
+            "--timesteps",
+            "100000",
+            "--hold-steps",
+            "2",
+            "--set",
+            "episode_seconds=0.25",
+            "--eval-freq",
+            "0",
+            "--quiet",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while not (out / "episodes.csv").exists():  # written from inside model.learn
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 130
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    found = latest_checkpoint(str(out))
+    assert found is not None and found[2] > 0
+
+
+def test_training_episodes_draw_reference_and_payload_from_the_documented_ranges() -> None:
+    config = TrainConfig()
+    start = rl_evaluation.start_pose(config.env_id, {})
+    env = training.RandomPayload(
+        gym.make("PUMA560-v0", trajectory=training.training_trajectory(config, start)),
+        *config.payload_range,
+    )
+    draws = []
+    for seed in (0, None, None, 0):
+        _, info = env.reset(seed=seed)
+        traj = env.unwrapped.trajectory._current
+        amplitude, omega = traj._amplitude.copy(), float(traj._omega[0])
+        assert env.unwrapped.sim.payload_kg == info["payload_kg"]
+        draws.append((info["payload_kg"], amplitude, 2 * np.pi / omega))
+    env.close()
+    for payload, amplitude, period in draws:
+        assert 0.0 <= payload <= 2.0
+        assert np.all((0.15 <= amplitude) & (amplitude <= 0.37))
+        assert 2.5 <= period <= 6.0
+    assert len({d[0] for d in draws[:3]}) == 3  # a new payload every episode
+    assert draws[0][0] == draws[3][0]  # reproducible under a seed
+    np.testing.assert_array_equal(draws[0][1], draws[3][1])
+
+
+def test_load_trained_without_sb3_hints_at_the_rl_extra(tmp_path, monkeypatch) -> None:
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "model.zip").write_bytes(b"")
+    (run / "config.json").write_text('{"algo": "sac", "residual": null}')
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)
+    with pytest.raises(ImportError, match=r'pip install "\.\[rl\]"'):
+        load_trained(run, "PUMA560-v0", {})
+
+
+def test_a_fresh_run_refuses_a_directory_with_checkpoints(tmp_path, capsys) -> None:
+    out = str(tmp_path / "run")
+    train(_config(out, timesteps=100))
+    assert main(["--out", out, "--quiet", "--timesteps", "100"]) == 2
+    assert "--resume" in capsys.readouterr().err
