@@ -11,17 +11,27 @@ import numpy as np
 Matrix = list[list[float]]
 
 
-def inv(m: Matrix) -> Matrix:
-    """Inverse of a small nonsingular matrix (closed form up to 3x3)."""
+def inv(m: Matrix, diag: list[float] | None = None) -> Matrix:
+    """Inverse of a small nonsingular matrix ``m`` (plus ``diag(diag)``), closed form up to 3x3."""
     n = len(m)
+    if diag is not None and n > 3:
+        m = [[x + diag[i] if i == j else x for j, x in enumerate(row)] for i, row in enumerate(m)]
+        diag = None
     if n == 1:
-        return [[1.0 / m[0][0]]]
+        return [[1.0 / (m[0][0] + (diag[0] if diag else 0.0))]]
     if n == 2:
         (a, b), (c, d) = m
+        if diag is not None:
+            a += diag[0]
+            d += diag[1]
         det = a * d - b * c
         return [[d / det, -b / det], [-c / det, a / det]]
     if n == 3:
         (a, b, c), (d, e, f), (g, h, i) = m
+        if diag is not None:
+            a += diag[0]
+            e += diag[1]
+            i += diag[2]
         c00 = e * i - f * h
         c01 = f * g - d * i
         c02 = d * h - e * g

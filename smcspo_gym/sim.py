@@ -298,11 +298,7 @@ class Simulator:
                 return list(h)
         m = pybullet.calculateMassMatrix(self._body, q, physicsClientId=cid)
         h = pybullet.calculateInverseDynamics(self._body, q, qd, self._zeros, physicsClientId=cid)
-        if arm is not None:
-            m = [
-                [x + arm[i] if i == j else x for j, x in enumerate(row)] for i, row in enumerate(m)
-            ]
-        m_inv = linalg.inv(m)
+        m_inv = linalg.inv(m, arm)  # (M + A)^-1, the diagonal added inside the closed form
         qdd = linalg.matvec(m_inv, [a - b for a, b in zip(net, h)])
         if hi is not None:
             lo = self._coulomb_lo
