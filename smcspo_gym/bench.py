@@ -44,7 +44,7 @@ import smcspo_gym
 from agents import CTM, SMC, SMCSPO
 from smcspo_gym import trajectories
 from smcspo_gym.robots import ROBOTS, RobotSpec
-from smcspo_gym.sim import GRAVITY, asset_path, pybullet  # pybullet imported quietly
+from smcspo_gym.sim import Simulator, pybullet  # quiet import
 from smcspo_gym.sim import quiet_stdout as _quiet_stdout
 
 #: Env ids benchmarked by default, and the RobotSpec name behind each.
@@ -194,42 +194,22 @@ def raw_pybullet_rate(spec: RobotSpec, steps: int, repeats: int) -> float:
         Control steps per second.
     """
     pb = pybullet
-    with _quiet_stdout():
-        cid = pb.connect(pb.DIRECT)
+    # The same world as the env's (URDF, inertia restore, damping off, motors off), built by
+    # the Simulator; the timed loop below is raw PyBullet, with no friction or armature.
+    sim = Simulator(
+        spec,
+        physics_hz=spec.physics_hz,
+        gravity=spec.gravity_default,
+        viscous=None,
+        coulomb=None,
+        armature=None,
+        payload_kg=0.0,
+    )
     try:
-        pb.setTimeStep(1.0 / spec.physics_hz, physicsClientId=cid)
-        pb.setPhysicsEngineParameter(numSubSteps=0, physicsClientId=cid)
-        pb.setGravity(0.0, 0.0, -GRAVITY if spec.gravity_default else 0.0, physicsClientId=cid)
-        with _quiet_stdout():
-            body = pb.loadURDF(
-                asset_path(spec.urdf),
-                useFixedBase=True,
-                flags=pb.URDF_USE_INERTIA_FROM_FILE,
-                physicsClientId=cid,
-            )
-        names = {
-            pb.getJointInfo(body, j, physicsClientId=cid)[1].decode(): j
-            for j in range(pb.getNumJoints(body, physicsClientId=cid))
-        }
-        joints = [names[name] for name in spec.joint_names]
-        for link in range(-1, pb.getNumJoints(body, physicsClientId=cid)):
-            pb.changeDynamics(
-                body,
-                link,
-                linearDamping=0.0,
-                angularDamping=0.0,
-                jointDamping=0.0,
-                physicsClientId=cid,
-            )
-        for link, diagonal in spec.restore_inertia.items():
-            pb.changeDynamics(body, link, localInertiaDiagonal=list(diagonal), physicsClientId=cid)
-        zeros = [0.0] * len(joints)
-        pb.setJointMotorControlArray(
-            body, joints, pb.VELOCITY_CONTROL, forces=zeros, physicsClientId=cid
-        )
         q0 = _reference_start(spec)
-        for j, qj in zip(joints, q0, strict=True):
-            pb.resetJointState(body, j, qj, 0.0, physicsClientId=cid)
+        sim.reset(np.array(q0), np.zeros(len(q0)))
+        cid, body, joints = sim.client_id, sim.body_id, sim.joint_ids
+        zeros = [0.0] * len(joints)
         hold = list(pb.calculateInverseDynamics(body, q0, zeros, zeros, physicsClientId=cid))
         substeps = range(_substeps(spec))
         torque = pb.TORQUE_CONTROL
@@ -245,7 +225,7 @@ def raw_pybullet_rate(spec: RobotSpec, steps: int, repeats: int) -> float:
             best = min(best, time.perf_counter() - start)
         return steps / best
     finally:
-        pb.disconnect(physicsClientId=cid)
+        sim.close()
 
 
 # ---------------------------------------------------------------------------- 2-4. env loops

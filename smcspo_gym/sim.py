@@ -182,6 +182,16 @@ class Simulator:
         """The PyBullet physics client id owned by this simulator."""
         return self._cid
 
+    @property
+    def body_id(self) -> int:
+        """The arm's PyBullet body id (valid after :meth:`reset`)."""
+        return self._body
+
+    @property
+    def joint_ids(self) -> list[int]:
+        """PyBullet indices of the actuated joints, in order (valid after :meth:`reset`)."""
+        return list(self._joints)
+
     def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Rebuild the world from scratch and place the arm at ``(q, qd)``.
 

@@ -156,26 +156,18 @@ def default_hyperparameters(algo: str, n_envs: int = 1) -> dict[str, Any]:
     swamp the tracking signal.
     """
     common: dict[str, Any] = {"learning_rate": 5e-4, "gamma": 0.96, "net_arch": [64, 64]}
+    off_policy: dict[str, Any] = common | {
+        "buffer_size": 200_000,
+        "learning_starts": 2_000,
+        "batch_size": 128,
+        "tau": 0.01,
+        "train_freq": 1,
+        "gradient_steps": 1,
+    }
     if algo == "sac":
-        return common | {
-            "buffer_size": 200_000,
-            "learning_starts": 2_000,
-            "batch_size": 128,
-            "tau": 0.01,
-            "train_freq": 1,
-            "gradient_steps": 1,
-            "ent_coef": "auto_0.1",
-        }
+        return off_policy | {"ent_coef": "auto_0.1"}
     if algo == "td3":
-        return common | {
-            "buffer_size": 200_000,
-            "learning_starts": 2_000,
-            "batch_size": 128,
-            "tau": 0.01,
-            "train_freq": 1,
-            "gradient_steps": 1,
-            "action_noise_sigma": 0.1,
-        }
+        return off_policy | {"action_noise_sigma": 0.1}
     return common | {
         "learning_rate": 3e-4,
         "n_steps": max(64, 2048 // n_envs),

@@ -13,19 +13,11 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from smcspo_gym.cli import positive_int as _positive_int
+
 #: ``--quick`` sizes, unless ``--steps`` / ``--repeats`` are given too.
 QUICK_STEPS = 30
 QUICK_REPEATS = 1
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 import gymnasium as gym
 
+from smcspo_gym.cli import positive_int as _positive_int
 from smcspo_gym.options import parse_set_options
 
 
@@ -26,16 +27,6 @@ def _numbers(text: str) -> tuple[float, ...]:
             f"expected comma-separated numbers, got {text!r}"
         ) from None
     return values
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
 
 
 class _UsageError(Exception):
