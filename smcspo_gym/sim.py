@@ -28,7 +28,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from importlib import resources
 from pathlib import Path
 
@@ -39,6 +39,14 @@ from smcspo_gym.linalg import Matrix
 from smcspo_gym.robots import RobotSpec
 
 GRAVITY = 9.81
+
+#: Largest arm the compiled substep loop serves (its closed-form inverse goes up to 3x3).
+NATIVE_MAX_JOINTS = 3
+
+try:
+    from smcspo_gym import _substeps
+except ImportError:  # not built (no C compiler at install time): the Python loop is used
+    _substeps = None
 
 
 def asset_path(name: str) -> str:
@@ -134,6 +142,10 @@ class Simulator:
         armature: Link-side reflected rotor inertia, kg*m^2, shape (n,), or ``None``.
         payload_kg: Point mass at the spec's payload link, kg.
         gui: Connect with PyBullet's GUI instead of headless DIRECT mode.
+        native: Run :meth:`step`'s physics loop in the compiled extension (bit-identical, a few
+            times faster): ``None`` (default) when it is built and the arm has at most three
+            joints, ``False`` never (the Python reference), ``True`` always (``RuntimeError``
+            if it cannot).
     """
 
     def __init__(
@@ -147,6 +159,7 @@ class Simulator:
         armature: np.ndarray | None,
         payload_kg: float,
         gui: bool = False,
+        native: bool | None = None,
     ) -> None:
         self.spec = spec
         self.n = spec.n_joints
@@ -167,6 +180,27 @@ class Simulator:
         self._armature = None if self.armature is None else self.armature.tolist()
         self._coulomb_hi = None if self.coulomb is None else self.coulomb[:, 0].tolist()
         self._coulomb_lo = None if self.coulomb is None else self.coulomb[:, 1].tolist()
+        if native and _substeps is None:
+            raise RuntimeError(
+                "native=True, but the compiled extension smcspo_gym._substeps is not built; "
+                "reinstall smcspo-gym where a C compiler is available, or pass native=None"
+            )
+        if native and self.n > NATIVE_MAX_JOINTS:
+            raise RuntimeError(
+                f"native=True, but the compiled extension serves at most {NATIVE_MAX_JOINTS} "
+                f"joints and this arm has {self.n}; pass native=None"
+            )
+        #: Whether :meth:`step` runs in the compiled extension.
+        self.native = (
+            _substeps is not None and self.n <= NATIVE_MAX_JOINTS if native is None else native
+        )
+        self._calls = (
+            pybullet.getJointStates,
+            pybullet.setJointMotorControlArray,
+            pybullet.stepSimulation,
+            pybullet.calculateMassMatrix,
+            pybullet.calculateInverseDynamics,
+        )
         mode = pybullet.GUI if gui else pybullet.DIRECT
         with quiet_stdout():
             self._client = bullet_client.BulletClient(connection_mode=mode)
@@ -175,6 +209,7 @@ class Simulator:
         self._joints: list[int] = []
         self._friction = [0.0] * self.n
         self._zeros = [0.0] * self.n
+        self._q, self._qd = [0.0] * self.n, [0.0] * self.n
 
     # ------------------------------------------------------------------ set-up
     @property
@@ -191,6 +226,11 @@ class Simulator:
     def joint_ids(self) -> list[int]:
         """PyBullet indices of the actuated joints, in order (valid after :meth:`reset`)."""
         return list(self._joints)
+
+    @property
+    def friction_torque(self) -> list[float]:
+        """The Coulomb friction torques of the last physics step, N*m (zero without Coulomb)."""
+        return list(self._friction)
 
     def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Rebuild the world from scratch and place the arm at ``(q, qd)``.
@@ -253,15 +293,18 @@ class Simulator:
         for j, qj, qdj in zip(self._joints, q, qd):
             pb.resetJointState(body, j, float(qj), float(qdj), physicsClientId=cid)
         self._friction = [0.0] * self.n
+        self._q, self._qd = self.joint_state()
 
     # ------------------------------------------------------------------ dynamics
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint positions and velocities, rad and rad/s."""
+        q, qd = self.joint_state()
+        return np.array(q), np.array(qd)
+
+    def joint_state(self) -> tuple[list[float], list[float]]:
+        """:meth:`state` as plain floats."""
         states = pybullet.getJointStates(self._body, self._joints, physicsClientId=self._cid)
-        return (
-            np.array([s[0] for s in states]),
-            np.array([s[1] for s in states]),
-        )
+        return [s[0] for s in states], [s[1] for s in states]
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """PyBullet's rigid-body mass matrix at ``q`` (without rotor inertia)."""
@@ -296,6 +339,7 @@ class Simulator:
         if arm is None and hi is None:
             return net
         cid = self._cid
+        h = None
         if hi is not None and not any(qd):
             # At rest: if friction can hold every joint, its exact solution is the static torque
             # (no viscous term at rest), and the arm stays exactly still.
@@ -307,7 +351,10 @@ class Simulator:
                 self._friction = static
                 return list(h)
         m = pybullet.calculateMassMatrix(self._body, q, physicsClientId=cid)
-        h = pybullet.calculateInverseDynamics(self._body, q, qd, self._zeros, physicsClientId=cid)
+        if h is None:
+            h = pybullet.calculateInverseDynamics(
+                self._body, q, qd, self._zeros, physicsClientId=cid
+            )
         m_inv = linalg.inv(m, arm)  # (M + A)^-1, the diagonal added inside the closed form
         qdd = linalg.matvec(m_inv, [a - b for a, b in zip(net, h)])
         if hi is not None:
@@ -330,20 +377,68 @@ class Simulator:
             return net
         return [t - a * x for t, a, x in zip(net, arm, qdd)]
 
-    def step(self, tau: np.ndarray, n_substeps: int) -> None:
-        """Hold the motor torque ``tau`` (N*m) for ``n_substeps`` physics steps."""
+    def step(self, tau: Sequence[float], n_substeps: int) -> tuple[list[float], list[float]]:
+        """Hold the motor torque ``tau`` (N*m) for ``n_substeps`` physics steps.
+
+        Each physics step applies :meth:`joint_torque` at the joint state it starts from. The
+        first starts from the state the last :meth:`reset` or :meth:`step` left (kept here, so
+        that each physics step costs one joint-state read, not two): change the PyBullet state
+        only through this class. When no torque term depends on the state (viscous friction,
+        armature and Coulomb friction all off), the joints are read only after the last step.
+
+        With the compiled extension ``smcspo_gym._substeps`` (``native``), the loop runs in C;
+        it makes the same PyBullet calls and the same floating-point operations in the same
+        order as :meth:`_step_python`, so the two give bit-identical states.
+
+        Returns:
+            The joint positions and velocities after the last physics step, plain floats.
+        """
+        tau_list = [float(x) for x in tau]
+        if len(tau_list) != self.n:
+            raise ValueError(f"expected {self.n} joint torques, got {len(tau_list)}")
+        if self.native:
+            q, qd = _substeps.run(
+                self._calls,
+                self._body,
+                self._joints,
+                self._cid,
+                pybullet.TORQUE_CONTROL,
+                self._zeros,
+                tau_list,
+                n_substeps,
+                self._q,
+                self._qd,
+                self._viscous,
+                self._armature,
+                self._coulomb_hi,
+                self._coulomb_lo,
+                self.physics_dt,
+                self._friction,
+            )
+        else:
+            q, qd = self._step_python(tau_list, n_substeps)
+        self._q, self._qd = q, qd
+        return q, qd
+
+    def _step_python(self, tau: list[float], n_substeps: int) -> tuple[list[float], list[float]]:
+        """The physics substeps of :meth:`step` in Python: the reference implementation."""
         pb, cid, body, joints = pybullet, self._cid, self._body, self._joints
         torque_mode = pybullet.TORQUE_CONTROL
-        tau_list = [float(x) for x in tau]
-        for _ in range(n_substeps):
-            states = pb.getJointStates(body, joints, physicsClientId=cid)
-            q = [s[0] for s in states]
-            qd = [s[1] for s in states]
-            applied = self.joint_torque(tau_list, q, qd)
+        q, qd = self._q, self._qd
+        # Without viscous, armature and Coulomb terms the torque is tau whatever the state, and
+        # the joints need reading only after the last step.
+        state_free = self._viscous is None and self._armature is None and self._coulomb_hi is None
+        for k in range(n_substeps):
+            applied = self.joint_torque(tau, q, qd)
             pb.setJointMotorControlArray(
                 body, joints, torque_mode, forces=applied, physicsClientId=cid
             )
             pb.stepSimulation(physicsClientId=cid)
+            if not state_free or k == n_substeps - 1:
+                states = pb.getJointStates(body, joints, physicsClientId=cid)
+                q = [s[0] for s in states]
+                qd = [s[1] for s in states]
+        return q, qd
 
     # ------------------------------------------------------------------ output
     def link_position(self, link_name: str) -> np.ndarray:

@@ -45,7 +45,7 @@ def make_env() -> Iterator[Callable[..., gym.Env]]:
 
 @pytest.fixture
 def make_sim() -> Iterator[Callable[..., Simulator]]:
-    """``make_sim(robot, physics_hz, gravity=, viscous=, coulomb=, armature=, payload_kg=)``.
+    """``make_sim(robot, physics_hz, gravity=, viscous=, coulomb=, armature=, payload_kg=, ...)``.
 
     Booleans select the spec's own drive data (``True``) or none (``False``); the simulators are
     closed at teardown.
@@ -61,6 +61,7 @@ def make_sim() -> Iterator[Callable[..., Simulator]]:
         coulomb: bool | np.ndarray = False,
         armature: bool = False,
         payload_kg: float = 0.0,
+        native: bool | None = None,
     ) -> Simulator:
         spec = ROBOTS[robot]
         if isinstance(coulomb, np.ndarray):
@@ -75,6 +76,7 @@ def make_sim() -> Iterator[Callable[..., Simulator]]:
             coulomb=levels,
             armature=spec.reflected_inertia if armature else None,
             payload_kg=payload_kg,
+            native=native,
         )
         sims.append(sim)
         return sim
@@ -224,7 +226,6 @@ def rollout() -> Callable[..., tuple[np.ndarray, np.ndarray]]:
     return sim_rollout
 
 
-
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) -> Iterator[None]:
     """In CI (``CI=true``) a skipped test fails: CI installs every extra the suite needs."""
@@ -233,7 +234,6 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) ->
     if os.environ.get("CI") and report.skipped and not hasattr(report, "wasxfail"):
         report.outcome = "failed"
         report.longrepr = f"skipped in CI, where nothing may be skipped: {report.longrepr}"
-
 
 
 @pytest.hookimpl(hookwrapper=True)

@@ -1,0 +1,432 @@
+/*
+ * smcspo_gym._substeps: the physics substeps of smcspo_gym.sim.Simulator.step, in C.
+ *
+ * This is a faster copy of Simulator._step_python and Simulator.joint_torque, the reference
+ * implementation in Python (sim.py documents the physics). It makes the same PyBullet calls
+ * with the same arguments and does the same floating-point operations in the same order, so
+ * that both give bit-identical trajectories (tests/test_native_substeps.py checks this). What
+ * it saves is the interpreter: the plain-float arithmetic of the friction and armature terms
+ * and the argument building of the PyBullet calls. Build flags: -ffp-contract=off, so that no
+ * compiler fuses a multiply and an add into an FMA, which would change the last bit.
+ *
+ * One function, run(); see its docstring. Arms of 1 to 3 joints (the closed-form inverse of
+ * smcspo_gym.linalg.inv); the Simulator uses the Python path for larger ones.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <string.h>
+
+#define MAX_JOINTS 3
+#define PGS_ITERATIONS 100
+
+typedef struct {
+    PyObject *get_states, *set_motors, *step_sim, *mass_matrix, *inverse_dynamics;
+    PyObject *states_args;   /* (body, joints) */
+    PyObject *motor_args;    /* (body, joints, TORQUE_CONTROL) */
+    PyObject *cid_kwargs;    /* {"physicsClientId": cid} */
+    PyObject *body, *zeros;
+    int n;
+} Calls;
+
+/* Keyword names, interned once at import. */
+static PyObject *key_forces, *key_client;
+
+/* Python's min(max(x, lo), hi), with its tie and NaN behaviour (keep the first argument). */
+static inline double clamp(double x, double lo, double hi) {
+    double y = (lo > x) ? lo : x;
+    return (hi < y) ? hi : y;
+}
+
+/* Read a list or tuple of n floats. */
+static int read_doubles(PyObject *seq, double *out, int n, const char *what) {
+    PyObject *fast = PySequence_Fast(seq, what);
+    if (fast == NULL) return -1;
+    if (PySequence_Fast_GET_SIZE(fast) != n) {
+        PyErr_Format(PyExc_ValueError, "%s: expected %d values, got %zd", what, n,
+                     PySequence_Fast_GET_SIZE(fast));
+        Py_DECREF(fast);
+        return -1;
+    }
+    PyObject **items = PySequence_Fast_ITEMS(fast);
+    for (int j = 0; j < n; j++) {
+        out[j] = PyFloat_AsDouble(items[j]);
+        if (out[j] == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(fast);
+            return -1;
+        }
+    }
+    Py_DECREF(fast);
+    return 0;
+}
+
+/* An optional per-joint list: NULL data for None. */
+static int read_optional(PyObject *obj, double *out, int n, const char *what, int *present) {
+    *present = obj != Py_None;
+    return *present ? read_doubles(obj, out, n, what) : 0;
+}
+
+static PyObject *list_of_doubles(const double *x, int n) {
+    PyObject *list = PyList_New(n);
+    if (list == NULL) return NULL;
+    for (int j = 0; j < n; j++) {
+        PyObject *f = PyFloat_FromDouble(x[j]);
+        if (f == NULL) {
+            Py_DECREF(list);
+            return NULL;
+        }
+        PyList_SET_ITEM(list, j, f);
+    }
+    return list;
+}
+
+/* getJointStates: q and qd as doubles, and as new lists of the same float objects. */
+static int read_state(const Calls *c, double *q, double *qd, PyObject **q_list,
+                      PyObject **qd_list) {
+    PyObject *states = PyObject_Call(c->get_states, c->states_args, c->cid_kwargs);
+    if (states == NULL) return -1;
+    PyObject *ql = NULL, *qdl = NULL;
+    PyObject *rows = PySequence_Fast(states, "getJointStates");
+    Py_DECREF(states);
+    if (rows == NULL) return -1;
+    if (PySequence_Fast_GET_SIZE(rows) != c->n) {
+        PyErr_SetString(PyExc_ValueError, "getJointStates: wrong number of joints");
+        goto fail;
+    }
+    ql = PyList_New(c->n);
+    qdl = PyList_New(c->n);
+    if (ql == NULL || qdl == NULL) goto fail;
+    for (int j = 0; j < c->n; j++) {
+        PyObject *s = PySequence_Fast_GET_ITEM(rows, j);
+        if (!PyTuple_Check(s) || PyTuple_GET_SIZE(s) < 2) {
+            PyErr_SetString(PyExc_ValueError, "getJointStates: unexpected joint state");
+            goto fail;
+        }
+        PyObject *pos = PyTuple_GET_ITEM(s, 0), *vel = PyTuple_GET_ITEM(s, 1);
+        q[j] = PyFloat_AsDouble(pos);
+        qd[j] = PyFloat_AsDouble(vel);
+        if (PyErr_Occurred()) goto fail;
+        Py_INCREF(pos);
+        Py_INCREF(vel);
+        PyList_SET_ITEM(ql, j, pos);
+        PyList_SET_ITEM(qdl, j, vel);
+    }
+    Py_DECREF(rows);
+    *q_list = ql;
+    *qd_list = qdl;
+    return 0;
+fail:
+    Py_DECREF(rows);
+    Py_XDECREF(ql);
+    Py_XDECREF(qdl);
+    return -1;
+}
+
+/* Overwrite a list of n floats in place. */
+static int set_doubles(PyObject *list, const double *x, int n) {
+    for (int j = 0; j < n; j++) {
+        PyObject *f = PyFloat_FromDouble(x[j]);
+        if (f == NULL) return -1;
+        PyList_SetItem(list, j, f); /* steals f, releases the old item */
+    }
+    return 0;
+}
+
+/* calculateInverseDynamics(body, q, qd, zeros): gravity + Coriolis torque h. */
+static int bias_torque(const Calls *c, PyObject *q_list, PyObject *qd_list, double *h) {
+    PyObject *args = PyTuple_Pack(4, c->body, q_list, qd_list, c->zeros);
+    if (args == NULL) return -1;
+    PyObject *out = PyObject_Call(c->inverse_dynamics, args, c->cid_kwargs);
+    Py_DECREF(args);
+    if (out == NULL) return -1;
+    int rc = read_doubles(out, h, c->n, "calculateInverseDynamics");
+    Py_DECREF(out);
+    return rc;
+}
+
+/* calculateMassMatrix(body, q), row-major into m. */
+static int mass_matrix(const Calls *c, PyObject *q_list, double *m) {
+    PyObject *args = PyTuple_Pack(2, c->body, q_list);
+    if (args == NULL) return -1;
+    PyObject *out = PyObject_Call(c->mass_matrix, args, c->cid_kwargs);
+    Py_DECREF(args);
+    if (out == NULL) return -1;
+    PyObject *rows = PySequence_Fast(out, "calculateMassMatrix");
+    Py_DECREF(out);
+    if (rows == NULL) return -1;
+    int rc = 0;
+    if (PySequence_Fast_GET_SIZE(rows) != c->n) {
+        PyErr_SetString(PyExc_ValueError, "calculateMassMatrix: wrong size");
+        rc = -1;
+    }
+    for (int i = 0; rc == 0 && i < c->n; i++)
+        rc = read_doubles(PySequence_Fast_GET_ITEM(rows, i), m + i * c->n, c->n,
+                          "calculateMassMatrix row");
+    Py_DECREF(rows);
+    return rc;
+}
+
+/* smcspo_gym.linalg.inv(m, diag): the same closed forms, operation for operation. */
+static void inverse(const double *m, const double *diag, int n, double *r) {
+    if (n == 1) {
+        r[0] = 1.0 / (m[0] + (diag ? diag[0] : 0.0));
+    } else if (n == 2) {
+        double a = m[0], b = m[1], c = m[2], d = m[3];
+        if (diag) {
+            a += diag[0];
+            d += diag[1];
+        }
+        double det = a * d - b * c;
+        r[0] = d / det;
+        r[1] = -b / det;
+        r[2] = -c / det;
+        r[3] = a / det;
+    } else {
+        double a = m[0], b = m[1], c = m[2], d = m[3], e = m[4], f = m[5];
+        double g = m[6], h = m[7], i = m[8];
+        if (diag) {
+            a += diag[0];
+            e += diag[1];
+            i += diag[2];
+        }
+        double c00 = e * i - f * h, c01 = f * g - d * i, c02 = d * h - e * g;
+        double det = a * c00 + b * c01 + c * c02;
+        double s = 1.0 / det;
+        r[0] = c00 * s;
+        r[1] = (c * h - b * i) * s;
+        r[2] = (b * f - c * e) * s;
+        r[3] = c01 * s;
+        r[4] = (a * i - c * g) * s;
+        r[5] = (c * d - a * f) * s;
+        r[6] = c02 * s;
+        r[7] = (b * g - a * h) * s;
+        r[8] = (a * e - b * d) * s;
+    }
+}
+
+/* smcspo_gym.linalg.matvec. */
+static void matvec(const double *m, const double *v, int n, double *out) {
+    for (int i = 0; i < n; i++) {
+        const double *row = m + i * n;
+        if (n == 3)
+            out[i] = row[0] * v[0] + row[1] * v[1] + row[2] * v[2];
+        else if (n == 2)
+            out[i] = row[0] * v[0] + row[1] * v[1];
+        else
+            out[i] = 0.0 + row[0] * v[0];
+    }
+}
+
+/* smcspo_gym.sim.solve_box_friction: projected Gauss-Seidel, the same sweep order. */
+static void solve_box(const double *w, const double *v_free, const double *lo, const double *hi,
+                      double *f, int n) {
+    for (int j = 0; j < n; j++) f[j] = clamp(f[j], lo[j], hi[j]);
+    double top = hi[0], bottom = lo[0];
+    for (int j = 1; j < n; j++) {
+        if (hi[j] > top) top = hi[j];
+        if (lo[j] < bottom) bottom = lo[j];
+    }
+    double scale = (-bottom > top) ? -bottom : top;
+    double tol = 1e-13 * ((scale > 1e-300) ? scale : 1e-300);
+    for (int it = 0; it < PGS_ITERATIONS; it++) {
+        double change = 0.0;
+        for (int j = 0; j < n; j++) {
+            const double *row = w + j * n;
+            double v = v_free[j];
+            for (int i = 0; i < n; i++) v -= row[i] * f[i];
+            double next = clamp(f[j] + v / row[j], lo[j], hi[j]);
+            double d = fabs(next - f[j]);
+            if (d > change) change = d;
+            f[j] = next;
+        }
+        if (change <= tol) break;
+    }
+}
+
+PyDoc_STRVAR(run_doc,
+"run(calls, body, joints, cid, torque_mode, zeros, tau, n_substeps, q, qd, viscous, armature,\n"
+"    coulomb_hi, coulomb_lo, dt, friction) -> (q, qd)\n"
+"\n"
+"Hold the motor torque tau for n_substeps physics steps from the joint state (q, qd).\n"
+"\n"
+"calls: (getJointStates, setJointMotorControlArray, stepSimulation, calculateMassMatrix,\n"
+"calculateInverseDynamics). viscous, armature, coulomb_hi, coulomb_lo: lists of n floats or\n"
+"None (coulomb_hi and coulomb_lo together). friction: the list of n friction torques of the\n"
+"last physics step (the solver's warm start), updated in place. Returns the joint state after\n"
+"the last step as two lists. When no torque term depends on the state (no viscous, armature\n"
+"or Coulomb term), the joints are read once, after the last step, not at every step.");
+
+static PyObject *run(PyObject *self, PyObject *args) {
+    PyObject *calls, *body, *joints, *cid, *mode, *zeros, *tau_obj, *q_obj, *qd_obj;
+    PyObject *visc_obj, *arm_obj, *hi_obj, *lo_obj, *friction;
+    int n_substeps;
+    double dt;
+    if (!PyArg_ParseTuple(args, "O!OO!OOO!OiOOOOOOdO!:run", &PyTuple_Type, &calls, &body,
+                          &PyList_Type, &joints, &cid, &mode, &PyList_Type, &zeros, &tau_obj,
+                          &n_substeps, &q_obj, &qd_obj, &visc_obj, &arm_obj, &hi_obj, &lo_obj,
+                          &dt, &PyList_Type, &friction))
+        return NULL;
+    int n = (int)PyList_GET_SIZE(joints);
+    if (n < 1 || n > MAX_JOINTS) {
+        PyErr_Format(PyExc_ValueError, "run: 1 to %d joints, got %d", MAX_JOINTS, n);
+        return NULL;
+    }
+    if (PyTuple_GET_SIZE(calls) != 5 || PyList_GET_SIZE(friction) != n ||
+        PyList_GET_SIZE(zeros) != n) {
+        PyErr_SetString(PyExc_ValueError, "run: calls must hold 5 functions, friction and "
+                                          "zeros one value per joint");
+        return NULL;
+    }
+    double tau[MAX_JOINTS], q[MAX_JOINTS], qd[MAX_JOINTS], visc[MAX_JOINTS], arm[MAX_JOINTS];
+    double hi[MAX_JOINTS], lo[MAX_JOINTS], fr[MAX_JOINTS];
+    int has_visc, has_arm, has_hi, has_lo;
+    if (read_doubles(tau_obj, tau, n, "tau") || read_doubles(q_obj, q, n, "q") ||
+        read_doubles(qd_obj, qd, n, "qd") || read_doubles(friction, fr, n, "friction") ||
+        read_optional(visc_obj, visc, n, "viscous", &has_visc) ||
+        read_optional(arm_obj, arm, n, "armature", &has_arm) ||
+        read_optional(hi_obj, hi, n, "coulomb_hi", &has_hi) ||
+        read_optional(lo_obj, lo, n, "coulomb_lo", &has_lo))
+        return NULL;
+    if (has_hi != has_lo) {
+        PyErr_SetString(PyExc_ValueError, "run: coulomb_hi and coulomb_lo go together");
+        return NULL;
+    }
+
+    Calls c = {0};
+    c.n = n;
+    c.get_states = PyTuple_GET_ITEM(calls, 0);
+    c.set_motors = PyTuple_GET_ITEM(calls, 1);
+    c.step_sim = PyTuple_GET_ITEM(calls, 2);
+    c.mass_matrix = PyTuple_GET_ITEM(calls, 3);
+    c.inverse_dynamics = PyTuple_GET_ITEM(calls, 4);
+    c.body = body;
+    c.zeros = zeros;
+    PyObject *result = NULL, *empty = NULL, *q_list = NULL, *qd_list = NULL, *forces = NULL;
+    c.states_args = PyTuple_Pack(2, body, joints);
+    c.motor_args = PyTuple_Pack(3, body, joints, mode);
+    c.cid_kwargs = PyDict_New();
+    PyObject *motor_kwargs = PyDict_New();
+    empty = PyTuple_New(0);
+    forces = list_of_doubles(tau, n);
+    if (c.states_args == NULL || c.motor_args == NULL || c.cid_kwargs == NULL ||
+        motor_kwargs == NULL || empty == NULL || forces == NULL ||
+        PyDict_SetItem(c.cid_kwargs, key_client, cid) < 0 ||
+        PyDict_SetItem(motor_kwargs, key_client, cid) < 0 ||
+        PyDict_SetItem(motor_kwargs, key_forces, forces) < 0)
+        goto done;
+    q_list = list_of_doubles(q, n);
+    qd_list = list_of_doubles(qd, n);
+    if (q_list == NULL || qd_list == NULL) goto done;
+    /* Without viscous, armature and Coulomb terms the torque is tau whatever the state. */
+    const int state_free = !has_visc && !has_arm && !has_hi;
+
+    for (int step = 0; step < n_substeps; step++) {
+        double net[MAX_JOINTS], applied[MAX_JOINTS], h[MAX_JOINTS];
+        for (int j = 0; j < n; j++) net[j] = has_visc ? tau[j] - visc[j] * qd[j] : tau[j];
+        if (!has_arm && !has_hi) {
+            memcpy(applied, net, sizeof(net));
+        } else {
+            int have_h = 0, settled = 0;
+            int moving = 0;
+            for (int j = 0; j < n; j++) moving |= qd[j] != 0.0;
+            if (has_hi && !moving) {
+                /* At rest: friction holds every joint if it can (see joint_torque). */
+                if (bias_torque(&c, q_list, qd_list, h)) goto done;
+                have_h = 1;
+                double stat[MAX_JOINTS];
+                int holds = 1;
+                for (int j = 0; j < n; j++) {
+                    stat[j] = net[j] - h[j];
+                    holds &= lo[j] <= stat[j] && stat[j] <= hi[j];
+                }
+                if (holds) {
+                    memcpy(fr, stat, sizeof(stat));
+                    memcpy(applied, h, sizeof(h));
+                    settled = 1;
+                }
+            }
+            if (!settled) {
+                double m[MAX_JOINTS * MAX_JOINTS], m_inv[MAX_JOINTS * MAX_JOINTS];
+                double rhs[MAX_JOINTS], qdd[MAX_JOINTS];
+                if (mass_matrix(&c, q_list, m)) goto done;
+                if (!have_h && bias_torque(&c, q_list, qd_list, h)) goto done;
+                inverse(m, has_arm ? arm : NULL, n, m_inv);
+                for (int j = 0; j < n; j++) rhs[j] = net[j] - h[j];
+                matvec(m_inv, rhs, n, qdd);
+                if (has_hi) {
+                    double v_free[MAX_JOINTS], f[MAX_JOINTS], dv[MAX_JOINTS];
+                    for (int j = 0; j < n; j++) {
+                        v_free[j] = qd[j] + dt * qdd[j];
+                        f[j] = v_free[j] > 0.0 ? hi[j] : lo[j];
+                    }
+                    matvec(m_inv, f, n, dv);
+                    for (int j = 0; j < n; j++) {
+                        if ((v_free[j] - dt * dv[j]) * v_free[j] <= 0.0) {
+                            double w[MAX_JOINTS * MAX_JOINTS];
+                            for (int k = 0; k < n * n; k++) w[k] = dt * m_inv[k];
+                            memcpy(f, fr, sizeof(f));
+                            solve_box(w, v_free, lo, hi, f, n);
+                            matvec(m_inv, f, n, dv);
+                            break;
+                        }
+                    }
+                    memcpy(fr, f, sizeof(f));
+                    for (int j = 0; j < n; j++) {
+                        net[j] = net[j] - f[j];
+                        qdd[j] = qdd[j] - dv[j];
+                    }
+                }
+                for (int j = 0; j < n; j++)
+                    applied[j] = has_arm ? net[j] - arm[j] * qdd[j] : net[j];
+            }
+        }
+        if (!state_free && set_doubles(forces, applied, n)) goto done;
+        PyObject *out = PyObject_Call(c.set_motors, c.motor_args, motor_kwargs);
+        if (out == NULL) goto done;
+        Py_DECREF(out);
+        out = PyObject_Call(c.step_sim, empty, c.cid_kwargs);
+        if (out == NULL) goto done;
+        Py_DECREF(out);
+        if (!state_free || step == n_substeps - 1) {
+            Py_CLEAR(q_list);
+            Py_CLEAR(qd_list);
+            if (read_state(&c, q, qd, &q_list, &qd_list)) goto done;
+        }
+    }
+    for (int j = 0; j < n; j++) {
+        PyObject *f = PyFloat_FromDouble(fr[j]);
+        if (f == NULL) goto done;
+        PyList_SetItem(friction, j, f); /* steals f */
+    }
+    result = PyTuple_Pack(2, q_list, qd_list);
+done:
+    Py_XDECREF(c.states_args);
+    Py_XDECREF(c.motor_args);
+    Py_XDECREF(c.cid_kwargs);
+    Py_XDECREF(motor_kwargs);
+    Py_XDECREF(empty);
+    Py_XDECREF(forces);
+    Py_XDECREF(q_list);
+    Py_XDECREF(qd_list);
+    return result;
+}
+
+static PyMethodDef methods[] = {
+    {"run", run, METH_VARARGS, run_doc},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT,
+    "smcspo_gym._substeps",
+    "The physics substeps of smcspo_gym.sim.Simulator.step in C (see sim.py).",
+    -1,
+    methods,
+};
+
+PyMODINIT_FUNC PyInit__substeps(void) {
+    key_forces = PyUnicode_InternFromString("forces");
+    key_client = PyUnicode_InternFromString("physicsClientId");
+    if (key_forces == NULL || key_client == NULL) return NULL;
+    return PyModule_Create(&module);
+}
