@@ -27,6 +27,10 @@ _TRUSTED_TRAJECTORIES = (trajectories.Harmonic, trajectories.RandomHarmonic)
 #: Most physics steps one control step may hold (a guard against nonsensical rates).
 MAX_SUBSTEPS = 10_000
 
+#: The per-joint arrays of ``info`` after a reset, and after a step.
+_STATE_KEYS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref")
+_STEP_KEYS = (*_STATE_KEYS, "torque", "perturbation")
+
 
 def _flag(name: str, value: Any) -> bool:
     if isinstance(value, (bool, np.bool_)):
@@ -293,6 +297,8 @@ class ArmTrackingEnv(gym.Env):
         # ---- spaces
         self.torque_limit = np.array(spec.torque_limit, dtype=float)
         self._limit_list = self.torque_limit.tolist()
+        self._action_shape = (n,)
+        self._n = n
         self.action_space = spaces.Box(-self.torque_limit, self.torque_limit, dtype=np.float64)
         obs_dim = (5 if self.velocity_sensor else 4) * n
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_dim,), dtype=np.float64)
@@ -310,9 +316,11 @@ class ArmTrackingEnv(gym.Env):
         )
         self._obs = np.zeros(obs_dim)
         self._t = 0.0
-        self._q = np.zeros(n)
-        self._qd = np.zeros(n)
-        self._inv_nominal = np.eye(n)
+        # The true state and the nominal inverse inertia at it, in plain floats: the env never
+        # hands these lists out, so nothing a user does to an info array can change them.
+        self._q = [0.0] * n
+        self._qd = [0.0] * n
+        self._inv_nominal = np.eye(n).tolist()
         self._needs_reset = True
         self._closed = False
         # Check the initial state against the URDF's joint limits now, not at the first reset.
@@ -335,47 +343,70 @@ class ArmTrackingEnv(gym.Env):
         if callable(reset):
             reset(rng)
 
-    def _nominal_inverse(self, q: np.ndarray) -> np.ndarray:
-        return np.array(linalg.inv(self.nominal_model.inertia(q).tolist()))
+    def _nominal_inverse(self, q: list[float]) -> list[list[float]]:
+        return linalg.inv(self.nominal_model.inertia_rows(q))
 
-    def _reference(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The reference at ``t``; fully validated at reset, shape- and finiteness-checked here."""
-        if type(self.trajectory) in _TRUSTED_TRAJECTORIES:
-            return self.trajectory(t)  # finite arrays of shape (n,) by construction
+    def _reference(self, t: float) -> list[float]:
+        """``q_ref, qd_ref, qdd_ref`` at ``t`` as one flat list of ``3n`` plain floats.
+
+        The trajectory is fully validated at reset; here its output is shape- and
+        finiteness-checked, with :func:`trajectories.evaluate` naming any fault.
+        """
+        trajectory = self.trajectory
+        if type(trajectory) in _TRUSTED_TRAJECTORIES:
+            return trajectory.values(t)  # finite, of length 3n by construction
         n = self.spec_robot.n_joints
         try:
-            q, qd, qdd = self.trajectory(t)
-            ref = (np.asarray(q, float), np.asarray(qd, float), np.asarray(qdd, float))
+            values = np.concatenate([np.asarray(x, float) for x in trajectory(t)]).tolist()
         except (TypeError, ValueError):
-            return trajectories.evaluate(self.trajectory, t, n)
-        if ref[0].shape != (n,) or ref[1].shape != (n,) or ref[2].shape != (n,):
-            return trajectories.evaluate(self.trajectory, t, n)
-        if not math.isfinite(float(ref[0].sum() + ref[1].sum() + ref[2].sum())):
-            return trajectories.evaluate(self.trajectory, t, n)
-        return ref
+            values = []
+        if len(values) != 3 * n or not math.isfinite(sum(values)):
+            ref = trajectories.evaluate(trajectory, t, n)  # raises, naming what is wrong
+            values = np.concatenate(ref).tolist()
+        return values
 
-    def _observe(self, ref: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
-        parts = [self.encoder.read(self._q), *ref]
+    def _observe(self, ref: list[float], q: list[float], qd: list[float]) -> list[float]:
+        """The observation at the true state ``(q, qd)``, as plain floats."""
+        obs = self.encoder.read_values(q) + ref
         if self.velocity_sensor:
-            parts.append(self.tachometer.read(self._q, self._qd))
-        return np.concatenate(parts)
+            obs += self.tachometer.read(np.array(q), np.array(qd)).tolist()
+        return obs
 
-    def _info(self, ref: tuple[np.ndarray, np.ndarray, np.ndarray]) -> dict[str, Any]:
-        return {
-            "time": self._t,
-            "q": self._q.copy(),
-            "qd": self._qd.copy(),
-            "q_ref": ref[0].copy(),
-            "qd_ref": ref[1].copy(),
-            "qdd_ref": ref[2].copy(),
-        }
+    def _perturbation(
+        self, qd: list[float], torque: list[float], inv: list[list[float]]
+    ) -> list[float]:
+        """The true ``Psi`` of eq. (2) over the step that ended at ``qd``, nominal ``I^-1 = inv``.
 
-    def _failure(self, q: np.ndarray, qd: np.ndarray) -> str | None:
-        ql, qdl = q.tolist(), qd.tolist()
+        ``(qd[k+1] - qd[k]) / dt`` minus the trapezoid of the nominal accelerations ``I(q)^-1 u``
+        at both ends of the step.
+        """
+        inv_sum = [[a + b for a, b in zip(r0, r1)] for r0, r1 in zip(self._inv_nominal, inv)]
+        nominal = linalg.matvec(inv_sum, [0.5 * u for u in torque])
+        hz = self.control_hz
+        return [(v1 - v0) * hz - a for v1, v0, a in zip(qd, self._qd, nominal)]
+
+    def _info(self, values: list[float], keys: tuple[str, ...]) -> dict[str, Any]:
+        """``time``, and ``keys`` as arrays of ``n`` taken in turn from ``values``.
+
+        The arrays are views of one new buffer: one numpy call, not one per key.
+        """
+        buffer = np.array(values)
+        n = self._n
+        info: dict[str, Any] = {"time": self._t}
+        for k, key in enumerate(keys):
+            info[key] = buffer[k * n : (k + 1) * n]
+        return info
+
+    def _failure(self, ql: list[float], qdl: list[float]) -> str | None:
+        vmax = self.spec_robot.velocity_limit
+        for qj, qdj, lo, hi in zip(ql, qdl, self._lower, self._upper):
+            if not (lo <= qj <= hi and -vmax <= qdj <= vmax):  # also false for a NaN
+                break
+        else:
+            return None
         if not math.isfinite(sum(ql) + sum(qdl)):
             return "non-finite state: the physics diverged"
         names = self.spec_robot.joint_names
-        vmax = self.spec_robot.velocity_limit
         for j, (qj, qdj, lo, hi) in enumerate(zip(ql, qdl, self._lower, self._upper)):
             if not lo <= qj <= hi:
                 return f"{names[j]} left its limits [{lo:.4g}, {hi:.4g}] rad: q = {qj:.4g}"
@@ -384,21 +415,24 @@ class ArmTrackingEnv(gym.Env):
                     f"{names[j]} speed {qdj:.4g} rad/s exceeds the velocity limit "
                     f"{vmax:.4g} rad/s: unstable physics"
                 )
-        return None
+        raise AssertionError("unreachable")  # pragma: no cover
 
-    def _check_action(self, action: Any) -> np.ndarray:
+    def _check_action(self, action: Any) -> list[float]:
+        """The action as clipped torques in plain floats, or a ``ValueError`` naming the fault."""
+        if type(action) is np.ndarray and action.shape == self._action_shape:
+            values = action.tolist()
+            if action.dtype.kind == "f" and math.isfinite(sum(values)):
+                # Fast path in plain floats (this runs at every control step). For a finite x,
+                # the same float as min(max(x, -lim), lim).
+                return [
+                    x if -lim <= x <= lim else (lim if x > lim else -lim)
+                    for x, lim in zip(values, self._limit_list)
+                ]
         shape = self.action_space.shape
         if isinstance(action, np.ndarray) and action.dtype.kind not in "biuf":
             raise ValueError(
                 f"action must be {shape} real joint torques in N*m, got dtype {action.dtype}"
             )
-        if isinstance(action, np.ndarray) and action.shape == shape and action.dtype.kind == "f":
-            values = action.tolist()
-            if math.isfinite(sum(values)):
-                # Fast path in plain floats (this runs at every control step).
-                return np.array(
-                    [min(max(x, -lim), lim) for x, lim in zip(values, self._limit_list)]
-                )
         try:
             a = np.asarray(action)
         except (TypeError, ValueError):
@@ -419,7 +453,7 @@ class ArmTrackingEnv(gym.Env):
                 f"action for {self.spec_robot.joint_names[j]} (index {j}) is {a[j]}: torques "
                 "must be finite"
             )
-        return np.clip(a, -self.torque_limit, self.torque_limit)
+        return np.clip(a, -self.torque_limit, self.torque_limit).tolist()
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(
@@ -453,17 +487,17 @@ class ArmTrackingEnv(gym.Env):
         self.tachometer.reset(self.np_random)
         self._t = 0.0
         ref = self._reference(0.0)
-        q0 = ref[0] + offset
-        self.sim.reset(q0, ref[1])
+        self.sim.reset(np.array(ref[:n]) + offset, np.array(ref[n : 2 * n]))
         self._lower, self._upper = self.sim.lower.tolist(), self.sim.upper.tolist()
-        self._q, self._qd = self.sim.state()
-        failure = self._failure(self._q, self._qd)
+        q, qd = self.sim.joint_state()
+        failure = self._failure(q, qd)
         if failure is not None:
             raise ValueError(f"the initial state is invalid: {failure}")
-        self._inv_nominal = self._nominal_inverse(self._q)
-        self._obs = self._observe(ref)
+        self._q, self._qd = q, qd
+        self._inv_nominal = self._nominal_inverse(q)
+        self._obs = self._observe(ref, q, qd)
         self._needs_reset = False
-        return self._obs.copy(), self._info(ref)
+        return np.array(self._obs), self._info(q + qd + ref, _STATE_KEYS)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Apply joint torques for one control period; see the class docstring."""
@@ -472,34 +506,37 @@ class ArmTrackingEnv(gym.Env):
         if self._needs_reset:
             raise RuntimeError("call reset() before step()")
         torque = self._check_action(action)
-        ref = self._reference(self._t + self.dt)  # before the physics: a bad reference stops here
-        qd_prev, inv_prev = self._qd, self._inv_nominal
-        self.sim.step(torque, self.n_substeps)
-        q, qd = self.sim.state()
+        t = self._t + self.dt
+        ref = self._reference(t)  # before the physics: a bad reference stops here
+        q, qd = self.sim.step(torque, self.n_substeps)
         failure = self._failure(q, qd)
-        self._t += self.dt
+        self._t = t
         if failure is None:
-            self._q, self._qd = q, qd
-            self._inv_nominal = self._nominal_inverse(q)
-            self._obs = self._observe(ref)
-            perturbation = (qd - qd_prev) * self.control_hz - (inv_prev + self._inv_nominal) @ (
-                0.5 * torque
-            )
+            inv = self._nominal_inverse(q)
+            perturbation = self._perturbation(qd, torque, inv)
+            self._q, self._qd, self._inv_nominal = q, qd, inv
+            self._obs = self._observe(ref, q, qd)
         else:
-            perturbation = np.zeros_like(qd_prev)  # meaningless across a failure
-        info = self._info(ref)
-        info.update(self._reward_terms(ref[0], torque), torque=torque, perturbation=perturbation)
-        reward = info["reward_tracking"] + info["reward_torque"]
+            # Info and reward keep the last valid state; the perturbation is meaningless.
+            perturbation = [0.0] * len(q)
+            self._needs_reset = True
+        scale = self.reward_error_scale
+        reward_tracking = -sum([((a - r) / scale) ** 2 for a, r in zip(self._q, ref)])
+        reward_torque = -self.reward_torque_weight * sum(
+            [(u / lim) ** 2 for u, lim in zip(torque, self._limit_list)]
+        )
+        info = self._info(self._q + self._qd + ref + torque + perturbation, _STEP_KEYS)
+        info["reward_tracking"] = reward_tracking
+        info["reward_torque"] = reward_torque
         if failure is not None:
             info["failure"] = failure
-            self._needs_reset = True
-        return self._obs.copy(), float(reward), failure is not None, False, info
-
-    def _reward_terms(self, q_ref: np.ndarray, torque: np.ndarray) -> dict[str, float]:
-        scale = self.reward_error_scale
-        e2 = sum(((q - r) / scale) ** 2 for q, r in zip(self._q.tolist(), q_ref.tolist()))
-        u2 = sum((u / lim) ** 2 for u, lim in zip(torque.tolist(), self._limit_list))
-        return {"reward_tracking": -e2, "reward_torque": -self.reward_torque_weight * u2}
+        return (
+            np.array(self._obs),
+            reward_tracking + reward_torque,
+            failure is not None,
+            False,
+            info,
+        )
 
     def render(self) -> np.ndarray | None:
         """An RGB frame (``"rgb_array"``), or nothing (``"human"``: the GUI shows the arm)."""

@@ -16,6 +16,7 @@ gravity, Coriolis terms, the true mass distribution) is perturbation, eq. (2).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -42,6 +43,10 @@ class ScaraInertia:
 
     def inertia(self, q: np.ndarray) -> np.ndarray:
         """Inertia matrix at joint angles ``q`` (rad), kg*m^2, shape (2, 2)."""
+        return np.array(self.inertia_rows(q))
+
+    def inertia_rows(self, q: Sequence[float]) -> list[list[float]]:
+        """:meth:`inertia` as nested lists of plain floats (the env's per-step hot path)."""
         i1 = self.m1 * self.l1**2 / 12.0
         i2 = self.m2 * self.l2**2 / 12.0
         c2 = math.cos(float(q[1]))
@@ -53,7 +58,7 @@ class ScaraInertia:
             + self.m1 * self.lg1**2
             + self.m2 * (self.l1**2 + self.lg2**2 + 2.0 * self.l1 * self.lg2 * c2)
         )
-        return np.array([[i11, i12], [i12, i22]])
+        return [[i11, i12], [i12, i22]]
 
 
 @dataclass(frozen=True)
@@ -108,6 +113,10 @@ class PumaSlenderRod:
 
     def inertia(self, q: np.ndarray) -> np.ndarray:
         """Inertia matrix at toolbox joint angles ``q`` (rad), kg*m^2, shape (3, 3)."""
+        return np.array(self.inertia_rows(q))
+
+    def inertia_rows(self, q: Sequence[float]) -> list[list[float]]:
+        """:meth:`inertia` as nested lists of plain floats (the env's per-step hot path)."""
         _, m2, m3 = self.m
         _, l2, l3 = self.lengths
         ld = self.ld
@@ -132,7 +141,7 @@ class PumaSlenderRod:
         i12 = -ld * (0.5 * m2 * l2 * s2 + m3 * (l2 * s2 + 0.5 * l3 * s23))
         i13 = -0.5 * ld * m3 * l3 * s23
         i23 = m3 * (0.25 * l3 * l3 + 0.5 * l2 * l3 * c3) + iz3
-        return np.array([[i11, i12, i13], [i12, i22, i23], [i13, i23, i33]])
+        return [[i11, i12, i13], [i12, i22, i23], [i13, i23, i33]]
 
 
 @dataclass(frozen=True)
@@ -161,4 +170,12 @@ class AddedInertia:
 
     def inertia(self, q: np.ndarray) -> np.ndarray:
         """Base inertia at ``q`` plus the diagonal, kg*m^2."""
-        return self.base.inertia(q) + np.diag(self.diagonal)
+        return np.array(self.inertia_rows(q))
+
+    def inertia_rows(self, q: Sequence[float]) -> list[list[float]]:
+        """:meth:`inertia` as nested lists of plain floats."""
+        diagonal = self.diagonal
+        return [
+            [x + (diagonal[i] if i == j else 0.0) for j, x in enumerate(row)]
+            for i, row in enumerate(self.base.inertia_rows(q))
+        ]

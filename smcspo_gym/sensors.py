@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -30,10 +31,14 @@ class Encoder:
 
     def read(self, q: np.ndarray) -> np.ndarray:
         """The measured joint angles, rad."""
+        return np.array(self.read_values(q.tolist()))
+
+    def read_values(self, q: Sequence[float]) -> list[float]:
+        """:meth:`read` in plain floats."""
         if self.resolution is None:
-            return q.copy()
+            return list(q)
         # Python's round is round-half-even, as numpy's: the same counts, in plain floats.
-        return np.array([round(x / r) * r for x, r in zip(q.tolist(), self._resolution_list)])
+        return [round(x / r) * r for x, r in zip(q, self._resolution_list)]
 
 
 class Tachometer:

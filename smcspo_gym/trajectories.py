@@ -66,13 +66,19 @@ class Harmonic:
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Reference position, velocity and acceleration at time ``t`` (s)."""
+        values = self.values(t)
+        n = len(self._rows)
+        return np.array(values[:n]), np.array(values[n : 2 * n]), np.array(values[2 * n :])
+
+    def values(self, t: float) -> list[float]:
+        """``q, qd, qdd`` at ``t`` as one flat list of plain floats (the env's hot path)."""
         q, qd, qdd = [], [], []
         for off, a_sin, a_cos, w in self._rows:
             s, c = math.sin(w * t), math.cos(w * t)
             q.append(off + a_sin * s + a_cos * c)
             qd.append(w * (a_sin * c - a_cos * s))
             qdd.append(-w * w * (a_sin * s + a_cos * c))
-        return np.array(q), np.array(qd), np.array(qdd)
+        return q + qd + qdd
 
 
 def paper_scara() -> Harmonic:
@@ -146,10 +152,17 @@ class RandomHarmonic:
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The current draw's reference at time ``t`` (s)."""
+        return self._harmonic()(t)
+
+    def values(self, t: float) -> list[float]:
+        """:meth:`Harmonic.values` of the current draw."""
+        return self._harmonic().values(t)
+
+    def _harmonic(self) -> Harmonic:
         if self._current is None:
             self.reset(np.random.default_rng(0))
         assert self._current is not None
-        return self._current(t)
+        return self._current
 
 
 def evaluate(trajectory: Trajectory, t: float, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
