@@ -3,9 +3,12 @@
 One :func:`run` measures, on one machine and in one process (plus its vector-env workers):
 
 1. a raw PyBullet loop with the env's URDF, the same physics substeps, a torque command and a
-   joint read at every substep and no Gymnasium: control steps/s, the floor;
-2. ``gym.make(env_id).step`` with default options, and with Coulomb friction, armature and
-   encoders off: steps/s and the ratio to (1);
+   joint read at every substep and no Gymnasium: control steps/s, the floor. It replays the
+   torques of the env's closed loop with friction, armature and encoders off, so the arm makes
+   exactly the env's motion (a moving arm costs PyBullet about 13 % more per step than one held
+   still);
+2. ``gym.make(env_id).step`` with default options, and with friction (viscous and Coulomb),
+   armature and encoders off: steps/s and the ratio to (1);
 3. the mean and p99 time of ``SMCSPO.predict``, ``SMC.predict`` and ``CTM.predict``, in us;
 4. the closed loop, env + SMCSPO: steps/s, ratio to (1), and real-time factor (simulated
    seconds per wall second);
@@ -50,8 +53,14 @@ from smcspo_gym.sim import quiet_stdout as _quiet_stdout
 #: Env ids benchmarked by default, and the RobotSpec name behind each.
 ENV_ROBOTS: dict[str, str] = {"PUMA560-v0": "PUMA560", "SCARA-v0": "SCARA"}
 
-#: The options of row 2b: exact Coulomb friction, armature and encoders off.
-EXTRAS_OFF: dict[str, Any] = {"coulomb_friction": False, "armature": False, "encoder_counts": None}
+#: The options of row 2b: friction (viscous and Coulomb), armature and encoders off. What is
+#: left is PyBullet's own physics, the raw loop's.
+EXTRAS_OFF: dict[str, Any] = {
+    "viscous_friction": False,
+    "coulomb_friction": False,
+    "armature": False,
+    "encoder_counts": None,
+}
 
 #: Vector-env worker counts of section 5.
 WORKERS: tuple[int, ...] = (1, 2)
@@ -165,9 +174,11 @@ def _substeps(spec: RobotSpec) -> int:
     return round(spec.physics_hz / spec.control_hz)
 
 
-def _reference_start(spec: RobotSpec) -> list[float]:
+def _reference_start(spec: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
+    """The paper reference's start state, the env's initial state with default options."""
     trajectory = trajectories.paper_puma() if spec.name == "PUMA560" else trajectories.paper_scara()
-    return [float(x) for x in trajectory(0.0)[0]]
+    q, qd, _ = trajectory(0.0)
+    return q, qd
 
 
 def _qualified(env_id: str) -> str:
@@ -176,26 +187,31 @@ def _qualified(env_id: str) -> str:
 
 
 # ---------------------------------------------------------------------------- 1. raw loop
-def raw_pybullet_rate(spec: RobotSpec, steps: int, repeats: int) -> float:
+def raw_pybullet_rate(
+    spec: RobotSpec, actions: Sequence[np.ndarray], steps: int, repeats: int
+) -> tuple[float, tuple[list[float], list[float]]]:
     """Control steps/s of a bare PyBullet loop on the env's URDF and substeps.
 
     The world is set up as the simulator sets it up (inertia from the file, the restored
-    inertias, no damping, the velocity motors off), and held at the reference's start pose by a
-    constant gravity-compensating torque. Each control step runs ``physics_hz / control_hz``
-    physics steps, each with a ``getJointStates`` read, a ``TORQUE_CONTROL`` command and a
-    ``stepSimulation``, all called with ``physicsClientId=`` (no ``BulletClient`` wrapper).
+    inertias, no damping, the velocity motors off) and starts at the reference's start state.
+    Each control step holds one of ``actions`` for ``physics_hz / control_hz`` physics steps,
+    each with a ``getJointStates`` read, a ``TORQUE_CONTROL`` command and a ``stepSimulation``,
+    all called with ``physicsClientId=`` (no ``BulletClient`` wrapper). With the torques of an
+    env run with :data:`EXTRAS_OFF`, the arm makes exactly that run's motion. When ``actions``
+    run out the world is rebuilt (outside the timing) and the replay starts over.
 
     Args:
         spec: The arm.
+        actions: Motor torques, one per control step.
         steps: Control steps per repeat.
         repeats: Repeats; the fastest is reported.
 
     Returns:
-        Control steps per second.
+        Control steps per second, and the joint state (q, qd) after ``min(steps, len(actions))``
+        steps of the first repeat.
     """
     pb = pybullet
-    # The same world as the env's (URDF, inertia restore, damping off, motors off), built by
-    # the Simulator; the timed loop below is raw PyBullet, with no friction or armature.
+    # The same world as the env's, built by the Simulator; the timed loop is raw PyBullet.
     sim = Simulator(
         spec,
         physics_hz=spec.physics_hz,
@@ -206,24 +222,32 @@ def raw_pybullet_rate(spec: RobotSpec, steps: int, repeats: int) -> float:
         payload_kg=0.0,
     )
     try:
-        q0 = _reference_start(spec)
-        sim.reset(np.array(q0), np.zeros(len(q0)))
-        cid, body, joints = sim.client_id, sim.body_id, sim.joint_ids
-        zeros = [0.0] * len(joints)
-        hold = list(pb.calculateInverseDynamics(body, q0, zeros, zeros, physicsClientId=cid))
+        q0, qd0 = _reference_start(spec)
+        forces = [[float(x) for x in a] for a in actions]
         substeps = range(_substeps(spec))
         torque = pb.TORQUE_CONTROL
         read, command, step = pb.getJointStates, pb.setJointMotorControlArray, pb.stepSimulation
         best = math.inf
-        for _ in range(repeats):
-            start = time.perf_counter()
-            for _ in range(steps):
-                for _ in substeps:
-                    read(body, joints, physicsClientId=cid)
-                    command(body, joints, torque, forces=hold, physicsClientId=cid)
-                    step(physicsClientId=cid)
-            best = min(best, time.perf_counter() - start)
-        return steps / best
+        first_state: tuple[list[float], list[float]] = ([], [])
+        for repeat in range(repeats):
+            elapsed = 0.0
+            done = 0
+            while done < steps:
+                sim.reset(q0, qd0)
+                cid, body, joints = sim.client_id, sim.body_id, sim.joint_ids
+                chunk = forces[: steps - done]
+                start = time.perf_counter()
+                for f in chunk:
+                    for _ in substeps:
+                        read(body, joints, physicsClientId=cid)
+                        command(body, joints, torque, forces=f, physicsClientId=cid)
+                        step(physicsClientId=cid)
+                elapsed += time.perf_counter() - start
+                if repeat == 0 and done == 0:
+                    first_state = sim.joint_state()
+                done += len(chunk)
+            best = min(best, elapsed)
+        return steps / best, first_state
     finally:
         sim.close()
 
@@ -438,8 +462,10 @@ def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> l
         ratio = None if ref is None else value / ref
         rows.append(Row(section, key, label, env_id, value, unit, ratio, ratio_to))
 
+    log(f"{env_id}: closed loop env + SMCSPO, friction/armature/encoder off")
+    loop_off = closed_loop(env_id, SMCSPO, steps, 1, **EXTRAS_OFF)
     log(f"{env_id}: raw PyBullet loop")
-    raw = raw_pybullet_rate(spec, steps, repeats)
+    raw, _ = raw_pybullet_rate(spec, loop_off.actions, steps, repeats)
     add(
         1,
         "raw_pybullet",
@@ -463,7 +489,6 @@ def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> l
         "raw loop",
     )
     log(f"{env_id}: env.step, extras off")
-    loop_off = closed_loop(env_id, SMCSPO, steps, 1, **EXTRAS_OFF)
     add(
         2,
         "env_step_extras_off",

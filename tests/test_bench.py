@@ -17,11 +17,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
+from agents import SMCSPO
 from smcspo_gym import bench
 from smcspo_gym.cli import bench as cli
+from smcspo_gym.robots import ROBOTS
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = [
@@ -227,3 +230,21 @@ def test_scripts_bench_is_the_same_entry_point(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     assert "# | measurement" in done.stdout
     assert {row["key"] for row in json.loads(path.read_text())["rows"]} == set(KEYS)
+
+
+@pytest.mark.parametrize("env_id", list(bench.ENV_ROBOTS))
+def test_raw_loop_replays_exactly_the_motion_of_the_env_with_extras_off(env_id: str) -> None:
+    """The floor runs the env's own physics: the same torques give the same final state."""
+    loop = bench.closed_loop(env_id, SMCSPO, 120, 1, **bench.EXTRAS_OFF)
+    spec = ROBOTS[bench.ENV_ROBOTS[env_id]]
+    rate, (q, qd) = bench.raw_pybullet_rate(spec, loop.actions, 120, 1)
+    assert math.isfinite(rate) and rate > 0
+    env = gym.make(env_id, **bench.EXTRAS_OFF)
+    try:
+        env.reset(seed=0)
+        for action in loop.actions:
+            _, _, _, _, info = env.step(action)
+        assert info["q"].tolist() == q and info["qd"].tolist() == qd
+        assert max(abs(a - b) for a, b in zip(q, env.unwrapped.trajectory(0.0)[0])) > 1e-3
+    finally:
+        env.close()
