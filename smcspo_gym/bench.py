@@ -12,7 +12,9 @@ One :func:`run` measures, on one machine and in one process (plus its vector-env
 3. the mean and p99 time of ``SMCSPO.predict``, ``SMC.predict`` and ``CTM.predict``, in us;
 4. the closed loop, env + SMCSPO: steps/s, ratio to (1), and real-time factor (simulated
    seconds per wall second);
-5. ``gymnasium.vector.AsyncVectorEnv`` with 1 and 2 workers: env steps/s in total.
+5. ``gymnasium.vector.AsyncVectorEnv`` with 1 and 2 workers: env steps/s in total; and, for
+   comparison, 1 and 2 processes that each step an env of their own with no inter-process
+   traffic per step: how the env itself scales, apart from the vector env's pipes.
 
 Every timed loop runs ``repeats`` times and the best (fastest) repeat is reported, which is the
 usual way to read throughput on a shared machine. Env resets are excluded from the timings.
@@ -30,6 +32,7 @@ import contextlib
 import functools
 import json
 import math
+import multiprocessing
 import os
 import platform
 import tempfile
@@ -444,6 +447,64 @@ def vector_rate(
         venv.close()
 
 
+def _replay_in_process(
+    env_id: str,
+    actions: list[np.ndarray],
+    steps: int,
+    repeats: int,
+    barrier: Any,
+    results: Any,
+) -> None:
+    """A worker of :func:`process_rate`: wait for the others, then time a replay."""
+    import smcspo_gym  # noqa: F401  (registers the ids under any start method)
+
+    barrier.wait()
+    results.put(replay_rate(env_id, actions, steps, repeats))
+
+
+def process_rate(
+    env_id: str, workers: int, actions: Sequence[np.ndarray], steps: int, repeats: int
+) -> float:
+    """Env steps/s, all processes together, of ``workers`` processes stepping envs of their own.
+
+    Each process runs :func:`replay_rate` on its own env (no pipe traffic per step); a barrier
+    starts their timed loops together. The sum of their rates is what the machine gives when
+    the envs run side by side: the env's own scaling, without a vector env's inter-process
+    round trip at every step.
+
+    Args:
+        env_id: The env id.
+        workers: Number of processes.
+        actions: One recorded episode of torques.
+        steps: Control steps per repeat and process.
+        repeats: Repeats; each process reports its fastest.
+
+    Returns:
+        Env steps per second, summed over the processes.
+    """
+    context = multiprocessing.get_context("spawn")
+    barrier = context.Barrier(workers)
+    results = context.Queue()
+    processes = [
+        context.Process(
+            target=_replay_in_process,
+            args=(env_id, list(actions), steps, repeats, barrier, results),
+            daemon=True,
+        )
+        for _ in range(workers)
+    ]
+    for process in processes:
+        process.start()
+    try:
+        rates = [results.get(timeout=600) for _ in processes]
+    finally:
+        for process in processes:
+            process.join(timeout=60)
+            if process.is_alive():
+                process.kill()
+    return float(sum(rates))
+
+
 # ---------------------------------------------------------------------------- the run
 def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> list[Row]:
     spec = ROBOTS[ENV_ROBOTS[env_id]]
@@ -539,6 +600,21 @@ def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> l
             5,
             f"async_vector_{workers}",
             f"AsyncVectorEnv, {name}",
+            rate,
+            "steps/s",
+            reference[0],
+            reference[1],
+        )
+    reference = None
+    for workers in config.workers:
+        log(f"{env_id}: {workers} independent process(es)")
+        rate = process_rate(env_id, workers, loop.actions, steps, repeats)
+        name = f"{workers} process" + ("es" if workers > 1 else "")
+        reference = reference or (rate, name)
+        add(
+            5,
+            f"processes_{workers}",
+            f"{name} with an env each, no IPC",
             rate,
             "steps/s",
             reference[0],

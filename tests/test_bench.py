@@ -41,8 +41,10 @@ KEYS = [
     "closed_loop_smcspo_rtf",
     "async_vector_1",
     "async_vector_2",
+    "processes_1",
+    "processes_2",
 ]
-SECTIONS = dict(zip(KEYS, [1, 2, 2, 3, 3, 3, 3, 3, 3, 4, 4, 5, 5], strict=True))
+SECTIONS = dict(zip(KEYS, [1, 2, 2, 3, 3, 3, 3, 3, 3, 4, 4, 5, 5, 5, 5], strict=True))
 RATIO_TO = {
     "raw_pybullet": "raw loop",
     "env_step_default": "raw loop",
@@ -50,6 +52,8 @@ RATIO_TO = {
     "closed_loop_smcspo": "raw loop",
     "async_vector_1": "1 worker",
     "async_vector_2": "1 worker",
+    "processes_1": "1 process",
+    "processes_2": "1 process",
 }
 
 
@@ -106,11 +110,12 @@ def test_ratios_and_real_time_factor_are_consistent(quick_run: Any) -> None:
             assert rows[env, key]["ratio"] == pytest.approx(rows[env, key]["value"] / raw)
         loop = rows[env, "closed_loop_smcspo"]["value"]
         assert rows[env, "closed_loop_smcspo_rtf"]["value"] == pytest.approx(loop * dt[env])
-        one = rows[env, "async_vector_1"]["value"]
-        assert rows[env, "async_vector_1"]["ratio"] == 1.0
-        assert rows[env, "async_vector_2"]["ratio"] == pytest.approx(
-            rows[env, "async_vector_2"]["value"] / one
-        )
+        for prefix in ("async_vector", "processes"):
+            one = rows[env, f"{prefix}_1"]["value"]
+            assert rows[env, f"{prefix}_1"]["ratio"] == 1.0
+            assert rows[env, f"{prefix}_2"]["ratio"] == pytest.approx(
+                rows[env, f"{prefix}_2"]["value"] / one
+            )
 
 
 def test_machine_lines_come_above_one_table_of_the_same_figures(quick_run: Any) -> None:
