@@ -54,6 +54,14 @@ class Estimate:
         return getattr(self, key)
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _sat(x: float) -> float:
+    """The saturation of eq. (27): ``x`` clipped to ``[-1, 1]``, as ``min(max(x, -1.0), 1.0)``."""
+    return -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
+
+
 def _paper_defaults(model: Any, lambda_d: Any, robust_gain: Any) -> tuple[Any, Any]:
     robot = getattr(model, "robot", None)
     paper = PAPER_GAINS.get(robot, {}) if isinstance(robot, str) else {}
@@ -95,6 +103,7 @@ class _Agent:
         self._needs_reset = True
         n = self.n
         self._sizes = (5 * n,) if self.needs_velocity else (4 * n, 5 * n)
+        self._shapes = tuple((size,) for size in self._sizes)
 
     @classmethod
     def from_env(cls, env: Any, nominal: str | NominalModel = "paper", **kwargs: Any) -> Self:
@@ -165,12 +174,12 @@ class _Agent:
         if (
             episode_start is None
             and type(observation) is np.ndarray
-            and observation.ndim == 1
-            and observation.size in self._sizes
-            and observation.dtype == np.float64
-            and math.isfinite(sum(observation.tolist()))
+            and observation.shape in self._shapes
+            and observation.dtype is _FLOAT64  # (another equal dtype object: the general path)
         ):
-            return self._act(observation), state  # fast path: one valid observation
+            values = observation.tolist()
+            if math.isfinite(sum(values)):
+                return self._act(observation, values), state  # fast path: one valid observation
         obs = np.asarray(observation, dtype=float)
         batched = obs.ndim == 2
         if batched:
@@ -187,14 +196,11 @@ class _Agent:
             raise ValueError(f"observation has non-finite entries: {obs}")
         if episode_start is not None and bool(np.asarray(episode_start).ravel()[0]):
             self._needs_reset = True
-        action = self._act(obs)
+        action = self._act(obs, obs.tolist())
         return (action[None, :] if batched else action), state
 
-    def _split(self, obs: np.ndarray) -> tuple[np.ndarray, ...]:
-        n = self.n
-        return tuple(obs[i * n : (i + 1) * n] for i in range(obs.size // n))
-
-    def _act(self, obs: np.ndarray) -> np.ndarray:
+    def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
+        """Torques for one valid observation, given also as plain floats (``obs.tolist()``)."""
         raise NotImplementedError
 
 
@@ -247,17 +253,22 @@ class SMCSPO(_Agent):
             raise ValueError(f"observer must be 'spo' or 'so', got {observer!r}")
         g = gains
         self._x1_gain = g.k2 / g.eps_o + g.c * g.k1 / g.eps_o - (g.k1 / g.eps_o) ** 2
-        self._gain_lists = [
-            [float(x) for x in a] for a in (g.k1, g.k2, g.eps_o, g.K, g.eps_c, g.c, self._x1_gain)
+        # Per joint, as plain floats: k1, eps_o, K, eps_c, c, the eq. (37) gain on x1~ inside
+        # the observer boundary layer, and the one on sat(x1~) outside it, k2 + c k1.
+        self._joint_gains = [
+            (k1, eps_o, big_k, eps_c, c, x1_gain, k2 + c * k1)
+            for k1, k2, eps_o, big_k, eps_c, c, x1_gain in zip(
+                *(a.tolist() for a in (g.k1, g.k2, g.eps_o, g.K, g.eps_c, g.c, self._x1_gain))
+            )
         ]
         self._v = [0.0] * self.n
-        self._s_hat = np.zeros(self.n)
+        self._s_hat = [0.0] * self.n
 
     @property
     def estimate(self) -> Estimate:
         """The latest ``q_hat``, ``qd_hat``, ``perturbation_hat`` and ``s_hat``."""
         obs = self.observer
-        return Estimate(obs.q_hat, obs.qd_hat, obs.perturbation_hat, self._s_hat.copy())
+        return Estimate(obs.q_hat, obs.qd_hat, obs.perturbation_hat, np.array(self._s_hat))
 
     def reset(
         self, qd_hat: np.ndarray | None = None, perturbation_hat: np.ndarray | None = None
@@ -271,11 +282,9 @@ class SMCSPO(_Agent):
         super().reset()
         self._init = (qd_hat, perturbation_hat)
 
-    def _act(self, obs: np.ndarray) -> np.ndarray:
+    def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
         n = self.n
         q = obs[:n]
-        values = obs.tolist()
-        ref = values[n : 4 * n]
         ob = self.observer
         if self._needs_reset:
             init = getattr(self, "_init", (None, None))
@@ -283,28 +292,35 @@ class SMCSPO(_Agent):
             self._needs_reset = False
         else:
             ob.update(q, self._v)
-        z, y, psi = ob._z, ob._y, ob.psi_list()
-        k1, k2, eps_o, big_k, eps_c, c, x1_gain = self._gain_lists
-        v = [0.0] * n
-        s_hat = [0.0] * n
-        for j in range(n):
-            q_ref, qd_ref, qdd_ref = ref[j], ref[n + j], ref[2 * n + j]
-            x1, x2 = z[j][0], z[j][1]
-            x1_err = x1 - y[j]
-            sat_o = min(max(x1_err / eps_o[j], -1.0), 1.0)
-            if abs(x1_err) <= eps_o[j]:
-                correction = x1_gain[j] * x1_err
-            else:
-                correction = (k2[j] + c[j] * k1[j]) * sat_o
+        v = []
+        s_hat = []
+        for zj, y, psi, q_ref, qd_ref, qdd_ref, gains in zip(
+            ob._z,
+            ob._y,
+            ob.psi_list(),
+            values[n : 2 * n],
+            values[2 * n : 3 * n],
+            values[3 * n : 4 * n],
+            self._joint_gains,
+        ):
+            k1, eps_o, big_k, eps_c, c, x1_gain, sat_gain = gains
+            x1, x2 = zj[0], zj[1]
+            x1_err = x1 - y
+            # sat() of eq. (27), written out as _sat() is (this is the hot path).
+            r = x1_err / eps_o
+            sat_o = -1.0 if r < -1.0 else 1.0 if r > 1.0 else r
+            correction = x1_gain * x1_err if abs(x1_err) <= eps_o else sat_gain * sat_o
             # eq. (31) with the observer-consistent derivative (ERRATA).
-            s = x2 - k1[j] * sat_o - qd_ref + c[j] * (x1 - q_ref)
-            sat_s = min(max(s / eps_c[j], -1.0), 1.0)
+            s = x2 - k1 * sat_o - qd_ref + c * (x1 - q_ref)
+            r = s / eps_c
+            sat_s = -1.0 if r < -1.0 else 1.0 if r > 1.0 else r
             # eq. (37), times alpha3.
-            v[j] = -big_k[j] * sat_s + correction + qdd_ref - c[j] * (x2 - qd_ref) - psi[j]
-            s_hat[j] = s
-        self._s_hat = np.array(s_hat)
+            v.append(-big_k * sat_s + correction + qdd_ref - c * (x2 - qd_ref) - psi)
+            s_hat.append(s)
+        self._s_hat = s_hat
         self._v = v
-        return self.nominal_model.inertia(q) @ np.array(v)
+        # eq. (12) with B = I^-1: u = I(q) (alpha3 u_bar). ``dot`` is the same BLAS product as @.
+        return self.nominal_model.inertia(q).dot(v)
 
 
 class SMC(_Agent):
@@ -341,14 +357,21 @@ class SMC(_Agent):
         self.lambda_d = lam.copy()
         self.gains = {"K": k.copy(), "eps": k / lam, "c": lam.copy()}
 
-    def _act(self, obs: np.ndarray) -> np.ndarray:
-        q, q_ref, qd_ref, qdd_ref, qd = self._split(obs)
+    def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
+        n = self.n
         self._needs_reset = False
         g = self.gains
-        e, edot = q - q_ref, qd - qd_ref
-        s = edot + g["c"] * e
-        a = -g["K"] * np.clip(s / g["eps"], -1.0, 1.0) - g["c"] * edot + qdd_ref
-        return self.nominal_model.inertia(q) @ a
+        a = []
+        for q, q_ref, qd_ref, qdd_ref, qd, big_k, eps, c in zip(
+            *(values[i * n : (i + 1) * n] for i in range(5)),
+            g["K"].tolist(),
+            g["eps"].tolist(),
+            g["c"].tolist(),
+        ):
+            e, edot = q - q_ref, qd - qd_ref
+            s = edot + c * e
+            a.append(-big_k * _sat(s / eps) - c * edot + qdd_ref)
+        return self.nominal_model.inertia(obs[:n]).dot(a)
 
 
 class CTM(_Agent):
@@ -379,9 +402,15 @@ class CTM(_Agent):
         self.lambda_d = lam
         self.gains = {"Kp": lam * lam, "Kv": 2.0 * lam}
 
-    def _act(self, obs: np.ndarray) -> np.ndarray:
-        q, q_ref, qd_ref, qdd_ref, qd = self._split(obs)
+    def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
+        n = self.n
         self._needs_reset = False
         g = self.gains
-        a = qdd_ref - g["Kp"] * (q - q_ref) - g["Kv"] * (qd - qd_ref)
-        return self.nominal_model.inertia(q) @ a
+        a = []
+        for q, q_ref, qd_ref, qdd_ref, qd, kp, kv in zip(
+            *(values[i * n : (i + 1) * n] for i in range(5)),
+            g["Kp"].tolist(),
+            g["Kv"].tolist(),
+        ):
+            a.append(qdd_ref - kp * (q - q_ref) - kv * (qd - qd_ref))
+        return self.nominal_model.inertia(obs[:n]).dot(a)

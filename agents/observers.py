@@ -28,7 +28,6 @@ period is integrated by RK4 substeps of the nonlinear equations instead.
 from __future__ import annotations
 
 import math
-import operator
 
 import numpy as np
 
@@ -160,20 +159,8 @@ class SlidingObserver:
         y1 = y.tolist() if isinstance(y, np.ndarray) else [float(x) for x in y]
         vl = v if isinstance(v, list) else [float(x) for x in v]
         y0 = self._y
-        eps = self._eps_list
-        inside = True
-        z_new = []
-        for j in range(self.n):
-            zj = self._z[j]
-            y0j = y0[j]
-            if abs(zj[0] - y0j) > eps[j]:
-                inside = False
-            u = (*zj, y0j, vl[j], y1[j] - y0j)
-            row = [sum(map(operator.mul, coeffs, u)) for coeffs in self._update_rows[j]]
-            if abs(row[0] - y1[j]) > eps[j]:
-                inside = False
-            z_new.append(row)
-        if inside:
+        z_new = self._linear_step(y0, y1, vl)
+        if z_new is not None:
             self._z = z_new
         else:
             y0a, y1a, va = np.array(y0), np.array(y1), np.array(vl)
@@ -182,6 +169,38 @@ class SlidingObserver:
             else:
                 self.z = self._integrate_nonlinear(y0a, y1a, va)
         self._y = y1
+
+    def _linear_step(
+        self, y0: list[float], y1: list[float], v: list[float]
+    ) -> list[list[float]] | None:
+        """The exact (or Euler) step of the linear boundary-layer dynamics, as plain floats.
+
+        ``z <- Phi z + Gamma0 [y0, v] + Gamma1 [y1 - y0, 0]`` per joint: row ``i`` of
+        ``_update_rows[j]`` holds state ``i``'s coefficients of ``[x1^, x2^, y0, v, y1 - y0]``,
+        and each sum runs left to right from ``0.0``, as ``sum()`` does.
+
+        Args:
+            y0: Measured positions at the start of the period, rad.
+            y1: Measured positions at its end, rad.
+            v: Nominal acceleration held over the period, rad/s^2.
+
+        Returns:
+            The new state, one list per joint, or ``None`` if ``|x1~|`` is outside the boundary
+            layer ``eps_o`` at either end of the period, where the linear step does not hold.
+        """
+        z_new = []
+        for (x1, x2), y0j, vj, y1j, eps, (a, b) in zip(
+            self._z, y0, v, y1, self._eps_list, self._update_rows
+        ):
+            if abs(x1 - y0j) > eps:
+                return None
+            dy = y1j - y0j
+            x1_new = 0.0 + a[0] * x1 + a[1] * x2 + a[2] * y0j + a[3] * vj + a[4] * dy
+            if abs(x1_new - y1j) > eps:
+                return None
+            x2_new = 0.0 + b[0] * x1 + b[1] * x2 + b[2] * y0j + b[3] * vj + b[4] * dy
+            z_new.append([x1_new, x2_new])
+        return z_new
 
     def _integrate_nonlinear(self, y0: np.ndarray, y1: np.ndarray, v: np.ndarray) -> np.ndarray:
         """RK4 over the period with the measurement interpolated as the discretisation says."""
@@ -300,4 +319,26 @@ class SlidingPerturbationObserver(SlidingObserver):
 
     def psi_list(self) -> list[float]:
         """Perturbation estimate as plain floats (the controllers' hot path)."""
-        return [a * (-zj[2] + a * zj[1]) for a, zj in zip(self._alpha_list, self._z)]
+        psi = []
+        for a, zj in zip(self._alpha_list, self._z):
+            psi.append(a * (-zj[2] + a * zj[1]))
+        return psi
+
+    def _linear_step(
+        self, y0: list[float], y1: list[float], v: list[float]
+    ) -> list[list[float]] | None:
+        """As :meth:`SlidingObserver._linear_step`, with the third state ``x3^``."""
+        z_new = []
+        for (x1, x2, x3), y0j, vj, y1j, eps, (a, b, c) in zip(
+            self._z, y0, v, y1, self._eps_list, self._update_rows
+        ):
+            if abs(x1 - y0j) > eps:
+                return None
+            dy = y1j - y0j
+            x1_new = 0.0 + a[0] * x1 + a[1] * x2 + a[2] * x3 + a[3] * y0j + a[4] * vj + a[5] * dy
+            if abs(x1_new - y1j) > eps:
+                return None
+            x2_new = 0.0 + b[0] * x1 + b[1] * x2 + b[2] * x3 + b[3] * y0j + b[4] * vj + b[5] * dy
+            x3_new = 0.0 + c[0] * x1 + c[1] * x2 + c[2] * x3 + c[3] * y0j + c[4] * vj + c[5] * dy
+            z_new.append([x1_new, x2_new, x3_new])
+        return z_new
