@@ -104,6 +104,43 @@ class PumaSlenderRod:
     def __post_init__(self) -> None:
         # Cache the per-call constants (the controllers evaluate I(q) at every step).
         object.__setattr__(self, "_rods", self.link_inertias())
+        object.__setattr__(self, "_constants", self._factors())
+
+    def _factors(self) -> tuple[float, ...]:
+        """The q-independent factors of :meth:`inertia_rows`.
+
+        Each is computed left to right, as the written-out expression would compute it.
+        """
+        _, m2, m3 = self.m
+        _, l2, l3 = self.lengths
+        ld = self.ld
+        (_, _, iz1), (ix2, iy2, iz2), (ix3, iy3, iz3) = self._rods
+        return (
+            self.q_zero[1],
+            self.q_zero[2],
+            m2,
+            m3,
+            l2,
+            ld,
+            iz1,
+            ix2,
+            iy2,
+            ix3,
+            iy3,
+            iz3,
+            ld * ld,
+            0.25 * l2 * l2,
+            0.5 * l3,
+            0.25 * m2 * l2 * l2 + iz2,
+            l2 * l2,
+            l2 * l3,
+            0.25 * l3 * l3,
+            iz3 + 0.25 * m3 * l3 * l3,
+            -ld,
+            0.5 * m2 * l2,
+            -0.5 * ld * m3 * l3,
+            0.5 * l2 * l3,
+        )
 
     def link_inertias(self) -> tuple[tuple[float, float, float], ...]:
         """(Ix, Iy, Iz) of each rod about its centre of mass, kg*m^2 (paper: all m l^2 / 12)."""
@@ -116,31 +153,57 @@ class PumaSlenderRod:
         return np.array(self.inertia_rows(q))
 
     def inertia_rows(self, q: Sequence[float]) -> list[list[float]]:
-        """:meth:`inertia` as nested lists of plain floats (the env's per-step hot path)."""
-        _, m2, m3 = self.m
-        _, l2, l3 = self.lengths
-        ld = self.ld
-        (_, _, iz1), (ix2, iy2, iz2), (ix3, iy3, iz3) = self._rods
-        t2 = float(q[1]) - self.q_zero[1]
-        t3 = float(q[2]) - self.q_zero[2]
+        """:meth:`inertia` as nested lists of plain floats (the per-step hot path).
+
+        The matrix of the class docstring. The factors that do not depend on ``q`` come from
+        :meth:`_constants`, computed in the same order as written out there, so the result is
+        the same float for float.
+        """
+        (
+            q2_zero,
+            q3_zero,
+            m2,
+            m3,
+            l2,
+            ld,
+            iz1,
+            ix2,
+            iy2,
+            ix3,
+            iy3,
+            iz3,
+            ld2,
+            quarter_l2_sq,
+            half_l3,
+            i22_head,
+            l2_sq,
+            l2_l3,
+            quarter_l3_sq,
+            i33,
+            neg_ld,
+            half_m2_l2,
+            i13_factor,
+            half_l2_l3,
+        ) = self._constants
+        t2 = float(q[1]) - q2_zero
+        t3 = float(q[2]) - q3_zero
         s2, c2 = math.sin(t2), math.cos(t2)
         s23, c23 = math.sin(t2 + t3), math.cos(t2 + t3)
         c3 = math.cos(t3)
-        r3 = l2 * c2 + 0.5 * l3 * c23
+        r3 = l2 * c2 + half_l3 * c23
         i11 = (
             iz1
-            + m2 * (ld * ld + 0.25 * l2 * l2 * c2 * c2)
+            + m2 * (ld2 + quarter_l2_sq * c2 * c2)
             + ix2 * s2 * s2
             + iy2 * c2 * c2
-            + m3 * (ld * ld + r3 * r3)
+            + m3 * (ld2 + r3 * r3)
             + ix3 * s23 * s23
             + iy3 * c23 * c23
         )
-        i22 = 0.25 * m2 * l2 * l2 + iz2 + m3 * (l2 * l2 + l2 * l3 * c3 + 0.25 * l3 * l3) + iz3
-        i33 = iz3 + 0.25 * m3 * l3 * l3
-        i12 = -ld * (0.5 * m2 * l2 * s2 + m3 * (l2 * s2 + 0.5 * l3 * s23))
-        i13 = -0.5 * ld * m3 * l3 * s23
-        i23 = m3 * (0.25 * l3 * l3 + 0.5 * l2 * l3 * c3) + iz3
+        i22 = i22_head + m3 * (l2_sq + l2_l3 * c3 + quarter_l3_sq) + iz3
+        i12 = neg_ld * (half_m2_l2 * s2 + m3 * (l2 * s2 + half_l3 * s23))
+        i13 = i13_factor * s23
+        i23 = m3 * (quarter_l3_sq + half_l2_l3 * c3) + iz3
         return [[i11, i12, i13], [i12, i22, i23], [i13, i23, i33]]
 
 
