@@ -21,6 +21,12 @@ What PyBullet lacks, and how it is added here (see REFERENCE.md, section 2):
 
 Torques, friction and the armature correction are recomputed at every physics step (not held
 over PyBullet's ``numSubSteps``), which is more accurate for the same step size.
+
+The physics steps of :meth:`Simulator.step` run in C when the optional extension
+``smcspo_gym._substeps`` (``_substeps.c``) was built at install. It makes the same PyBullet calls
+and the same floating-point operations in the same order as :meth:`Simulator._step_python` and
+:meth:`Simulator.joint_torque`, the reference implementation here, so both give bit-identical
+states (``tests/test_native_substeps.py``). A change to the physics must be made in both.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+import warnings
 from collections.abc import Iterator, Sequence
 from importlib import resources
 from pathlib import Path
@@ -189,6 +196,14 @@ class Simulator:
             raise RuntimeError(
                 f"native=True, but the compiled extension serves at most {NATIVE_MAX_JOINTS} "
                 f"joints and this arm has {self.n}; pass native=None"
+            )
+        if native is None and _substeps is None:
+            warnings.warn(
+                "smcspo_gym._substeps (the compiled physics loop) is not built: the physics runs "
+                "in Python, with the same results, about twice as slowly; reinstall smcspo-gym "
+                "where a C compiler is available to build it",
+                RuntimeWarning,
+                stacklevel=2,
             )
         #: Whether :meth:`step` runs in the compiled extension.
         self.native = (

@@ -54,10 +54,17 @@ def test_native_true_without_the_extension_names_the_problem(
             payload_kg=0.0,
             native=True,
         )
-    # native=None falls back to the Python loop.
-    sim = Simulator(
-        spec, physics_hz=6000, gravity=True, viscous=None, coulomb=None, armature=None, payload_kg=0
-    )
+    # native=None falls back to the Python loop, and says so.
+    with pytest.warns(RuntimeWarning, match="_substeps .* is not built"):
+        sim = Simulator(
+            spec,
+            physics_hz=6000,
+            gravity=True,
+            viscous=None,
+            coulomb=None,
+            armature=None,
+            payload_kg=0.0,
+        )
     try:
         assert sim.native is False
     finally:
@@ -160,6 +167,7 @@ def _closed_loop(env_id: str, steps: int, **options: Any) -> list[Any]:
 
 
 @needs_extension
+@pytest.mark.filterwarnings("ignore:smcspo_gym._substeps:RuntimeWarning")
 @pytest.mark.parametrize(
     ("env_id", "options"),
     [
