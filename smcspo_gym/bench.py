@@ -590,36 +590,18 @@ def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> l
         "sim s/wall s",
     )
 
-    reference: tuple[float, str] | None = None
-    for workers in config.workers:
-        log(f"{env_id}: AsyncVectorEnv, {workers} worker(s)")
-        rate = vector_rate(env_id, workers, loop.actions, steps, repeats)
-        name = f"{workers} worker" + ("s" if workers > 1 else "")
-        reference = reference or (rate, name)
-        add(
-            5,
-            f"async_vector_{workers}",
-            f"AsyncVectorEnv, {name}",
-            rate,
-            "steps/s",
-            reference[0],
-            reference[1],
-        )
-    reference = None
-    for workers in config.workers:
-        log(f"{env_id}: {workers} independent process(es)")
-        rate = process_rate(env_id, workers, loop.actions, steps, repeats)
-        name = f"{workers} process" + ("es" if workers > 1 else "")
-        reference = reference or (rate, name)
-        add(
-            5,
-            f"processes_{workers}",
-            f"{name} with an env each, no IPC",
-            rate,
-            "steps/s",
-            reference[0],
-            reference[1],
-        )
+    scaling = (
+        ("async_vector", vector_rate, ("worker", "workers"), "AsyncVectorEnv, {}"),
+        ("processes", process_rate, ("process", "processes"), "{} with an env each, no IPC"),
+    )
+    for prefix, measure, (one, many), label in scaling:
+        reference: tuple[float, str] | None = None
+        for workers in config.workers:
+            name = f"{workers} {one if workers == 1 else many}"
+            log(f"{env_id}: {label.format(name)}")
+            rate = measure(env_id, workers, loop.actions, steps, repeats)
+            reference = reference or (rate, name)
+            add(5, f"{prefix}_{workers}", label.format(name), rate, "steps/s", *reference)
     return rows
 
 

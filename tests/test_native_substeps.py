@@ -9,6 +9,7 @@ solve (slip, the projected Gauss-Seidel stick/slip solve, the exact at-rest hold
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Callable
 from typing import Any
@@ -42,29 +43,21 @@ def test_native_true_without_the_extension_names_the_problem(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     monkeypatch.setattr(sim_module, "_substeps", None)
-    spec = ROBOTS["PUMA560"]
+    make = functools.partial(
+        Simulator,
+        ROBOTS["PUMA560"],
+        physics_hz=6000,
+        gravity=True,
+        viscous=None,
+        coulomb=None,
+        armature=None,
+        payload_kg=0.0,
+    )
     with pytest.raises(RuntimeError, match="smcspo_gym._substeps is not built"):
-        Simulator(
-            spec,
-            physics_hz=6000,
-            gravity=True,
-            viscous=None,
-            coulomb=None,
-            armature=None,
-            payload_kg=0.0,
-            native=True,
-        )
+        make(native=True)
     # native=None falls back to the Python loop, and says so.
     with pytest.warns(RuntimeWarning, match="_substeps .* is not built"):
-        sim = Simulator(
-            spec,
-            physics_hz=6000,
-            gravity=True,
-            viscous=None,
-            coulomb=None,
-            armature=None,
-            payload_kg=0.0,
-        )
+        sim = make()
     try:
         assert sim.native is False
     finally:
