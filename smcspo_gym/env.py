@@ -31,6 +31,9 @@ MAX_SUBSTEPS = 10_000
 _STATE_KEYS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref")
 _STEP_KEYS = (*_STATE_KEYS, "torque", "perturbation")
 
+#: The keys ``reset(options=...)`` takes.
+_RESET_OPTIONS = frozenset({"initial_offset", "trajectory", "payload_kg"})
+
 
 def _flag(name: str, value: Any) -> bool:
     if isinstance(value, (bool, np.bool_)):
@@ -464,13 +467,25 @@ class ArmTrackingEnv(gym.Env):
         Options:
             initial_offset: Overrides the constructor's for this episode, rad.
             trajectory: Replaces the reference from this episode on.
+            payload_kg: Replaces the payload from this episode on, kg.
+
+        Raises:
+            ValueError: For an unknown option or a bad value, naming it.
         """
         if self._closed:
             raise RuntimeError("this env is closed; make a new one")
         self._needs_reset = True
         super().reset(seed=seed)
         options = options or {}
+        unknown = sorted(set(options) - _RESET_OPTIONS)
+        if unknown:
+            raise ValueError(
+                f"unknown reset option(s) {unknown}; the options are {sorted(_RESET_OPTIONS)}"
+            )
         n = self.spec_robot.n_joints
+        if "payload_kg" in options:
+            payload = float(_per_joint("payload_kg", options["payload_kg"], 1)[0])
+            self.payload_kg = self.sim.payload_kg = payload
         if "trajectory" in options:
             new = options["trajectory"]
             if not callable(new):

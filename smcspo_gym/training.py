@@ -203,8 +203,9 @@ def training_trajectory(config: TrainConfig, start: np.ndarray) -> trajectories.
 class RandomPayload(gym.Wrapper):
     """Draw the payload (kg) afresh before every reset, uniformly from ``(low, high)``.
 
-    The payload is the env's ``payload_kg``; the simulator rebuilds its world, payload included,
-    at every reset. Draws come from the wrapper's own generator, seeded by ``reset(seed=...)``.
+    The payload goes to the env as its ``payload_kg`` reset option; the simulator rebuilds its
+    world, payload included, at every reset. Draws come from the wrapper's own generator, seeded
+    by ``reset(seed=...)``.
 
     Args:
         env: A smcspo-gym env.
@@ -224,10 +225,7 @@ class RandomPayload(gym.Wrapper):
         if seed is not None:
             self._rng = np.random.default_rng([seed, 1])
         mass = float(self._rng.uniform(self.low, self.high))
-        base = self.env.unwrapped
-        base.payload_kg = mass
-        base.sim.payload_kg = mass
-        obs, info = self.env.reset(seed=seed, options=options)
+        obs, info = self.env.reset(seed=seed, options={**(options or {}), "payload_kg": mass})
         return obs, info | {"payload_kg": mass}
 
 

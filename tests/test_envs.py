@@ -591,6 +591,29 @@ def test_payload_kg_option_scara_is_wired(make_env: MakeEnv) -> None:
     assert np.all(np.linalg.eigvalsh(added) >= 0.0) and added[1, 1] > 0.0
 
 
+def test_payload_kg_reset_option_equals_the_constructor_option(make_env: MakeEnv) -> None:
+    """``reset(options={"payload_kg": m})`` gives the episode of ``gym.make(..., payload_kg=m)``."""
+    made = make_env("PUMA560-v0", payload_kg=2.5)
+    switched = make_env("PUMA560-v0")
+    torque = np.array([5.0, 70.0, 15.0])
+    runs = []
+    for env, options in ((made, None), (switched, {"payload_kg": 2.5})):
+        env.reset(seed=4, options=options)
+        runs.append([env.step(torque)[4]["q"].tolist() for _ in range(50)])
+    assert runs[0] == runs[1]
+    assert switched.unwrapped.payload_kg == 2.5 == switched.unwrapped.sim.payload_kg
+    switched.reset(seed=4)  # "from this episode on": the payload stays
+    assert switched.unwrapped.sim.payload_kg == 2.5
+    with pytest.raises(ValueError, match="payload_kg"):
+        switched.reset(options={"payload_kg": -1.0})
+
+
+def test_unknown_reset_option_is_refused_by_name(make_env: MakeEnv) -> None:
+    env = make_env("SCARA-v0")
+    with pytest.raises(ValueError, match=r"unknown reset option\(s\) \['payload'\]"):
+        env.reset(options={"payload": 1.0})
+
+
 # ----------------------------------------------------------------------------- options: reference
 class _Recorder:
     """A reference ``t -> (q, qd, qdd)`` with a ``reset(rng)`` hook that draws an amplitude."""
