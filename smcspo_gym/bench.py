@@ -50,7 +50,7 @@ import smcspo_gym
 from agents import CTM, SMC, SMCSPO
 from smcspo_gym import trajectories
 from smcspo_gym.robots import ROBOTS, RobotSpec
-from smcspo_gym.sim import Simulator, pybullet  # quiet import
+from smcspo_gym.sim import Simulator, native_available, pybullet  # quiet import
 from smcspo_gym.sim import quiet_stdout as _quiet_stdout
 
 #: Env ids benchmarked by default, and the RobotSpec name behind each.
@@ -154,7 +154,11 @@ def cpu_model() -> str:
 
 
 def machine_info() -> dict[str, Any]:
-    """CPU, core count, load, OS and the versions of Python, pybullet, numpy and gymnasium."""
+    """The machine and the software the figures were measured with.
+
+    CPU, core count, load, OS, the versions of Python, pybullet, numpy and gymnasium, and whether
+    the physics substeps run in the compiled extension.
+    """
     try:
         load = [round(x, 2) for x in os.getloadavg()]
     except OSError:
@@ -169,6 +173,7 @@ def machine_info() -> dict[str, Any]:
         "numpy": np.__version__,
         "gymnasium": gym.__version__,
         "smcspo_gym": smcspo_gym.__version__,
+        "physics_loop": "C extension" if native_available() else "Python (extension not built)",
     }
 
 
@@ -643,6 +648,7 @@ def format_table(result: BenchResult) -> str:
         f"{' '.join(map(str, m['load_average'])) or 'n/a'})",
         f"Python {m['python']} | pybullet {m['pybullet']} | numpy {m['numpy']} | "
         f"gymnasium {m['gymnasium']} | {m['platform']}",
+        f"smcspo-gym {m['smcspo_gym']}, physics substeps in {m['physics_loop']}",
         "",
     ]
     header = ("#", "measurement", "env", "value", "unit", "ratio", "ratio to")

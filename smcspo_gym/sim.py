@@ -56,6 +56,11 @@ except ImportError:  # not built (no C compiler at install time): the Python loo
     _substeps = None
 
 
+def native_available() -> bool:
+    """Whether the compiled physics loop ``smcspo_gym._substeps`` is built and importable."""
+    return _substeps is not None
+
+
 def asset_path(name: str) -> str:
     """Absolute path of a file in ``assets/``.
 

@@ -25,6 +25,7 @@ from agents import SMCSPO
 from smcspo_gym import bench
 from smcspo_gym.cli import bench as cli
 from smcspo_gym.robots import ROBOTS
+from smcspo_gym.sim import native_available
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = [
@@ -126,6 +127,10 @@ def test_machine_lines_come_above_one_table_of_the_same_figures(quick_run: Any) 
     assert f"Python {platform.python_version()}" in lines[1]
     assert f"pybullet {machine['pybullet']}" in lines[1] and machine["pybullet"] != "unknown"
     assert f"numpy {np.__version__}" in lines[1]
+    assert lines[2].endswith(f"physics substeps in {machine['physics_loop']}")
+    assert machine["physics_loop"] == (
+        "C extension" if native_available() else "Python (extension not built)"
+    )
     headers = [i for i, line in enumerate(lines) if line.startswith("# | measurement")]
     assert len(headers) == 1 and headers[0] > 1
     table = [line for line in lines[headers[0] + 1 :] if line[:1].isdigit() and " | " in line]
