@@ -461,8 +461,6 @@ def _replay_in_process(
     results: Any,
 ) -> None:
     """A worker of :func:`process_rate`: wait for the others, then time a replay."""
-    import smcspo_gym  # noqa: F401  (registers the ids under any start method)
-
     barrier.wait()
     results.put(replay_rate(env_id, actions, steps, repeats))
 

@@ -360,13 +360,15 @@ class ArmTrackingEnv(gym.Env):
             return trajectory.values(t)  # finite, of length 3n by construction
         n = self.spec_robot.n_joints
         try:
-            values = np.concatenate([np.asarray(x, float) for x in trajectory(t)]).tolist()
+            parts = [np.asarray(x, float) for x in trajectory(t)]
         except (TypeError, ValueError):
-            values = []
-        if len(values) != 3 * n or not math.isfinite(sum(values)):
-            ref = trajectories.evaluate(trajectory, t, n)  # raises, naming what is wrong
-            values = np.concatenate(ref).tolist()
-        return values
+            parts = []
+        if len(parts) == 3 and all(part.shape == (n,) for part in parts):
+            values = np.concatenate(parts).tolist()
+            if math.isfinite(sum(values)):
+                return values
+        ref = trajectories.evaluate(trajectory, t, n)  # raises, naming what is wrong
+        return np.concatenate(ref).tolist()
 
     def _observe(self, ref: list[float], q: list[float], qd: list[float]) -> list[float]:
         """The observation at the true state ``(q, qd)``, as plain floats."""

@@ -402,6 +402,26 @@ def test_rejected_trajectory_does_not_advance_the_physics() -> None:
         env.close()
 
 
+class _GoesTwoDimensional:
+    """Valid at reset, then ``(n, 1)`` arrays: as many values as needed, the wrong shape."""
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        shape = (3,) if t == 0.0 else (3, 1)
+        return np.zeros(shape), np.zeros(shape), np.zeros(shape)
+
+
+def test_a_trajectory_that_changes_shape_mid_episode_is_named() -> None:
+    env = ArmTrackingEnv("PUMA560", trajectory=_GoesTwoDimensional())
+    try:
+        env.reset(seed=0)
+        q_before = env.sim.state()[0]
+        with pytest.raises(ValueError, match=r"trajectory returned q of shape \(3, 1\)"):
+            env.step(np.zeros(3))
+        np.testing.assert_array_equal(env.sim.state()[0], q_before)
+    finally:
+        env.close()
+
+
 # ---------------------------------------------------------------------------- agents
 def _closed_loop(agent: Any, env: gym.Env, steps: int, reset_agent: bool) -> np.ndarray:
     obs, _ = env.reset(seed=0)
