@@ -455,9 +455,7 @@ class Simulator:
             )
             pb.stepSimulation(physicsClientId=cid)
             if not state_free or k == n_substeps - 1:
-                states = pb.getJointStates(body, joints, physicsClientId=cid)
-                q = [s[0] for s in states]
-                qd = [s[1] for s in states]
+                q, qd = self.joint_state()
         return q, qd
 
     # ------------------------------------------------------------------ output
