@@ -33,7 +33,7 @@ import psutil
 
 import smcspo_gym  # noqa: F401  (registers the env ids)
 from agents import SMCSPO
-from smcspo_gym.robots import ROBOTS
+from smcspo_gym.envs.robots import ROBOTS
 
 QUANTITIES = ("x1_err", "qd_err", "psi_hat", "psi_err", "s_hat")
 #: A later window's maximum may exceed the reference window's by at most this factor.

@@ -28,8 +28,9 @@ import numpy as np
 import torch
 
 import smcspo_gym  # noqa: F401 - registers the envs
-from smcspo_gym import rl_evaluation, training
-from smcspo_gym.training import TrainConfig
+from smcspo_gym.rl import evaluate as rl_evaluation
+from smcspo_gym.rl import train as training
+from smcspo_gym.rl.train import TrainConfig
 
 
 def _time_env(config: TrainConfig, start: np.ndarray, steps: int) -> float:

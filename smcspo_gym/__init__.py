@@ -22,7 +22,7 @@ def make_tracking_env(robot: str, **kwargs: Any) -> gym.Env:
     """Entry point of the registered ids: an ArmTrackingEnv in a TimeLimit of its episode."""
     from gymnasium.wrappers import TimeLimit
 
-    from smcspo_gym.env import ArmTrackingEnv
+    from smcspo_gym.envs.tracking import ArmTrackingEnv
 
     env = ArmTrackingEnv(robot, **kwargs)
     return TimeLimit(env, max_episode_steps=env.max_episode_steps)

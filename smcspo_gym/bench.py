@@ -48,10 +48,10 @@ import numpy as np
 
 import smcspo_gym
 from agents import CTM, SMC, SMCSPO
-from smcspo_gym import trajectories
-from smcspo_gym.robots import ROBOTS, RobotSpec
-from smcspo_gym.sim import Simulator, native_available, pybullet  # quiet import
-from smcspo_gym.sim import quiet_stdout as _quiet_stdout
+from smcspo_gym.envs import trajectories
+from smcspo_gym.envs.robots import ROBOTS, RobotSpec
+from smcspo_gym.sim.simulator import Simulator, native_available, pybullet  # quiet import
+from smcspo_gym.sim.simulator import quiet_stdout as _quiet_stdout
 
 #: Env ids benchmarked by default, and the RobotSpec name behind each.
 ENV_ROBOTS: dict[str, str] = {"PUMA560-v0": "PUMA560", "SCARA-v0": "SCARA"}

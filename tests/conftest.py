@@ -21,8 +21,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import smcspo_gym  # noqa: F401  (registers the ids)
-from smcspo_gym.robots import ROBOTS
-from smcspo_gym.sim import Simulator
+from smcspo_gym.envs.robots import ROBOTS
+from smcspo_gym.sim.simulator import Simulator
 
 #: DOP853 settings of every reference integration (the brief's; ~1e-10 relative accuracy).
 ODE_OPTIONS: dict[str, Any] = dict(method="DOP853", rtol=1e-10, atol=1e-12)

@@ -24,8 +24,8 @@ import pytest
 from agents import SMCSPO
 from smcspo_gym import bench
 from smcspo_gym.cli import bench as cli
-from smcspo_gym.robots import ROBOTS
-from smcspo_gym.sim import native_available
+from smcspo_gym.envs.robots import ROBOTS
+from smcspo_gym.sim.simulator import native_available
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = [

@@ -18,8 +18,9 @@ from typing import Any
 
 import pytest
 
-from smcspo_gym import claims, evaluation
+from smcspo_gym import evaluation
 from smcspo_gym.cli.evaluate import main
+from smcspo_gym.evaluation import claims
 
 
 def run_eval(args: list[str], out: Path) -> dict[str, Any]:

@@ -13,7 +13,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env, env_render_passive_checker
 
 import smcspo_gym
-from smcspo_gym.robots import PUMA560, SCARA
+from smcspo_gym.envs.robots import PUMA560, SCARA
 
 MakeEnv = Callable[..., gym.Env]
 ENV_IDS = list(smcspo_gym.ENV_IDS)
@@ -264,7 +264,7 @@ def test_perturbation_identity(make_env: MakeEnv, env_id: str) -> None:
 
 
 def test_unknown_robot_raises() -> None:
-    from smcspo_gym.env import ArmTrackingEnv
+    from smcspo_gym.envs.tracking import ArmTrackingEnv
 
     with pytest.raises(ValueError, match="robot"):
         ArmTrackingEnv("KUKA")

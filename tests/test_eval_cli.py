@@ -21,8 +21,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from smcspo_gym import ENV_IDS, __version__, evaluation, report
+from smcspo_gym import ENV_IDS, __version__
 from smcspo_gym.cli.evaluate import main
+from smcspo_gym.evaluation import report
+from smcspo_gym.evaluation import run as evaluation
 
 SHORT = ["--set", "episode_seconds=0.6", "--window-start", "0.2"]
 FIGURES = (
@@ -371,7 +373,7 @@ class ZeroPolicy:
 def test_trained_spec_records_every_control_step(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    wrappers = pytest.importorskip("smcspo_gym.wrappers")
+    wrappers = pytest.importorskip("smcspo_gym.envs.wrappers")
     import gymnasium as gym
 
     model = tmp_path / "model.zip"

@@ -1,4 +1,4 @@
-"""The compiled substep loop (``smcspo_gym._substeps``) against the Python reference loop.
+"""The compiled substep loop (``smcspo_gym.sim._substeps``) against the Python reference loop.
 
 ``Simulator.step`` runs its physics substeps in C when the extension is built, and in Python
 otherwise. The two must make the same PyBullet calls and the same floating-point operations in
@@ -18,22 +18,22 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import smcspo_gym.sim as sim_module
+import smcspo_gym.sim.simulator as sim_module
 from agents import SMCSPO
-from smcspo_gym.robots import ROBOTS
-from smcspo_gym.sim import Simulator
+from smcspo_gym.envs.robots import ROBOTS
+from smcspo_gym.sim.simulator import Simulator
 
 MakeSim = Callable[..., Simulator]
 
 needs_extension = pytest.mark.skipif(
     sim_module._substeps is None,
-    reason="the compiled extension smcspo_gym._substeps is not built (no C compiler at install)",
+    reason="the compiled extension smcspo_gym.sim._substeps is not built (no C compiler)",
 )
 
 
 def test_the_extension_is_built_and_used_by_default(make_sim: MakeSim) -> None:
     if sim_module._substeps is None:
-        pytest.skip("smcspo_gym._substeps is not built: the Python loop is in use")
+        pytest.skip("smcspo_gym.sim._substeps is not built: the Python loop is in use")
     assert make_sim("PUMA560", 6000).native is True
     assert make_sim("SCARA", 10000).native is True
     assert make_sim("PUMA560", 6000, native=False).native is False
@@ -53,7 +53,7 @@ def test_native_true_without_the_extension_names_the_problem(
         armature=None,
         payload_kg=0.0,
     )
-    with pytest.raises(RuntimeError, match="smcspo_gym._substeps is not built"):
+    with pytest.raises(RuntimeError, match="smcspo_gym.sim._substeps is not built"):
         make(native=True)
     # native=None falls back to the Python loop, and says so.
     with pytest.warns(RuntimeWarning, match="_substeps .* is not built"):
@@ -160,7 +160,7 @@ def _closed_loop(env_id: str, steps: int, **options: Any) -> list[Any]:
 
 
 @needs_extension
-@pytest.mark.filterwarnings("ignore:smcspo_gym._substeps:RuntimeWarning")
+@pytest.mark.filterwarnings("ignore:smcspo_gym.sim._substeps:RuntimeWarning")
 @pytest.mark.parametrize(
     ("env_id", "options"),
     [

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 import smcspo_gym
-from smcspo_gym import robots
-from smcspo_gym.env import ArmTrackingEnv
+from smcspo_gym.envs import robots
+from smcspo_gym.envs.tracking import ArmTrackingEnv
 
 ENV_IDS = smcspo_gym.ENV_IDS
 STEPS = 30

@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from smcspo_gym.robots import PUMA560, SCARA
-from smcspo_gym.sim import Simulator
+from smcspo_gym.envs.robots import PUMA560, SCARA
+from smcspo_gym.sim.simulator import Simulator
 
 T_EVAL = np.linspace(0.0, 1.0, 101)
 BUDGET = 1e-3  # of the largest joint travel

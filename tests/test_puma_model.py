@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from smcspo_gym.robots import PUMA560
-from smcspo_gym.sim import Simulator
+from smcspo_gym.envs.robots import PUMA560
+from smcspo_gym.sim.simulator import Simulator
 
 rtb = pytest.importorskip("roboticstoolbox")
 

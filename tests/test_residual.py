@@ -10,8 +10,8 @@ import pytest
 
 import smcspo_gym  # noqa: F401 - registers the envs
 from agents import SMCSPO
-from smcspo_gym import wrappers
-from smcspo_gym.wrappers import ESTIMATE_SCALES, ResidualAction
+from smcspo_gym.envs import wrappers
+from smcspo_gym.envs.wrappers import ESTIMATE_SCALES, ResidualAction
 
 N = 3
 

@@ -19,7 +19,7 @@ import pytest
 
 import smcspo_gym
 from agents import SMCSPO
-from smcspo_gym import robots
+from smcspo_gym.envs import robots
 
 MAX_PHYSICS_CLIENTS = 1024
 MB = 1024 * 1024

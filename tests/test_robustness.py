@@ -26,8 +26,8 @@ from hypothesis.extra import numpy as hnp
 
 import smcspo_gym
 from agents import CTM, SMC, SMCSPO
-from smcspo_gym import robots
-from smcspo_gym.env import ArmTrackingEnv
+from smcspo_gym.envs import robots
+from smcspo_gym.envs.tracking import ArmTrackingEnv
 
 ENV_IDS = smcspo_gym.ENV_IDS
 N_JOINTS = {"PUMA560-v0": 3, "SCARA-v0": 2}

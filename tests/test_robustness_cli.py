@@ -25,9 +25,9 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from smcspo_gym import training  # noqa: E402
 from smcspo_gym.cli.evaluate import main as eval_main  # noqa: E402
 from smcspo_gym.cli.train import main as train_main  # noqa: E402
+from smcspo_gym.rl import train as training  # noqa: E402
 
 pytestmark = pytest.mark.rl
 

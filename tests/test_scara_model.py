@@ -1,7 +1,7 @@
 """The SCARA plant against the paper's eq. (51), read as in ERRATA.md.
 
 The analytic reference (``scara_eq51``, ``scara_bias`` in conftest.py) is written out from the
-errata, independently of ``smcspo_gym.nominal``.
+errata, independently of ``smcspo_gym.envs.nominal``.
 """
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from smcspo_gym.nominal import ScaraInertia
-from smcspo_gym.robots import SCARA
-from smcspo_gym.sim import Simulator
+from smcspo_gym.envs.nominal import ScaraInertia
+from smcspo_gym.envs.robots import SCARA
+from smcspo_gym.sim.simulator import Simulator
 
 ScaraModel = tuple[Callable[[np.ndarray], np.ndarray], Callable[..., np.ndarray]]
 

@@ -12,8 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from smcspo_gym.robots import PUMA560
-from smcspo_gym.sensors import Encoder, Tachometer
+from smcspo_gym.envs.robots import PUMA560
+from smcspo_gym.envs.sensors import Encoder, Tachometer
 
 MakeEnv = Callable[..., gym.Env]
 PUMA_G = np.abs(np.array(PUMA560.gear_ratio))

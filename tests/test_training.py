@@ -13,10 +13,11 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 import smcspo_gym  # noqa: E402, F401 - registers the envs
-from smcspo_gym import rl_evaluation, training  # noqa: E402
 from smcspo_gym.cli.train import main  # noqa: E402
-from smcspo_gym.policies import load_trained  # noqa: E402
-from smcspo_gym.training import TrainConfig, latest_checkpoint, train  # noqa: E402
+from smcspo_gym.rl import evaluate as rl_evaluation
+from smcspo_gym.rl import train as training  # noqa: E402
+from smcspo_gym.rl.policies import load_trained  # noqa: E402
+from smcspo_gym.rl.train import TrainConfig, latest_checkpoint, train  # noqa: E402
 
 pytestmark = pytest.mark.rl
 
@@ -178,7 +179,7 @@ def test_replay_buffer_stores_the_residual_action(tmp_path) -> None:
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from smcspo_gym.wrappers import ResidualAction
+    from smcspo_gym.envs.wrappers import ResidualAction
 
     config = _config(str(tmp_path / "run"))
     start = rl_evaluation.start_pose(config.env_id, config.env_kwargs)

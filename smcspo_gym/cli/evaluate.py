@@ -21,9 +21,9 @@ from pathlib import Path
 from typing import NoReturn
 
 from smcspo_gym import ENV_IDS, __version__
-from smcspo_gym.evaluation import DEFAULT_WINDOW_START, evaluate
-from smcspo_gym.records import CLASSICAL_AGENTS
-from smcspo_gym.report import markdown_claims, markdown_tables, write_results
+from smcspo_gym.evaluation.records import CLASSICAL_AGENTS
+from smcspo_gym.evaluation.report import markdown_claims, markdown_tables, write_results
+from smcspo_gym.evaluation.run import DEFAULT_WINDOW_START, evaluate
 
 PROG = "smcspo-eval"
 DEFAULT_AGENTS = tuple(CLASSICAL_AGENTS)
@@ -128,7 +128,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     missing = _missing_eval_extra(figures=not args.no_figures)
     if missing:
         return _fail(f'{missing} is missing: install the eval extra, pip install ".[eval]"')
-    from smcspo_gym.options import parse_set_options  # imports the env, hence pybullet
+    from smcspo_gym.envs.options import parse_set_options  # imports the env, hence pybullet
 
     start = time.perf_counter()
     try:
@@ -152,7 +152,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         figures: list[Path] = []
         if not args.no_figures:
-            from smcspo_gym.figures import write_figures
+            from smcspo_gym.evaluation.figures import write_figures
 
             figures, skipped = write_figures(ev, args.out)
             for note in skipped:

@@ -1,6 +1,6 @@
 """``smcspo-train``: train a residual (on SMCSPO) or pure-RL Stable-Baselines3 policy.
 
-Argument parsing only; the work is :func:`smcspo_gym.training.train`. Examples::
+Argument parsing only; the work is :func:`smcspo_gym.rl.train.train`. Examples::
 
     smcspo-train --env PUMA560-v0 --algo sac --timesteps 30000 --seed 0 --out runs/sac-residual
     smcspo-train --env PUMA560-v0 --algo sac --no-residual --out runs/sac-pure
@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import gymnasium as gym
 
 from smcspo_gym.cli import positive_int as _positive_int
-from smcspo_gym.options import parse_set_options
+from smcspo_gym.envs.options import parse_set_options
 
 
 def _numbers(text: str) -> tuple[float, ...]:
@@ -40,7 +40,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``smcspo-train``."""
-    from smcspo_gym.training import TrainConfig
+    from smcspo_gym.rl.train import TrainConfig
 
     d = TrainConfig()
     p = _Parser(
@@ -118,8 +118,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _UsageError as exc:
         return _error(exc)
     try:
-        from smcspo_gym.rl_evaluation import summary_table
-        from smcspo_gym.training import TrainConfig, saved_config, train
+        from smcspo_gym.rl.evaluate import summary_table
+        from smcspo_gym.rl.train import TrainConfig, saved_config, train
 
         steps = {} if args.timesteps is None else {"timesteps": args.timesteps}
         shown = {"progress_bar": not args.quiet, "verbose": not args.quiet}

@@ -23,8 +23,8 @@ Torques, friction and the armature correction are recomputed at every physics st
 over PyBullet's ``numSubSteps``), which is more accurate for the same step size.
 
 The physics steps of :meth:`Simulator.step` run in C when the optional extension
-``smcspo_gym._substeps`` (``_substeps.c``) was built at install. It makes the same PyBullet calls
-and the same floating-point operations in the same order as :meth:`Simulator._step_python` and
+``smcspo_gym.sim._substeps`` (``_substeps.c``) was built at install. It makes the same PyBullet
+calls and the same floating-point operations in the same order as :meth:`Simulator._step_python` and
 :meth:`Simulator.joint_torque`, the reference implementation here, so both give bit-identical
 states (``tests/test_native_substeps.py``). A change to the physics must be made in both.
 """
@@ -41,9 +41,9 @@ from pathlib import Path
 
 import numpy as np
 
-from smcspo_gym import linalg
-from smcspo_gym.linalg import Matrix
-from smcspo_gym.robots import RobotSpec
+from smcspo_gym.envs.robots import RobotSpec
+from smcspo_gym.sim import linalg
+from smcspo_gym.sim.linalg import Matrix
 
 GRAVITY = 9.81
 
@@ -51,13 +51,13 @@ GRAVITY = 9.81
 NATIVE_MAX_JOINTS = 3
 
 try:
-    from smcspo_gym import _substeps
+    from smcspo_gym.sim import _substeps
 except ImportError:  # not built (no C compiler at install time): the Python loop is used
     _substeps = None
 
 
 def native_available() -> bool:
-    """Whether the compiled physics loop ``smcspo_gym._substeps`` is built and importable."""
+    """Whether the compiled physics loop ``smcspo_gym.sim._substeps`` is built and importable."""
     return _substeps is not None
 
 
@@ -67,7 +67,7 @@ def asset_path(name: str) -> str:
     In a source tree or an editable install that is ``<repo>/assets``; a wheel installs the same
     folder as the ``smcspo_gym.assets`` package.
     """
-    source = Path(__file__).resolve().parents[1] / "assets" / name
+    source = Path(__file__).resolve().parents[2] / "assets" / name
     if source.is_file():
         return str(source)
     return str(resources.files("smcspo_gym.assets").joinpath(name))
@@ -194,7 +194,7 @@ class Simulator:
         self._coulomb_lo = None if self.coulomb is None else self.coulomb[:, 1].tolist()
         if native and _substeps is None:
             raise RuntimeError(
-                "native=True, but the compiled extension smcspo_gym._substeps is not built; "
+                "native=True, but the compiled extension smcspo_gym.sim._substeps is not built; "
                 "reinstall smcspo-gym where a C compiler is available, or pass native=None"
             )
         if native and self.n > NATIVE_MAX_JOINTS:
@@ -204,9 +204,9 @@ class Simulator:
             )
         if native is None and _substeps is None:
             warnings.warn(
-                "smcspo_gym._substeps (the compiled physics loop) is not built: the physics runs "
-                "in Python, with the same results, about twice as slowly; reinstall smcspo-gym "
-                "where a C compiler is available to build it",
+                "smcspo_gym.sim._substeps (the compiled physics loop) is not built: the physics "
+                "runs in Python, with the same results, about twice as slowly; reinstall "
+                "smcspo-gym where a C compiler is available to build it",
                 RuntimeWarning,
                 stacklevel=2,
             )
@@ -406,7 +406,7 @@ class Simulator:
         only through this class. When no torque term depends on the state (viscous friction,
         armature and Coulomb friction all off), the joints are read only after the last step.
 
-        With the compiled extension ``smcspo_gym._substeps`` (``native``), the loop runs in C;
+        With the compiled extension ``smcspo_gym.sim._substeps`` (``native``), the loop runs in C;
         it makes the same PyBullet calls and the same floating-point operations in the same
         order as :meth:`_step_python`, so the two give bit-identical states.
 

@@ -1,22 +1,23 @@
 """The baseline evaluation: every agent on every env on the same seeds, and their metrics.
 
 :func:`evaluate` runs agents x envs x seeds and returns an
-:class:`~smcspo_gym.records.Evaluation`, which holds
+:class:`~smcspo_gym.evaluation.records.Evaluation`, which holds
 
-- one :class:`~smcspo_gym.records.Table` per env and nominal model: per joint the RMS and maximum
-  tracking error, the mean error (the DC offset of Section 9), the RMS torque, and each agent's
-  ratio of the RMS tracking-error norm to SMCSPO's, all over a window (default from 1 s to the
-  end, as the paper's comparison);
-- the "paper vs measured" claims built by :func:`smcspo_gym.claims.paper_claims` (Sections 6-9);
-- every episode's :class:`~smcspo_gym.records.Trace`, recorded by :func:`run_episode`, from which
-  :mod:`smcspo_gym.figures` draws the paper's figures.
+- one :class:`~smcspo_gym.evaluation.records.Table` per env and nominal model: per joint the
+  RMS and maximum tracking error, the mean error (the DC offset of Section 9), the RMS torque,
+  and each agent's ratio of the RMS tracking-error norm to SMCSPO's, all over a window (default
+  from 1 s to the end, as the paper's comparison);
+- the "paper vs measured" claims built by
+  :func:`smcspo_gym.evaluation.claims.paper_claims` (Sections 6-9);
+- every episode's :class:`~smcspo_gym.evaluation.records.Trace`, recorded by
+  :func:`run_episode`, from which :mod:`smcspo_gym.evaluation.figures` draws the paper's figures.
 
-:mod:`smcspo_gym.report` writes it out as ``results.json``, ``results.csv`` and Markdown.
+:mod:`smcspo_gym.evaluation.report` writes it out as ``results.json``, ``results.csv`` and Markdown.
 
 Agents are named by spec strings: ``smcspo`` (SMCSPO, eqs. (21)-(37)), ``smcspo-so`` (the same
 controller on the sliding observer of eq. (15)), ``smc`` (eq. (53)), ``ctm`` (eq. (54)), and
 trained policies ``residual:PATH`` or ``rl:PATH``, loaded by
-:func:`smcspo_gym.policies.load_trained`. Each agent gets the env it needs: encoders only for
+:func:`smcspo_gym.rl.policies.load_trained`. Each agent gets the env it needs: encoders only for
 SMCSPO, a tachometer too (``velocity_sensor=True``) for SMC and CTM.
 """
 
@@ -31,8 +32,8 @@ import gymnasium as gym
 import numpy as np
 
 from smcspo_gym import ENV_IDS
-from smcspo_gym.claims import claim_runs, paper_claims
-from smcspo_gym.records import (
+from smcspo_gym.evaluation.claims import claim_runs, paper_claims
+from smcspo_gym.evaluation.records import (
     CLASSICAL_AGENTS,
     AgentSpec,
     Condition,
@@ -78,10 +79,10 @@ def _build_classical(spec: AgentSpec, env: gym.Env, nominal: str) -> Any:
 
 def _load_trained(spec: AgentSpec, env_id: str, env_kwargs: dict[str, Any]) -> tuple[gym.Env, Any]:
     try:
-        from smcspo_gym.policies import load_trained
+        from smcspo_gym.rl.policies import load_trained
     except ImportError as exc:
         raise ImportError(
-            f"agent {spec.label!r} needs smcspo_gym.policies and the [rl] extra "
+            f"agent {spec.label!r} needs smcspo_gym.rl.policies and the [rl] extra "
             f"(pip install '.[rl]'): {exc}"
         ) from exc
     return load_trained(spec.path, env_id, env_kwargs)
@@ -92,7 +93,7 @@ def run_episode(env: gym.Env, predictor: Any, seed: int) -> Trace:
     """Run one episode of ``predictor`` (SB3's ``predict`` protocol) on ``env`` from ``seed``.
 
     Every control step is recorded, also when one action spans several (a wrapper that lists
-    them in ``info["step_infos"]``, as :class:`~smcspo_gym.wrappers.ResidualAction` does).
+    them in ``info["step_infos"]``, as :class:`~smcspo_gym.envs.wrappers.ResidualAction` does).
     """
     obs, info = env.reset(seed=seed)
     if callable(getattr(predictor, "reset", None)):
@@ -276,7 +277,7 @@ def evaluate(
             for every model each env has. Trained policies appear in the first table of an env.
         window_start: Start of the metrics window, s.
         claims: Also run what the paper's claims need (see
-            :func:`smcspo_gym.claims.claim_runs`) and check them.
+            :func:`smcspo_gym.evaluation.claims.claim_runs`) and check them.
         progress: Show a tqdm progress bar on stderr.
 
     Raises:
@@ -284,7 +285,7 @@ def evaluate(
             window that starts after the episodes end.
         FileNotFoundError: For a missing model file.
     """
-    from smcspo_gym.options import env_option_names
+    from smcspo_gym.envs.options import env_option_names
 
     unknown = sorted(set(options or {}) - set(env_option_names()))
     if unknown:

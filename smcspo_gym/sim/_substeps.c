@@ -1,5 +1,5 @@
 /*
- * smcspo_gym._substeps: the physics substeps of smcspo_gym.sim.Simulator.step, in C.
+ * smcspo_gym.sim._substeps: the physics substeps of smcspo_gym.sim.Simulator.step, in C.
  *
  * This is a faster copy of Simulator._step_python and Simulator.joint_torque, the reference
  * implementation in Python (sim.py documents the physics). It makes the same PyBullet calls
@@ -10,7 +10,7 @@
  * compiler fuses a multiply and an add into an FMA, which would change the last bit.
  *
  * One function, run(); see its docstring. Arms of 1 to 3 joints (the closed-form inverse of
- * smcspo_gym.linalg.inv); the Simulator uses the Python path for larger ones.
+ * smcspo_gym.sim.linalg.inv); the Simulator uses the Python path for larger ones.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -166,7 +166,7 @@ static int mass_matrix(const Calls *c, PyObject *q_list, double *m) {
     return rc;
 }
 
-/* smcspo_gym.linalg.inv(m, diag): the same closed forms, operation for operation. */
+/* smcspo_gym.sim.linalg.inv(m, diag): the same closed forms, operation for operation. */
 static void inverse(const double *m, const double *diag, int n, double *r) {
     if (n == 1) {
         r[0] = 1.0 / (m[0] + (diag ? diag[0] : 0.0));
@@ -204,7 +204,7 @@ static void inverse(const double *m, const double *diag, int n, double *r) {
     }
 }
 
-/* smcspo_gym.linalg.matvec. */
+/* smcspo_gym.sim.linalg.matvec. */
 static void matvec(const double *m, const double *v, int n, double *out) {
     for (int i = 0; i < n; i++) {
         const double *row = m + i * n;
@@ -418,7 +418,7 @@ static PyMethodDef methods[] = {
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT,
-    "smcspo_gym._substeps",
+    "smcspo_gym.sim._substeps",
     "The physics substeps of smcspo_gym.sim.Simulator.step in C (see sim.py).",
     -1,
     methods,

@@ -1,0 +1,244 @@
+"""The nominal models: the inertia matrix that the paper's controllers are allowed to know.
+
+A nominal model is anything with ``n_joints`` and ``inertia(q) -> (n, n) array`` (the
+``agents`` package relies on nothing else). It is the ``I(theta)`` of eqs. (11)-(13), (52)-(54):
+the controllers command ``u = I(q) @ acceleration``; everything the model leaves out (friction,
+gravity, Coriolis terms, the true mass distribution) is perturbation, eq. (2).
+
+- :class:`ScaraInertia` is eq. (51) exactly (Section 8 gives the controllers the true inertia).
+- :class:`PumaSlenderRod` is the model printed after eq. (52): three slender rods with their
+  centres of mass at their mid points. The scan garbles several of its terms; the terms are
+  re-derived here from the same geometry (see the class docstring).
+- :class:`AddedInertia` adds a constant diagonal, e.g. the catalogued reflected rotor inertia
+  ``Jm G^2`` that the paper's PUMA model leaves out.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ScaraInertia:
+    """Inertia matrix of the two-link SCARA arm, eq. (51) with the errata's reading.
+
+    ``I11 = I1 + I2 + m1 lg1^2 + m2 (l1^2 + lg2^2 + 2 l1 lg2 cos q2)``,
+    ``I12 = I21 = I2 + m2 lg2^2 + m2 l1 lg2 cos q2``, ``I22 = I2 + m2 lg2^2``, with
+    ``Ii = mi li^2 / 12`` (slender rods).
+    """
+
+    l1: float = 0.3
+    l2: float = 0.3
+    lg1: float = 0.15
+    lg2: float = 0.15
+    m1: float = 5.0
+    m2: float = 5.0
+    robot: str = "SCARA"
+    name: str = "paper"
+    n_joints: int = field(default=2, init=False)
+
+    def inertia(self, q: np.ndarray) -> np.ndarray:
+        """Inertia matrix at joint angles ``q`` (rad), kg*m^2, shape (2, 2)."""
+        return np.array(self.inertia_rows(q))
+
+    def inertia_rows(self, q: Sequence[float]) -> list[list[float]]:
+        """:meth:`inertia` as nested lists of plain floats (the env's per-step hot path)."""
+        i1 = self.m1 * self.l1**2 / 12.0
+        i2 = self.m2 * self.l2**2 / 12.0
+        c2 = math.cos(float(q[1]))
+        i22 = i2 + self.m2 * self.lg2**2
+        i12 = i22 + self.m2 * self.l1 * self.lg2 * c2
+        i11 = (
+            i1
+            + i2
+            + self.m1 * self.lg1**2
+            + self.m2 * (self.l1**2 + self.lg2**2 + 2.0 * self.l1 * self.lg2 * c2)
+        )
+        return [[i11, i12], [i12, i22]]
+
+
+@dataclass(frozen=True)
+class PumaSlenderRod:
+    """The paper's simplified PUMA 560 inertia model, Section 9 after eq. (52).
+
+    Three slender rods with mass ``mi``, length ``li``, centre of mass at ``li/2``; the arm plane
+    (links 2 and 3) is offset by ``ld`` from the joint-1 axis. ``Ix`` is a rod's moment of inertia
+    about its own axis, ``Iy`` and ``Iz`` about its perpendiculars (``z`` parallel to joints 2
+    and 3); the paper takes all three as ``m l^2 / 12``. In the paper's angles ``theta``
+    (``theta2`` from the horizontal, ``theta3`` relative to link 2, both zero when the arm is
+    stretched out), with ``c2 = cos theta2``, ``c23 = cos(theta2 + theta3)`` and
+    ``r3 = l2 c2 + l3 c23 / 2``:
+
+    - ``I11 = Iz1 + m2 (ld^2 + l2^2 c2^2 / 4) + Ix2 s2^2 + Iy2 c2^2 + m3 (ld^2 + r3^2)
+      + Ix3 s23^2 + Iy3 c23^2``
+    - ``I22 = m2 l2^2 / 4 + Iz2 + m3 (l2^2 + l2 l3 c3 + l3^2 / 4) + Iz3``
+    - ``I33 = Iz3 + m3 l3^2 / 4``
+    - ``I12 = -ld [m2 l2 s2 / 2 + m3 (l2 s2 + l3 s23 / 2)]``
+    - ``I13 = -ld m3 l3 s23 / 2``
+    - ``I23 = m3 (l3^2 / 4 + l2 l3 c3 / 2) + Iz3``
+
+    These are what the kinetic energy of that geometry gives. The scan prints ``I22``'s ``m3``
+    term halved, drops ``m3 ld^2`` from ``I11`` and gives the two ``ld`` terms of ``I12`` opposite
+    signs; each of those is inconsistent with the other printed terms, so the derivation is
+    followed (ERRATA.md: where a term cannot be read, use the slender-rod model of the same
+    geometry). The sign of the ``ld`` terms is set by which side of the joint-1 axis the arm
+    plane lies; it is chosen to match the toolbox's PUMA (``tests/test_nominal.py``).
+
+    The paper's angles relate to the toolbox's ``q`` by ``theta = q - q_zero`` with
+    ``q_zero = (0, 0, -pi/2)``: the toolbox's ``q3 = -pi/2`` is the stretched-out arm.
+    """
+
+    m: tuple[float, float, float] = (12.95, 22.36, 5.0)
+    lengths: tuple[float, float, float] = (0.673, 0.432, 0.434)
+    ld: float = 0.08
+    q_zero: tuple[float, float, float] = (0.0, 0.0, -math.pi / 2)
+    rod_inertia: tuple[tuple[float, float, float], ...] | None = None
+    robot: str = "PUMA560"
+    name: str = "paper"
+    n_joints: int = field(default=3, init=False)
+
+    def __post_init__(self) -> None:
+        # Cache the per-call constants (the controllers evaluate I(q) at every step).
+        object.__setattr__(self, "_rods", self.link_inertias())
+        object.__setattr__(self, "_constants", self._factors())
+
+    def _factors(self) -> tuple[float, ...]:
+        """The q-independent factors of :meth:`inertia_rows`.
+
+        Each is computed left to right, as the written-out expression would compute it.
+        """
+        _, m2, m3 = self.m
+        _, l2, l3 = self.lengths
+        ld = self.ld
+        (_, _, iz1), (ix2, iy2, iz2), (ix3, iy3, iz3) = self._rods
+        return (
+            self.q_zero[1],
+            self.q_zero[2],
+            m2,
+            m3,
+            l2,
+            ld,
+            iz1,
+            ix2,
+            iy2,
+            ix3,
+            iy3,
+            iz3,
+            ld * ld,
+            0.25 * l2 * l2,
+            0.5 * l3,
+            0.25 * m2 * l2 * l2 + iz2,
+            l2 * l2,
+            l2 * l3,
+            0.25 * l3 * l3,
+            iz3 + 0.25 * m3 * l3 * l3,
+            -ld,
+            0.5 * m2 * l2,
+            -0.5 * ld * m3 * l3,
+            0.5 * l2 * l3,
+        )
+
+    def link_inertias(self) -> tuple[tuple[float, float, float], ...]:
+        """(Ix, Iy, Iz) of each rod about its centre of mass, kg*m^2 (paper: all m l^2 / 12)."""
+        if self.rod_inertia is not None:
+            return self.rod_inertia
+        return tuple((mi * li**2 / 12.0,) * 3 for mi, li in zip(self.m, self.lengths))
+
+    def inertia(self, q: np.ndarray) -> np.ndarray:
+        """Inertia matrix at toolbox joint angles ``q`` (rad), kg*m^2, shape (3, 3)."""
+        return np.array(self.inertia_rows(q))
+
+    def inertia_rows(self, q: Sequence[float]) -> list[list[float]]:
+        """:meth:`inertia` as nested lists of plain floats (the per-step hot path).
+
+        The matrix of the class docstring. The factors that do not depend on ``q`` come from
+        :meth:`_constants`, computed in the same order as written out there, so the result is
+        the same float for float.
+        """
+        (
+            q2_zero,
+            q3_zero,
+            m2,
+            m3,
+            l2,
+            ld,
+            iz1,
+            ix2,
+            iy2,
+            ix3,
+            iy3,
+            iz3,
+            ld2,
+            quarter_l2_sq,
+            half_l3,
+            i22_head,
+            l2_sq,
+            l2_l3,
+            quarter_l3_sq,
+            i33,
+            neg_ld,
+            half_m2_l2,
+            i13_factor,
+            half_l2_l3,
+        ) = self._constants
+        t2 = float(q[1]) - q2_zero
+        t3 = float(q[2]) - q3_zero
+        s2, c2 = math.sin(t2), math.cos(t2)
+        s23, c23 = math.sin(t2 + t3), math.cos(t2 + t3)
+        c3 = math.cos(t3)
+        r3 = l2 * c2 + half_l3 * c23
+        i11 = (
+            iz1
+            + m2 * (ld2 + quarter_l2_sq * c2 * c2)
+            + ix2 * s2 * s2
+            + iy2 * c2 * c2
+            + m3 * (ld2 + r3 * r3)
+            + ix3 * s23 * s23
+            + iy3 * c23 * c23
+        )
+        i22 = i22_head + m3 * (l2_sq + l2_l3 * c3 + quarter_l3_sq) + iz3
+        i12 = neg_ld * (half_m2_l2 * s2 + m3 * (l2 * s2 + half_l3 * s23))
+        i13 = i13_factor * s23
+        i23 = m3 * (quarter_l3_sq + half_l2_l3 * c3) + iz3
+        return [[i11, i12, i13], [i12, i22, i23], [i13, i23, i33]]
+
+
+@dataclass(frozen=True)
+class AddedInertia:
+    """A nominal model plus a constant diagonal inertia, e.g. reflected rotor inertia ``Jm G^2``.
+
+    Args:
+        base: The model to extend.
+        diagonal: Added inertia per joint, kg*m^2.
+        name: Label used in reports.
+    """
+
+    base: ScaraInertia | PumaSlenderRod
+    diagonal: tuple[float, ...]
+    name: str = "paper+motor"
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints of the base model."""
+        return self.base.n_joints
+
+    @property
+    def robot(self) -> str:
+        """Robot name of the base model."""
+        return self.base.robot
+
+    def inertia(self, q: np.ndarray) -> np.ndarray:
+        """Base inertia at ``q`` plus the diagonal, kg*m^2."""
+        return np.array(self.inertia_rows(q))
+
+    def inertia_rows(self, q: Sequence[float]) -> list[list[float]]:
+        """:meth:`inertia` as nested lists of plain floats."""
+        diagonal = self.diagonal
+        return [
+            [x + (diagonal[i] if i == j else 0.0) for j, x in enumerate(row)]
+            for i, row in enumerate(self.base.inertia_rows(q))
+        ]

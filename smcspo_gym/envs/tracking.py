@@ -1,0 +1,577 @@
+"""ArmTrackingEnv: one Gymnasium env class for both arms of the paper.
+
+The two plants differ in data (a :class:`~smcspo_gym.envs.robots.RobotSpec`, a nominal model and a
+reference trajectory), not in subclasses. See :class:`ArmTrackingEnv` for the documentation.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from smcspo_gym.envs import nominal, trajectories
+from smcspo_gym.envs.robots import ROBOTS, RobotSpec
+from smcspo_gym.envs.sensors import Encoder, Tachometer
+from smcspo_gym.sim import linalg
+from smcspo_gym.sim.simulator import Simulator
+
+_DEFAULT: Any = "default"
+#: The package's own trajectory types, checked once at reset: finite arrays of shape (n,) by
+#: construction, so the per-step checks of a user callable are skipped for them.
+_TRUSTED_TRAJECTORIES = (trajectories.Harmonic, trajectories.RandomHarmonic)
+#: Most physics steps one control step may hold (a guard against nonsensical rates).
+MAX_SUBSTEPS = 10_000
+
+#: The per-joint arrays of ``info`` after a reset, and after a step.
+_STATE_KEYS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref")
+_STEP_KEYS = (*_STATE_KEYS, "torque", "perturbation")
+
+#: The keys ``reset(options=...)`` takes.
+_RESET_OPTIONS = frozenset({"initial_offset", "trajectory", "payload_kg"})
+
+
+def _flag(name: str, value: Any) -> bool:
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise ValueError(f"{name} must be True or False, got {value!r}")
+
+
+CAMERAS = {
+    "PUMA560": dict(target=(0.2, 0.0, 0.6), distance=2.0, yaw=50.0, pitch=-20.0),
+    "SCARA": dict(target=(0.25, 0.0, 0.0), distance=1.0, yaw=0.0, pitch=-70.0),
+}
+
+
+def _positive(name: str, value: Any, *, integer: bool = False) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
+    if not math.isfinite(x) or x <= 0.0:
+        raise ValueError(f"{name} must be a positive finite number (> 0), got {value!r}")
+    return x
+
+
+def _per_joint(name: str, value: Any, n: int, *, minimum: float = 0.0) -> np.ndarray:
+    try:
+        a = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number or {n} numbers, got {value!r}") from None
+    if not np.all(np.isfinite(a)) or np.any(a < minimum):
+        raise ValueError(f"{name} must be finite and >= {minimum} per joint, got {value!r}")
+    return a
+
+
+class ArmTrackingEnv(gym.Env):
+    """Joint-space trajectory tracking of a robot arm under position-only sensing.
+
+    The paper's two plants (Moura, Elmali and Olgac 1997), simulated in PyBullet:
+
+    - ``SCARA-v0``: the Section 8 two-link horizontal arm, eq. (51): slender rods of 0.3 m and
+      5 kg, viscous friction 5.5 N*m*s on both joints, control at 1 kHz, reference
+      ``theta1d = (pi/18) sin(pi t/2)``, ``theta2d = (pi/18) cos(pi t/2)``.
+    - ``PUMA560-v0``: the Section 9 experiment, the first three joints of a PUMA 560 (wrist present
+      as fixed links), Corke/Armstrong-Helouvry parameters, joint angles as in
+      roboticstoolbox-python. Gravity, link-side viscous friction ``B G^2``, asymmetric Coulomb
+      friction ``|G| Tc`` with stick/slip, exact reflected rotor inertia ``Jm G^2``, encoders with
+      5000 counts per motor revolution, control at 600 Hz, reference eq. (57) on the toolbox's
+      joint angles from ``q = 0`` (see :func:`smcspo_gym.envs.trajectories.paper_puma`).
+
+    Each control step holds the torque for ``physics_hz / control_hz`` physics steps. The default
+    physics rates were chosen from measured accuracy (``tests/test_physics_accuracy.py``):
+    against a DOP853 integration of the same model over a 1 s open-loop run at constant torque,
+    the largest position error is 2.2e-4 rad for the PUMA at 6 kHz (0.05 % of the 0.43 rad
+    travelled) and 5.5e-5 rad for the SCARA at 10 kHz; the error is first order in the step
+    (PUMA 1.1e-3 rad at 1.2 kHz, 1.1e-4 at 12 kHz). The budget is 0.1 % of the travel: about two
+    orders of magnitude below the model errors the controllers must reject.
+
+    ## Action Space
+    ``Box(-limit, limit, (n,), float64)``: joint torques in N*m. Limits are PUMA
+    ``(100, 200, 100)`` (the paper's motion needs about 60 N*m peak on joint 2, gravity included)
+    and SCARA ``(50, 50)``. Torques outside the limits are clipped; ``info["torque"]`` is the
+    torque applied. A non-finite action, or one of the wrong shape, raises ``ValueError``.
+
+    ## Observation Space
+    ``Box(-inf, inf, (4n,), float64)``: ``[q_measured, q_ref, qd_ref, qdd_ref]``, each of length n
+    (n = 2 for SCARA, 3 for PUMA). With ``velocity_sensor=True``, ``qd_measured`` (tachometer) is
+    appended: ``(5n,)``. Positions in rad, velocities in rad/s, accelerations in rad/s^2.
+
+    ## Rewards
+    ``reward = reward_tracking + reward_torque`` with
+    ``reward_tracking = -sum((q - q_ref)^2) / reward_error_scale^2`` (true, not measured, q) and
+    ``reward_torque = -reward_torque_weight * sum((torque / limit)^2)``. Both terms are in ``info``.
+
+    ## Info
+    Every step: ``time`` (s, after the step), ``q``, ``qd`` (the true state), ``q_ref``,
+    ``qd_ref``, ``qdd_ref``, ``torque`` (applied, N*m), ``perturbation`` and the reward terms.
+    ``reset`` gives the same keys but ``torque``, ``perturbation`` and the reward terms.
+
+    ``perturbation`` is the true ``Psi`` of eq. (2) in rad/s^2, averaged over the control step:
+    the mean true acceleration minus the nominal model's acceleration,
+    ``(qd[k+1] - qd[k]) / dt - (I(q[k])^-1 + I(q[k+1])^-1) u / 2`` (trapezoid in q, exact for the
+    velocity change). It is everything the controllers' nominal model leaves out.
+
+    ## Episode End
+    ``truncated`` after ``episode_seconds`` (a ``TimeLimit`` added by ``gym.make``).
+    ``terminated`` with ``info["failure"]`` saying why if the state becomes non-finite, a joint
+    leaves its URDF limits, or a joint speed exceeds the robot's velocity limit (unstable
+    physics); the observation is then the last valid one, so no NaN ever reaches an observation.
+
+    ## Arguments
+    Args:
+        robot: ``"PUMA560"`` or ``"SCARA"`` (or a RobotSpec).
+        control_hz: Control rate, Hz. Default: the paper's (PUMA 600, SCARA 1000).
+        physics_hz: Physics rate, Hz; must be a whole multiple of ``control_hz``, else
+            ``ValueError``. Default: PUMA 6000, SCARA 10000.
+        episode_seconds: Episode length, s (default 8.0).
+        gravity: Gravity on (PUMA default True; SCARA's joints are vertical, so it has no effect).
+        viscous_friction: Link-side viscous friction on (default True).
+        armature: Exact reflected rotor inertia ``Jm G^2`` on (default True; SCARA has none).
+        coulomb_friction: ``True`` for the Corke measured levels (asymmetric, link side: PUMA
+            24.7/-27.2, 13.6/-7.7, 7.1/-5.6 N*m), ``False`` for none, or a number (or one per
+            joint) for a symmetric link-side level in N*m. PUMA default True; SCARA default False
+            (``True`` on SCARA means none: no catalogue exists for it).
+        velocity_sensor: Append a tachometer reading with ``tachometer_ripple`` ripple to the
+            observation (default False: position-only sensing).
+        encoder_counts: Encoder counts per motor revolution, or ``None`` for ideal positions.
+            Default: PUMA 5000 (with gear ratios 62.6, 107.8, 53.7), SCARA ``None``.
+        payload_kg: Point mass at the PUMA wrist centre or the SCARA tip, kg (default 0).
+        trajectory: Reference, a callable ``t -> (q, qd, qdd)``; default the paper's. If it has
+            ``reset(rng)``, that is called at every env reset with the env's ``np_random``.
+        initial_offset: Offset of the initial position from the reference's, rad (a number or one
+            per joint). The initial velocity is the reference's. Default 0.
+        render_mode: ``None``, ``"rgb_array"`` (headless, PyBullet's TinyRenderer) or ``"human"``
+            (PyBullet's GUI; needs a display).
+        tachometer_ripple: Relative tachometer ripple (default 0.05, the paper's 5 %).
+        reward_error_scale: Tracking-error scale of the reward, rad (default 0.01).
+        reward_torque_weight: Weight of the torque term of the reward (default 1e-3).
+
+    ## Version History
+    - v0: first release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        robot: str | RobotSpec = "PUMA560",
+        *,
+        control_hz: float | None = None,
+        physics_hz: float | None = None,
+        episode_seconds: float = 8.0,
+        gravity: bool | None = None,
+        viscous_friction: bool = True,
+        armature: bool = True,
+        coulomb_friction: bool | float | Sequence[float] | None = None,
+        velocity_sensor: bool = False,
+        encoder_counts: float | None = _DEFAULT,
+        payload_kg: float = 0.0,
+        trajectory: trajectories.Trajectory | None = None,
+        initial_offset: float | Sequence[float] = 0.0,
+        render_mode: str | None = None,
+        tachometer_ripple: float = 0.05,
+        reward_error_scale: float = 0.01,
+        reward_torque_weight: float = 1e-3,
+    ) -> None:
+        if isinstance(robot, str):
+            if robot not in ROBOTS:
+                raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
+            robot = ROBOTS[robot]
+        spec = robot
+        if spec.name not in CAMERAS:
+            raise ValueError(
+                f"robot spec name must be one of {sorted(CAMERAS)} (it selects the nominal model "
+                f"and the default reference), got {spec.name!r}"
+            )
+        n = spec.n_joints
+        self.spec_robot = spec
+        if isinstance(encoder_counts, str) and encoder_counts == _DEFAULT:
+            encoder_counts = spec.encoder_counts
+        self._init_kwargs = dict(
+            robot=spec,
+            control_hz=control_hz,
+            physics_hz=physics_hz,
+            episode_seconds=episode_seconds,
+            gravity=gravity,
+            viscous_friction=viscous_friction,
+            armature=armature,
+            coulomb_friction=coulomb_friction,
+            velocity_sensor=velocity_sensor,
+            encoder_counts=encoder_counts,
+            payload_kg=payload_kg,
+            trajectory=trajectory,
+            initial_offset=initial_offset,
+            render_mode=render_mode,
+            tachometer_ripple=tachometer_ripple,
+            reward_error_scale=reward_error_scale,
+            reward_torque_weight=reward_torque_weight,
+        )
+
+        # ---- rates
+        self.control_hz = _positive(
+            "control_hz", spec.control_hz if control_hz is None else control_hz
+        )
+        self.physics_hz = _positive(
+            "physics_hz", spec.physics_hz if physics_hz is None else physics_hz
+        )
+        ratio = self.physics_hz / self.control_hz
+        self.n_substeps = round(ratio)
+        if self.n_substeps < 1 or abs(ratio - self.n_substeps) > 1e-9 * ratio:
+            raise ValueError(
+                f"physics_hz ({self.physics_hz:g}) must be a whole multiple of control_hz "
+                f"({self.control_hz:g}); their ratio is {ratio:g}"
+            )
+        if self.n_substeps > MAX_SUBSTEPS:
+            raise ValueError(
+                f"physics_hz / control_hz = {ratio:g} physics steps per control step; at most "
+                f"{MAX_SUBSTEPS} are allowed (control_hz {self.control_hz:g} Hz is too low, or "
+                f"physics_hz {self.physics_hz:g} Hz too high)"
+            )
+        self.dt = 1.0 / self.control_hz
+        self.episode_seconds = _positive("episode_seconds", episode_seconds)
+        self.max_episode_steps = max(1, round(self.episode_seconds * self.control_hz))
+
+        # ---- plant options
+        self.gravity = spec.gravity_default if gravity is None else _flag("gravity", gravity)
+        viscous_friction = _flag("viscous_friction", viscous_friction)
+        armature = _flag("armature", armature)
+        if coulomb_friction is None:
+            coulomb_friction = spec.coulomb_default
+        if isinstance(coulomb_friction, (bool, np.bool_)):
+            coulomb = spec.coulomb if coulomb_friction else np.zeros((n, 2))
+        else:
+            level = _per_joint("coulomb_friction", coulomb_friction, n)
+            coulomb = np.stack([level, -level], axis=1)
+        self.coulomb = coulomb
+        self.payload_kg = float(_per_joint("payload_kg", payload_kg, 1)[0])
+        if encoder_counts is not None:
+            encoder_counts = _positive("encoder_counts", encoder_counts)
+            if encoder_counts < 1:
+                raise ValueError(
+                    f"encoder_counts must be at least 1 count per motor revolution (or None "
+                    f"for ideal positions), got {encoder_counts!r}"
+                )
+        self.encoder = Encoder(encoder_counts, np.array(spec.gear_ratio))
+        self.velocity_sensor = _flag("velocity_sensor", velocity_sensor)
+        ripple = float(_per_joint("tachometer_ripple", tachometer_ripple, 1)[0])
+        self.tachometer = Tachometer(ripple, np.array(spec.gear_ratio), spec.tachometer_segments)
+        self.initial_offset = _per_joint("initial_offset", initial_offset, n, minimum=-math.inf)
+        self.reward_error_scale = _positive("reward_error_scale", reward_error_scale)
+        self.reward_torque_weight = float(
+            _per_joint("reward_torque_weight", reward_torque_weight, 1)[0]
+        )
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(
+                f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}"
+            )
+        if render_mode == "human" and not os.environ.get("DISPLAY"):
+            raise ValueError(
+                "render_mode='human' opens PyBullet's GUI and needs a display, but DISPLAY is "
+                "not set; use render_mode='rgb_array' for headless rendering"
+            )
+        self.render_mode = render_mode
+
+        # ---- reference and nominal models
+        if trajectory is None:
+            trajectory = (
+                trajectories.paper_puma() if spec.name == "PUMA560" else trajectories.paper_scara()
+            )
+        if not callable(trajectory):
+            raise ValueError(f"trajectory must be a callable t -> (q, qd, qdd), got {trajectory!r}")
+        self.trajectory = trajectory
+        self._reset_trajectory(np.random.default_rng(0))
+        trajectories.evaluate(trajectory, 0.0, n)  # fail at make time, not at the first step
+
+        if spec.name == "PUMA560":
+            paper = nominal.PumaSlenderRod()
+            self.nominal_models = {
+                "paper": paper,
+                "paper+motor": nominal.AddedInertia(paper, tuple(spec.reflected_inertia)),
+            }
+        else:
+            self.nominal_models = {"paper": nominal.ScaraInertia()}
+        self.nominal_model = self.nominal_models["paper"]
+
+        # ---- spaces
+        self.torque_limit = np.array(spec.torque_limit, dtype=float)
+        self._limit_list = self.torque_limit.tolist()
+        self._action_shape = (n,)
+        self._n = n
+        self.action_space = spaces.Box(-self.torque_limit, self.torque_limit, dtype=np.float64)
+        obs_dim = (5 if self.velocity_sensor else 4) * n
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_dim,), dtype=np.float64)
+
+        # ---- simulator
+        self.sim = Simulator(
+            spec,
+            physics_hz=self.physics_hz,
+            gravity=self.gravity,
+            viscous=spec.viscous if viscous_friction else None,
+            coulomb=coulomb,
+            armature=spec.reflected_inertia if armature else None,
+            payload_kg=self.payload_kg,
+            gui=render_mode == "human",
+        )
+        self._obs = np.zeros(obs_dim)
+        self._t = 0.0
+        # The true state and the nominal inverse inertia at it, in plain floats: the env never
+        # hands these lists out, so nothing a user does to an info array can change them.
+        self._q = [0.0] * n
+        self._qd = [0.0] * n
+        self._inv_nominal = np.eye(n).tolist()
+        self._needs_reset = True
+        self._closed = False
+        # Check the initial state against the URDF's joint limits now, not at the first reset.
+        start = trajectories.evaluate(self.trajectory, 0.0, n)
+        self.sim.reset(start[0] + self.initial_offset, start[1])
+        lower, upper = self.sim.lower, self.sim.upper
+        q0 = start[0] + self.initial_offset
+        for j in range(n):
+            if not lower[j] <= q0[j] <= upper[j]:
+                self.sim.close()
+                raise ValueError(
+                    f"initial_offset puts {spec.joint_names[j]} at {q0[j]:.4g} rad, outside its "
+                    f"limits [{lower[j]:.4g}, {upper[j]:.4g}] rad (reference start "
+                    f"{start[0][j]:.4g} rad + offset {self.initial_offset[j]:.4g} rad)"
+                )
+
+    # ------------------------------------------------------------------ helpers
+    def _reset_trajectory(self, rng: np.random.Generator) -> None:
+        reset = getattr(self.trajectory, "reset", None)
+        if callable(reset):
+            reset(rng)
+
+    def _nominal_inverse(self, q: list[float]) -> list[list[float]]:
+        return linalg.inv(self.nominal_model.inertia_rows(q))
+
+    def _reference(self, t: float) -> list[float]:
+        """``q_ref, qd_ref, qdd_ref`` at ``t`` as one flat list of ``3n`` plain floats.
+
+        The trajectory is fully validated at reset; here its output is shape- and
+        finiteness-checked, with :func:`trajectories.evaluate` naming any fault.
+        """
+        trajectory = self.trajectory
+        if type(trajectory) in _TRUSTED_TRAJECTORIES:
+            return trajectory.values(t)  # finite, of length 3n by construction
+        n = self.spec_robot.n_joints
+        try:
+            parts = [np.asarray(x, float) for x in trajectory(t)]
+        except (TypeError, ValueError):
+            parts = []
+        if len(parts) == 3 and all(part.shape == (n,) for part in parts):
+            values = np.concatenate(parts).tolist()
+            if math.isfinite(sum(values)):
+                return values
+        ref = trajectories.evaluate(trajectory, t, n)  # raises, naming what is wrong
+        return np.concatenate(ref).tolist()
+
+    def _observe(self, ref: list[float], q: list[float], qd: list[float]) -> list[float]:
+        """The observation at the true state ``(q, qd)``, as plain floats."""
+        obs = self.encoder.read_values(q) + ref
+        if self.velocity_sensor:
+            obs += self.tachometer.read(np.array(q), np.array(qd)).tolist()
+        return obs
+
+    def _perturbation(
+        self, qd: list[float], torque: list[float], inv: list[list[float]]
+    ) -> list[float]:
+        """The true ``Psi`` of eq. (2) over the step that ended at ``qd``, nominal ``I^-1 = inv``.
+
+        ``(qd[k+1] - qd[k]) / dt`` minus the trapezoid of the nominal accelerations ``I(q)^-1 u``
+        at both ends of the step.
+        """
+        inv_sum = [[a + b for a, b in zip(r0, r1)] for r0, r1 in zip(self._inv_nominal, inv)]
+        nominal = linalg.matvec(inv_sum, [0.5 * u for u in torque])
+        hz = self.control_hz
+        return [(v1 - v0) * hz - a for v1, v0, a in zip(qd, self._qd, nominal)]
+
+    def _info(self, values: list[float], keys: tuple[str, ...]) -> dict[str, Any]:
+        """``time``, and ``keys`` as arrays of ``n`` taken in turn from ``values``.
+
+        The arrays are views of one new buffer: one numpy call, not one per key.
+        """
+        buffer = np.array(values)
+        n = self._n
+        info: dict[str, Any] = {"time": self._t}
+        for k, key in enumerate(keys):
+            info[key] = buffer[k * n : (k + 1) * n]
+        return info
+
+    def _failure(self, ql: list[float], qdl: list[float]) -> str | None:
+        vmax = self.spec_robot.velocity_limit
+        for qj, qdj, lo, hi in zip(ql, qdl, self._lower, self._upper):
+            if not (lo <= qj <= hi and -vmax <= qdj <= vmax):  # also false for a NaN
+                break
+        else:
+            return None
+        if not math.isfinite(sum(ql) + sum(qdl)):
+            return "non-finite state: the physics diverged"
+        names = self.spec_robot.joint_names
+        for j, (qj, qdj, lo, hi) in enumerate(zip(ql, qdl, self._lower, self._upper)):
+            if not lo <= qj <= hi:
+                return f"{names[j]} left its limits [{lo:.4g}, {hi:.4g}] rad: q = {qj:.4g}"
+            if abs(qdj) > vmax:
+                return (
+                    f"{names[j]} speed {qdj:.4g} rad/s exceeds the velocity limit "
+                    f"{vmax:.4g} rad/s: unstable physics"
+                )
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def _check_action(self, action: Any) -> list[float]:
+        """The action as clipped torques in plain floats, or a ``ValueError`` naming the fault."""
+        if type(action) is np.ndarray and action.shape == self._action_shape:
+            values = action.tolist()
+            if action.dtype.kind == "f" and math.isfinite(sum(values)):
+                # Fast path in plain floats (this runs at every control step). For a finite x,
+                # the same float as min(max(x, -lim), lim).
+                return [
+                    x if -lim <= x <= lim else (lim if x > lim else -lim)
+                    for x, lim in zip(values, self._limit_list)
+                ]
+        shape = self.action_space.shape
+        if isinstance(action, np.ndarray) and action.dtype.kind not in "biuf":
+            raise ValueError(
+                f"action must be {shape} real joint torques in N*m, got dtype {action.dtype}"
+            )
+        try:
+            a = np.asarray(action)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or a.dtype.kind not in "biuf":
+            raise ValueError(
+                f"action must be {shape} real joint torques in N*m, got {action!r}"
+            ) from None
+        a = a.astype(float)
+        if a.shape != shape:
+            raise ValueError(
+                f"action must have shape {shape} (joint torques in N*m), got shape {a.shape}"
+            )
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            j = int(bad[0])
+            raise ValueError(
+                f"action for {self.spec_robot.joint_names[j]} (index {j}) is {a[j]}: torques "
+                "must be finite"
+            )
+        return np.clip(a, -self.torque_limit, self.torque_limit).tolist()
+
+    # ------------------------------------------------------------------ Gymnasium API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Rebuild the world and put the arm at the reference's start (plus ``initial_offset``).
+
+        Options:
+            initial_offset: Overrides the constructor's for this episode, rad.
+            trajectory: Replaces the reference from this episode on.
+            payload_kg: Replaces the payload from this episode on, kg.
+
+        Raises:
+            ValueError: For an unknown option or a bad value, naming it.
+        """
+        if self._closed:
+            raise RuntimeError("this env is closed; make a new one")
+        self._needs_reset = True
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = sorted(set(options) - _RESET_OPTIONS)
+        if unknown:
+            raise ValueError(
+                f"unknown reset option(s) {unknown}; the options are {sorted(_RESET_OPTIONS)}"
+            )
+        n = self.spec_robot.n_joints
+        if "payload_kg" in options:
+            payload = float(_per_joint("payload_kg", options["payload_kg"], 1)[0])
+            self.payload_kg = self.sim.payload_kg = payload
+        if "trajectory" in options:
+            new = options["trajectory"]
+            if not callable(new):
+                raise ValueError("options['trajectory'] must be a callable t -> (q, qd, qdd)")
+            reset = getattr(new, "reset", None)
+            if callable(reset):
+                reset(self.np_random)
+            trajectories.evaluate(new, 0.0, n)
+            self.trajectory = new
+        offset = self.initial_offset
+        if "initial_offset" in options:
+            offset = _per_joint("initial_offset", options["initial_offset"], n, minimum=-math.inf)
+        self._reset_trajectory(self.np_random)
+        self.tachometer.reset(self.np_random)
+        self._t = 0.0
+        ref = self._reference(0.0)
+        self.sim.reset(np.array(ref[:n]) + offset, np.array(ref[n : 2 * n]))
+        self._lower, self._upper = self.sim.lower.tolist(), self.sim.upper.tolist()
+        q, qd = self.sim.joint_state()
+        failure = self._failure(q, qd)
+        if failure is not None:
+            raise ValueError(f"the initial state is invalid: {failure}")
+        self._q, self._qd = q, qd
+        self._inv_nominal = self._nominal_inverse(q)
+        self._obs = self._observe(ref, q, qd)
+        self._needs_reset = False
+        return np.array(self._obs), self._info(q + qd + ref, _STATE_KEYS)
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Apply joint torques for one control period; see the class docstring."""
+        if self._closed:
+            raise RuntimeError("this env is closed; make a new one")
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step()")
+        torque = self._check_action(action)
+        t = self._t + self.dt
+        ref = self._reference(t)  # before the physics: a bad reference stops here
+        q, qd = self.sim.step(torque, self.n_substeps)
+        failure = self._failure(q, qd)
+        self._t = t
+        if failure is None:
+            inv = self._nominal_inverse(q)
+            perturbation = self._perturbation(qd, torque, inv)
+            self._q, self._qd, self._inv_nominal = q, qd, inv
+            self._obs = self._observe(ref, q, qd)
+        else:
+            # Info and reward keep the last valid state; the perturbation is meaningless.
+            perturbation = [0.0] * len(q)
+            self._needs_reset = True
+        scale = self.reward_error_scale
+        reward_tracking = -sum([((a - r) / scale) ** 2 for a, r in zip(self._q, ref)])
+        reward_torque = -self.reward_torque_weight * sum(
+            [(u / lim) ** 2 for u, lim in zip(torque, self._limit_list)]
+        )
+        info = self._info(self._q + self._qd + ref + torque + perturbation, _STEP_KEYS)
+        info["reward_tracking"] = reward_tracking
+        info["reward_torque"] = reward_torque
+        if failure is not None:
+            info["failure"] = failure
+        return (
+            np.array(self._obs),
+            reward_tracking + reward_torque,
+            failure is not None,
+            False,
+            info,
+        )
+
+    def render(self) -> np.ndarray | None:
+        """An RGB frame (``"rgb_array"``), or nothing (``"human"``: the GUI shows the arm)."""
+        if self.render_mode != "rgb_array":
+            return None
+        return self.sim.render(480, 360, **CAMERAS[self.spec_robot.name])
+
+    def close(self) -> None:
+        """Disconnect this env's PyBullet client. Safe to call twice."""
+        if hasattr(self, "sim"):
+            self.sim.close()
+        self._closed = True
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle the constructor arguments only: the PyBullet world is rebuilt on unpickle."""
+        return {"init_kwargs": self._init_kwargs}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(**state["init_kwargs"])  # type: ignore[misc]

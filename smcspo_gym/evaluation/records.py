@@ -1,0 +1,286 @@
+"""What an evaluation runs and what it records: agent specs, conditions, runs, and their records.
+
+- the keys: :class:`AgentSpec` (an agent spec string, parsed), :class:`Condition` (an env id and
+  its options) and :class:`Run` (one agent on one condition);
+- the records: :class:`Trace` (one episode), :class:`Summary` (a run's metrics), :class:`Table`
+  (one env and nominal model), :class:`Claim` (one "paper vs measured" line) and
+  :class:`Evaluation`, which holds them all.
+
+:mod:`smcspo_gym.evaluation.run` fills these records; :mod:`~smcspo_gym.evaluation.claims`,
+:mod:`~smcspo_gym.evaluation.report` and :mod:`~smcspo_gym.evaluation.figures` read them.
+This module imports none of them, so data flows one way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+
+from agents import CTM, SMC, SMCSPO
+from smcspo_gym import ENV_IDS
+from smcspo_gym.envs.robots import ROBOTS
+
+#: The paper's classical agents: spec -> (controller class, ``from_env`` keywords).
+CLASSICAL_AGENTS: dict[str, tuple[type, dict[str, Any]]] = {
+    "smcspo": (SMCSPO, {}),
+    "smcspo-so": (SMCSPO, {"observer": "so"}),
+    "smc": (SMC, {}),
+    "ctm": (CTM, {}),
+}
+#: The reference agent of the ratio column.
+REFERENCE_AGENT = "smcspo"
+
+
+# ---------------------------------------------------------------------------------- agent specs
+@dataclass(frozen=True)
+class AgentSpec:
+    """A parsed agent spec.
+
+    Attributes:
+        kind: ``smcspo``, ``smcspo-so``, ``smc``, ``ctm``, ``residual`` or ``rl``.
+        path: Model file of a trained policy, else ``None``.
+    """
+
+    kind: str
+    path: str | None = None
+
+    @property
+    def label(self) -> str:
+        """The spec as written: ``smcspo`` or ``residual:PATH``."""
+        return self.kind if self.path is None else f"{self.kind}:{self.path}"
+
+    @property
+    def classical(self) -> bool:
+        """Whether this is one of the paper's controllers (built from a nominal model)."""
+        return self.kind in CLASSICAL_AGENTS
+
+    @property
+    def needs_velocity(self) -> bool:
+        """SMC and CTM use the tachometer, eqs. (53)-(54); SMCSPO uses positions only."""
+        return self.kind in ("smc", "ctm")
+
+
+# ---------------------------------------------------------------------------------- conditions
+def _frozen(value: Any) -> Any:
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return tuple(_frozen(v) for v in value)
+    if isinstance(value, Mapping):
+        return tuple(sorted((k, _frozen(v)) for k, v in value.items()))
+    return value
+
+
+@dataclass(frozen=True)
+class Condition:
+    """An env id and its options, hashable. Build with :meth:`of`."""
+
+    env_id: str
+    options: tuple[tuple[str, Any], ...] = ()
+
+    @classmethod
+    def of(cls, env_id: str, options: Mapping[str, Any] | None = None) -> Condition:
+        """The canonical condition: unset or ``None`` ``coulomb_friction`` is the robot's default.
+
+        Raises:
+            ValueError: For an env id that is not one of :data:`smcspo_gym.ENV_IDS`.
+        """
+        if env_id not in ENV_IDS:
+            raise ValueError(f"unknown env {env_id!r}; envs are: {', '.join(ENV_IDS)}")
+        opts = dict(options or {})
+        if opts.get("coulomb_friction") is None:
+            robot = gym.spec(env_id).kwargs["robot"]
+            opts["coulomb_friction"] = ROBOTS[robot].coulomb_default
+        return cls(env_id, tuple(sorted((k, _frozen(v)) for k, v in opts.items())))
+
+    @property
+    def kwargs(self) -> dict[str, Any]:
+        """The options as ``gym.make`` keywords."""
+        return dict(self.options)
+
+    def with_options(self, **changes: Any) -> Condition:
+        """The same env with some options changed."""
+        return Condition.of(self.env_id, {**self.kwargs, **changes})
+
+
+@dataclass(frozen=True)
+class Run:
+    """One agent on one condition (over all seeds); ``nominal`` is ``None`` for trained policies."""
+
+    condition: Condition
+    agent: AgentSpec
+    nominal: str | None
+
+    @property
+    def key(self) -> str:
+        """The agent's key in a table: the spec, with ``[nominal]`` unless it is ``paper``."""
+        if self.nominal in (None, "paper"):
+            return self.agent.label
+        return f"{self.agent.label}[{self.nominal}]"
+
+
+# ---------------------------------------------------------------------------------- episodes
+@dataclass
+class Trace:
+    """One episode, sampled at the control instants ``t_k = k dt`` (arrays of shape (T, n)).
+
+    Attributes:
+        time: ``t_k`` (the env's ``info["time"]``), s.
+        q, qd: True joint angles (rad) and velocities (rad/s) at ``t_k``.
+        q_ref, qd_ref: The reference at ``t_k``.
+        torque: Torque applied over ``[t_k, t_k+1]``, N*m.
+        perturbation: True ``Psi`` of eq. (2) averaged over ``[t_k, t_k+1]``, rad/s^2.
+        qd_hat: The agent's velocity estimate at ``t_k`` (right after ``predict``), or ``None``.
+        s_hat: The agent's estimated sliding function, eq. (31), or ``None``.
+        lambda_d: The agent's pole location per joint, rad/s, or ``None``.
+        seed: The reset seed.
+        failure: ``info["failure"]`` if the episode terminated early, else ``None``.
+    """
+
+    time: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    q_ref: np.ndarray
+    qd_ref: np.ndarray
+    torque: np.ndarray
+    perturbation: np.ndarray
+    qd_hat: np.ndarray | None
+    s_hat: np.ndarray | None
+    lambda_d: np.ndarray | None
+    seed: int
+    failure: str | None = None
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error ``q - q_ref``, rad."""
+        return self.q - self.q_ref
+
+    @property
+    def dt(self) -> float:
+        """Control period, s."""
+        return float(self.time[1] - self.time[0]) if len(self.time) > 1 else math.nan
+
+
+# ---------------------------------------------------------------------------------- metrics
+@dataclass(frozen=True)
+class Summary:
+    """Metrics of one agent on one condition over the window, pooled over seeds (SI units).
+
+    Attributes:
+        rms_error: RMS of ``q - q_ref`` per joint, rad.
+        max_error: Maximum of ``|q - q_ref|`` per joint, rad.
+        mean_error: Mean of ``q - q_ref`` per joint (the DC offset), rad.
+        rms_torque: RMS torque per joint, N*m.
+        rms_torque_step: RMS of the torque change between control steps per joint, N*m: the
+            control activity that velocity noise causes (Section 9).
+        error_norm_rms: RMS of the tracking-error norm ``||q - q_ref||``, rad.
+        velocity_error_rms: RMS of ``x2~ = qd_hat - qd`` per joint (rad/s), for observer agents.
+        samples: Samples in the window, over all seeds.
+        failures: ``info["failure"]`` of each episode that ended early.
+    """
+
+    rms_error: np.ndarray
+    max_error: np.ndarray
+    mean_error: np.ndarray
+    rms_torque: np.ndarray
+    rms_torque_step: np.ndarray
+    error_norm_rms: float
+    velocity_error_rms: np.ndarray | None
+    samples: int
+    failures: tuple[str, ...]
+
+
+def rms(x: np.ndarray) -> np.ndarray:
+    """RMS over the samples (axis 0); ``nan`` for no samples."""
+    return np.sqrt(np.mean(np.square(x), axis=0)) if len(x) else np.full(x.shape[1:], np.nan)
+
+
+def window_mask(trace: Trace, start: float) -> np.ndarray:
+    """Samples with ``t_k >= start`` (s)."""
+    return trace.time >= start - 1e-9
+
+
+# ---------------------------------------------------------------------------------- records
+@dataclass
+class Table:
+    """One env and nominal model: a row per agent."""
+
+    condition: Condition
+    nominal: str
+    runs: list[Run]
+
+
+@dataclass
+class Claim:
+    """One "paper vs measured" line.
+
+    Attributes:
+        id: Stable identifier, e.g. ``order_of_magnitude/no_coulomb/paper``.
+        section: Where the paper makes the claim.
+        statement: The claim, in the paper's terms.
+        condition: The env condition measured.
+        paper: The paper's figure.
+        measured: The measured figure, formatted.
+        reproduced: ``True``/``False``, or ``None`` if it could not be measured.
+        values: The numbers behind ``measured`` (SI units), for results.json.
+    """
+
+    id: str
+    section: str
+    statement: str
+    condition: str
+    paper: str
+    measured: str
+    reproduced: bool | None
+    values: dict[str, Any] = field(default_factory=dict)
+
+
+class RunRecords(Protocol):
+    """What an :class:`Evaluation` reads from the runner behind it (``evaluation.Runner``)."""
+
+    traces: dict[Run, list[Trace]]
+    summaries: dict[Run, Summary]
+
+    def sensing(self, run: Run) -> str:
+        """What a run measured: ``encoder``, or ``encoder+tachometer``."""
+        ...
+
+
+@dataclass
+class Evaluation:
+    """Everything a run of :func:`smcspo_gym.evaluation.evaluate` produced."""
+
+    tables: list[Table]
+    claims: list[Claim]
+    runner: RunRecords
+    env_info: dict[str, dict[str, Any]]
+    seeds: list[int]
+    window_start: float
+    agents: list[str]
+
+    def summary(self, run: Run) -> Summary:
+        """The metrics of a run."""
+        return self.runner.summaries[run]
+
+    def traces(self, run: Run) -> list[Trace]:
+        """The episodes of a run."""
+        return self.runner.traces[run]
+
+    def find(self, env_id: str, agent: str, nominal: str | None = None) -> Run | None:
+        """The run of ``agent`` in the table of ``env_id`` and ``nominal`` (default: the first)."""
+        for table in self.tables:
+            if table.condition.env_id == env_id and nominal in (None, table.nominal):
+                for run in table.runs:
+                    if run.agent.label == agent:
+                        return run
+        return None
+
+    def ratio(self, run: Run, table: Table) -> float | None:
+        """``run``'s RMS error norm over SMCSPO's in the same table (``None`` without SMCSPO)."""
+        ref = next((r for r in table.runs if r.agent.kind == REFERENCE_AGENT), None)
+        if ref is None:
+            return None
+        return self.summary(run).error_norm_rms / self.summary(ref).error_norm_rms

@@ -1,0 +1,250 @@
+"""An evaluation's output: results.json, results.csv and Markdown tables.
+
+:func:`write_results` writes ``results.json`` and ``results.csv`` with :func:`write_atomic` (a
+temporary file in the same folder, fsync, then :func:`os.replace`), so a failed or interrupted run
+never leaves a half-written file behind. :func:`markdown_tables` and :func:`markdown_claims` are
+what ``smcspo-eval`` prints.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import tempfile
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from smcspo_gym import __version__
+from smcspo_gym.evaluation.records import Evaluation
+
+
+# ---------------------------------------------------------------------------------- output
+def _clean(value: Any) -> Any:
+    """JSON-safe: arrays to lists, non-finite floats to ``None``."""
+    if isinstance(value, np.ndarray):
+        return _clean(value.tolist())
+    if isinstance(value, Mapping):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def to_json(ev: Evaluation, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The results.json document (SI units: rad, N*m)."""
+    envs: dict[str, Any] = {}
+    for table in ev.tables:
+        env_id = table.condition.env_id
+        entry = envs.setdefault(env_id, {**ev.env_info[env_id], "agents": {}})
+        names = entry["joint_names"]
+        for run in table.runs:
+            s = ev.summary(run)
+            entry["agents"][run.key] = {
+                "agent": run.agent.label,
+                "nominal": run.nominal,
+                "sensing": ev.runner.sensing(run),
+                "error_norm_rms": s.error_norm_rms,
+                "ratio_vs_smcspo": ev.ratio(run, table),
+                "episodes": [
+                    {"seed": tr.seed, "steps": len(tr.time), "failure": tr.failure}
+                    for tr in ev.traces(run)
+                ],
+                "joints": {
+                    name: {
+                        "rms_error": s.rms_error[j],
+                        "max_error": s.max_error[j],
+                        "mean_error": s.mean_error[j],
+                        "rms_torque": s.rms_torque[j],
+                    }
+                    for j, name in enumerate(names)
+                },
+            }
+    doc = {
+        "package": "smcspo-gym",
+        "version": __version__,
+        "units": {
+            "rms_error": "rad",
+            "max_error": "rad",
+            "mean_error": "rad",
+            "rms_torque": "N*m",
+            "error_norm_rms": "rad",
+        },
+        "seeds": ev.seeds,
+        "agents": ev.agents,
+        "window": {"start_s": ev.window_start, "end": "episode end"},
+        "envs": envs,
+        "claims": [
+            {
+                "id": c.id,
+                "section": c.section,
+                "statement": c.statement,
+                "condition": c.condition,
+                "paper": c.paper,
+                "measured": c.measured,
+                "reproduced": c.reproduced,
+                "values": c.values,
+            }
+            for c in ev.claims
+        ],
+        **(extra or {}),
+    }
+    return _clean(doc)
+
+
+CSV_FIELDS = (
+    "env",
+    "nominal",
+    "agent",
+    "sensing",
+    "joint",
+    "rms_error_rad",
+    "max_error_rad",
+    "mean_error_rad",
+    "rms_torque_Nm",
+    "error_norm_rms_rad",
+    "ratio_vs_smcspo",
+    "episodes",
+    "failures",
+)
+
+
+def to_csv(ev: Evaluation) -> str:
+    """results.csv: one row per env, nominal model, agent and joint (SI units)."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=CSV_FIELDS, lineterminator="\n")
+    writer.writeheader()
+    for table in ev.tables:
+        names = ev.env_info[table.condition.env_id]["joint_names"]
+        for run in table.runs:
+            s = ev.summary(run)
+            ratio = ev.ratio(run, table)
+            for j, name in enumerate(names):
+                writer.writerow(
+                    {
+                        "env": table.condition.env_id,
+                        "nominal": run.nominal or "",
+                        "agent": run.agent.label,
+                        "sensing": ev.runner.sensing(run),
+                        "joint": name,
+                        "rms_error_rad": f"{s.rms_error[j]:.6e}",
+                        "max_error_rad": f"{s.max_error[j]:.6e}",
+                        "mean_error_rad": f"{s.mean_error[j]:.6e}",
+                        "rms_torque_Nm": f"{s.rms_torque[j]:.6e}",
+                        "error_norm_rms_rad": f"{s.error_norm_rms:.6e}",
+                        "ratio_vs_smcspo": "" if ratio is None else f"{ratio:.4f}",
+                        "episodes": len(ev.traces(run)),
+                        "failures": len(s.failures),
+                    }
+                )
+    return buf.getvalue()
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def write_atomic(path: Path, data: str | bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and ``os.replace``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual file mode
+        with os.fdopen(fd, "wb") as f:
+            f.write(data.encode() if isinstance(data, str) else data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_results(
+    ev: Evaluation, out_dir: str | Path, extra: Mapping[str, Any] | None = None
+) -> list[Path]:
+    """Write results.csv, then results.json, into ``out_dir``, each atomically.
+
+    results.json is written last, so its presence means the whole run completed.
+    """
+    out = Path(out_dir)
+    doc = json.dumps(to_json(ev, extra), indent=2, allow_nan=False) + "\n"
+    table = to_csv(ev)
+    write_atomic(out / "results.csv", table)
+    write_atomic(out / "results.json", doc)
+    return [out / "results.json", out / "results.csv"]
+
+
+# ---------------------------------------------------------------------------------- markdown
+def _row(cells: Iterable[str]) -> str:
+    return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
+
+
+def markdown_tables(ev: Evaluation) -> str:
+    """One Markdown table per env and nominal model: errors in mrad, torques in N*m."""
+    blocks = []
+    for table in ev.tables:
+        env_id = table.condition.env_id
+        info = ev.env_info[env_id]
+        names = [f"j{j + 1}" for j in range(len(info["joint_names"]))]
+        opts = ", ".join(f"{k}={v}" for k, v in table.condition.options)
+        head = (
+            f"### {env_id}, nominal model '{table.nominal}'\n\n"
+            f"{opts}; seeds {ev.seeds}; window {ev.window_start:g}-"
+            f"{info['episode_seconds']:g} s; control {info['control_hz']:g} Hz. "
+            "e = q - q_d (true q), u = torque; error ratio = RMS of ||e|| over SMCSPO's.\n"
+        )
+        cols = [
+            "agent",
+            "sensing",
+            *(f"RMS e {n} (mrad)" for n in names),
+            *(f"max e {n} (mrad)" for n in names),
+            *(f"RMS u {n} (N*m)" for n in names),
+            "error ratio vs SMCSPO",
+        ]
+        lines = [head, _row(cols), _row(["---"] * 2 + ["---:"] * (len(cols) - 2))]
+        for run in table.runs:
+            s = ev.summary(run)
+            ratio = ev.ratio(run, table)
+            label = run.agent.label + (" (failed: " + s.failures[0] + ")" if s.failures else "")
+            lines.append(
+                _row(
+                    [
+                        label,
+                        ev.runner.sensing(run),
+                        *(f"{1e3 * v:.3f}" for v in s.rms_error),
+                        *(f"{1e3 * v:.3f}" for v in s.max_error),
+                        *(f"{v:.2f}" for v in s.rms_torque),
+                        "-" if ratio is None else f"{ratio:.2f}",
+                    ]
+                )
+            )
+        blocks.append("\n".join(lines))
+    return "\n\n".join(blocks) + "\n"
+
+
+def markdown_claims(ev: Evaluation) -> str:
+    """The "paper vs measured" table."""
+    lines = [
+        "### Paper vs measured\n",
+        _row(["claim", "where", "condition", "paper", "measured", "reproduced"]),
+        _row(["---"] * 6),
+    ]
+    for c in ev.claims:
+        verdict = {True: "yes", False: "**no**", None: "not measured"}[c.reproduced]
+        lines.append(_row([c.statement, c.section, c.condition, c.paper, c.measured, verdict]))
+    return "\n".join(lines) + "\n"
