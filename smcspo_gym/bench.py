@@ -22,20 +22,18 @@ The env loops replay the torques of an SMCSPO closed loop recorded beforehand, s
 follows the paper's motion and never leaves its limits.
 
 :func:`format_table` gives the printed table and :func:`to_json` the same figures as a dict;
-:func:`write_json_atomic` writes that without ever leaving a half-written file. The command line
-is :mod:`smcspo_gym.cli.bench` (``smcspo-bench``).
+:func:`smcspo_gym.io.write_json` writes that without ever leaving a half-written file. The
+command line is :mod:`smcspo_gym.cli.bench` (``smcspo-bench``).
 """
 
 from __future__ import annotations
 
 import contextlib
 import functools
-import json
 import math
 import multiprocessing
 import os
 import platform
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -702,32 +700,3 @@ def to_json(result: BenchResult) -> dict[str, Any]:
         "seconds": result.seconds,
         "rows": [asdict(row) for row in result.rows],
     }
-
-
-def write_json_atomic(path: str | os.PathLike[str], data: Any) -> None:
-    """Write ``data`` as JSON to ``path`` through a temporary file and ``os.replace``.
-
-    The temporary file lives in the target's directory, so the rename is atomic: a reader
-    sees the old file or the new one, never a half-written one, and a failure leaves the old
-    file as it was and no temporary file behind.
-
-    Args:
-        path: The target file.
-        data: Anything :func:`json.dumps` accepts.
-    """
-    target = Path(path)
-    text = json.dumps(data, indent=2, allow_nan=False) + "\n"
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # the usual mode of a new file, not mkstemp's 0600
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise

@@ -10,7 +10,6 @@ import contextlib
 import io
 import json
 import math
-import os
 import platform
 import subprocess
 import sys
@@ -188,33 +187,6 @@ def test_config_rejects_nonsense() -> None:
     ):
         with pytest.raises(ValueError):
             bench.BenchConfig(**kwargs)
-
-
-def test_write_json_atomic_keeps_the_old_file_when_writing_fails(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    target = tmp_path / "result.json"
-    bench.write_json_atomic(target, {"old": 1})
-    assert json.loads(target.read_text()) == {"old": 1}
-    umask = os.umask(0)
-    os.umask(umask)
-    assert target.stat().st_mode & 0o777 == 0o666 & ~umask
-
-    with pytest.raises(ValueError):  # NaN is not JSON: refused before anything is written
-        bench.write_json_atomic(target, {"new": float("nan")})
-
-    def broken_fsync(fd: int) -> None:
-        raise OSError("disk full")
-
-    monkeypatch.setattr(os, "fsync", broken_fsync)
-    with pytest.raises(OSError, match="disk full"):
-        bench.write_json_atomic(target, {"new": 2})
-    assert json.loads(target.read_text()) == {"old": 1}
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.json"]
-
-    monkeypatch.undo()
-    bench.write_json_atomic(target, {"new": 3})
-    assert json.loads(target.read_text()) == {"new": 3}
 
 
 def test_scripts_bench_is_the_same_entry_point(tmp_path: Path) -> None:

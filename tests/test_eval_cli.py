@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from smcspo_gym import ENV_IDS, __version__
+from smcspo_gym import io as writer
 from smcspo_gym.cli.evaluate import main
 from smcspo_gym.evaluation import report
 from smcspo_gym.evaluation import run as evaluation
@@ -335,29 +336,11 @@ def test_failed_write_keeps_the_old_file(tmp_path: Path, monkeypatch: pytest.Mon
             raise OSError("disk full")
         real_replace(src, dst)
 
-    monkeypatch.setattr(report.os, "replace", failing_replace)
+    monkeypatch.setattr(writer.os, "replace", failing_replace)
     code, _, stderr = run_cli([*TINY, "--out", str(tmp_path)])
     assert code == 1 and "disk full" in stderr
     assert json.loads((tmp_path / "results.json").read_text()) == {"old": True}
     assert not list(tmp_path.glob(".*.tmp"))
-
-
-def test_write_atomic_leaves_no_temp_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    target = tmp_path / "sub" / "out.json"
-    report.write_atomic(target, "first")
-    assert target.read_text() == "first"
-    umask = os.umask(0)
-    os.umask(umask)
-    assert target.stat().st_mode & 0o777 == 0o666 & ~umask  # the usual mode, not mkstemp's 0600
-
-    def no_fsync(_: int) -> None:
-        raise OSError("fsync failed")
-
-    monkeypatch.setattr(report.os, "fsync", no_fsync)
-    with pytest.raises(OSError, match="fsync failed"):
-        report.write_atomic(target, "second")
-    assert target.read_text() == "first"
-    assert [p.name for p in target.parent.iterdir()] == ["out.json"]
 
 
 # ---------------------------------------------------------------------------- trained policies

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from smcspo_gym.cli import positive_int as _positive_int
+from smcspo_gym.io import write_json
 
 #: ``--quick`` sizes, unless ``--steps`` / ``--repeats`` are given too.
 QUICK_STEPS = 30
@@ -92,7 +93,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(bench.format_table(result), flush=True)
     if args.json:
         try:
-            bench.write_json_atomic(args.json, bench.to_json(result))
+            write_json(args.json, bench.to_json(result))
         except OSError as exc:
             print(f"smcspo-bench: cannot write {args.json}: {exc}", file=sys.stderr)
             return 1

@@ -36,7 +36,7 @@ from smcspo_gym.evaluation.claims import (
     velocity_reversals,
 )
 from smcspo_gym.evaluation.records import Evaluation, Trace
-from smcspo_gym.evaluation.report import write_atomic
+from smcspo_gym.io import write_bytes
 
 #: Section 8 shows the first two seconds of the simulation (Fig. 6).
 SCARA_PLOT_SECONDS = 2.0
@@ -47,7 +47,7 @@ def _save(fig: Figure, path: Path) -> Path:
     FigureCanvasAgg(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
-    write_atomic(path, buf.getvalue())
+    write_bytes(path, buf.getvalue())
     return path
 
 

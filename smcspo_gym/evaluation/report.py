@@ -1,8 +1,8 @@
 """An evaluation's output: results.json, results.csv and Markdown tables.
 
-:func:`write_results` writes ``results.json`` and ``results.csv`` with :func:`write_atomic` (a
-temporary file in the same folder, fsync, then :func:`os.replace`), so a failed or interrupted run
-never leaves a half-written file behind. :func:`markdown_tables` and :func:`markdown_claims` are
+:func:`write_results` writes ``results.json`` and ``results.csv`` with the package's one atomic
+writer, :mod:`smcspo_gym.io`, so a failed or interrupted run never leaves a half-written file
+behind. :func:`markdown_tables` and :func:`markdown_claims` are
 what ``smcspo-eval`` prints.
 """
 
@@ -10,10 +10,7 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
-import os
-import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -22,6 +19,7 @@ import numpy as np
 
 from smcspo_gym import __version__
 from smcspo_gym.evaluation.records import Evaluation
+from smcspo_gym.io import json_text, write_text
 
 
 # ---------------------------------------------------------------------------------- output
@@ -151,29 +149,6 @@ def to_csv(ev: Evaluation) -> str:
     return buf.getvalue()
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def write_atomic(path: Path, data: str | bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual file mode
-        with os.fdopen(fd, "wb") as f:
-            f.write(data.encode() if isinstance(data, str) else data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_results(
     ev: Evaluation, out_dir: str | Path, extra: Mapping[str, Any] | None = None
 ) -> list[Path]:
@@ -182,10 +157,10 @@ def write_results(
     results.json is written last, so its presence means the whole run completed.
     """
     out = Path(out_dir)
-    doc = json.dumps(to_json(ev, extra), indent=2, allow_nan=False) + "\n"
+    doc = json_text(to_json(ev, extra), path=out / "results.json")
     table = to_csv(ev)
-    write_atomic(out / "results.csv", table)
-    write_atomic(out / "results.json", doc)
+    write_text(out / "results.csv", table)
+    write_text(out / "results.json", doc)
     return [out / "results.json", out / "results.csv"]
 
 
