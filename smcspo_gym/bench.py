@@ -46,13 +46,14 @@ import numpy as np
 
 import smcspo_gym
 from agents import CTM, SMC, SMCSPO
-from smcspo_gym.envs import trajectories
 from smcspo_gym.envs.robots import ROBOTS, RobotSpec
 from smcspo_gym.sim.simulator import Simulator, native_available, pybullet  # quiet import
 from smcspo_gym.sim.simulator import quiet_stdout as _quiet_stdout
 
 #: Env ids benchmarked by default, and the RobotSpec name behind each.
-ENV_ROBOTS: dict[str, str] = {"PUMA560-v0": "PUMA560", "SCARA-v0": "SCARA"}
+ENV_ROBOTS: dict[str, str] = {
+    env_id: gym.spec(env_id).kwargs["robot"] for env_id in reversed(smcspo_gym.ENV_IDS)
+}
 
 #: The options of row 2b: friction (viscous and Coulomb), armature and encoders off. What is
 #: left is PyBullet's own physics, the raw loop's.
@@ -182,8 +183,7 @@ def _substeps(spec: RobotSpec) -> int:
 
 def _reference_start(spec: RobotSpec) -> tuple[np.ndarray, np.ndarray]:
     """The paper reference's start state, the env's initial state with default options."""
-    trajectory = trajectories.paper_puma() if spec.name == "PUMA560" else trajectories.paper_scara()
-    q, qd, _ = trajectory(0.0)
+    q, qd, _ = spec.reference()(0.0)
     return q, qd
 
 

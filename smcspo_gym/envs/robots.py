@@ -1,8 +1,11 @@
-"""Per-arm data that a URDF cannot hold: drive parameters, sensor defaults and limits.
+"""Per-arm data that a URDF cannot hold: drive parameters, sensing, references, models, defaults.
 
-The rigid-body data of each plant lives in its URDF under ``assets/``. What lives here is the
-drive data (gear ratio G, rotor inertia Jm, viscous B and Coulomb Tc friction), the torque limits
-of the action space, and the paper's sensing and timing defaults.
+The rigid-body data of each plant lives in its URDF under ``assets/``. What lives here is all
+that differs per arm and is not rigid-body data: the drive data (gear ratio G, rotor inertia Jm,
+viscous B and Coulomb Tc friction), the torque limits of the action space, the paper's sensing
+and timing defaults, the default reference, the controllers' nominal models, the camera and the
+residual-RL defaults. No module branches on a robot's name: a new arm is a new
+:class:`RobotSpec` (``tests/test_envs.py`` builds a one-joint arm from data alone).
 
 PUMA 560 drive data are the Corke & Armstrong-Helouvry values as catalogued on the motor side by
 roboticstoolbox-python (``Puma560.py``); ``tests/test_puma_model.py`` checks them against the
@@ -16,9 +19,39 @@ toolbox. They are converted to the link side here, once:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+
+from smcspo_gym.envs import nominal, trajectories
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Where ``render()`` looks from: PyBullet's ``computeViewMatrixFromYawPitchRoll`` inputs.
+
+    Attributes:
+        target: The point looked at, m.
+        distance: Camera distance from the target, m.
+        yaw: Degrees about the vertical.
+        pitch: Degrees of elevation (negative: looking down).
+    """
+
+    target: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    distance: float = 1.0
+    yaw: float = 0.0
+    pitch: float = -30.0
+
+    def as_kwargs(self) -> dict[str, Any]:
+        """The fields as keyword arguments of :meth:`Simulator.render`."""
+        return {
+            "target": self.target,
+            "distance": self.distance,
+            "yaw": self.yaw,
+            "pitch": self.pitch,
+        }
 
 
 @dataclass(frozen=True)
@@ -45,6 +78,13 @@ class RobotSpec:
         encoder_counts: Default encoder counts per motor revolution, ``None`` for ideal.
         coulomb_default: Default of the env's ``coulomb_friction`` option.
         gravity_default: Default of the env's ``gravity`` option.
+        reference: Factory of the default reference trajectory (the paper's for its arms).
+        nominal_models: ``spec -> {name: model}``, the controllers' nominal models; the first
+            is the default (``"paper"`` for the paper's arms).
+        camera: Where ``render()`` looks from.
+        residual_scale: Residual-RL default: residual torque per unit action, N*m per joint.
+        tachometer_ripple: Default relative tachometer ripple (the paper's 5 %).
+        tachometer_segments: Ripple periods per motor revolution.
     """
 
     name: str
@@ -63,6 +103,10 @@ class RobotSpec:
     encoder_counts: float | None
     coulomb_default: bool
     gravity_default: bool
+    reference: Callable[[], trajectories.Trajectory]
+    nominal_models: Callable[[RobotSpec], Mapping[str, Any]]
+    camera: Camera
+    residual_scale: tuple[float, ...]
     viscous_link: tuple[float, ...] | None = None
     tachometer_ripple: float = 0.05
     tachometer_segments: int = field(default=7)
@@ -92,6 +136,20 @@ class RobotSpec:
         )
 
 
+def _puma_nominal_models(spec: RobotSpec) -> dict[str, Any]:
+    """Section 9's slender-rod model, and the same plus the catalogued reflected rotor inertia."""
+    paper = nominal.PumaSlenderRod()
+    return {
+        "paper": paper,
+        "paper+motor": nominal.AddedInertia(paper, tuple(spec.reflected_inertia.tolist())),
+    }
+
+
+def _scara_nominal_models(spec: RobotSpec) -> dict[str, Any]:
+    """Section 8's model, eq. (51): the plant itself."""
+    return {"paper": nominal.ScaraInertia()}
+
+
 PUMA560 = RobotSpec(
     name="PUMA560",
     urdf="puma560.urdf",
@@ -110,6 +168,11 @@ PUMA560 = RobotSpec(
     encoder_counts=5000,
     coulomb_default=True,
     gravity_default=True,
+    reference=trajectories.paper_puma,
+    nominal_models=_puma_nominal_models,
+    camera=Camera(target=(0.2, 0.0, 0.6), distance=2.0, yaw=50.0, pitch=-20.0),
+    # Comparable to the Corke Coulomb levels (24.7, 13.6, 7.1 N*m), the error the residual learns.
+    residual_scale=(30.0, 15.0, 8.0),
 )
 
 SCARA = RobotSpec(
@@ -132,6 +195,12 @@ SCARA = RobotSpec(
     encoder_counts=None,
     coulomb_default=False,
     gravity_default=True,
+    reference=trajectories.paper_scara,
+    nominal_models=_scara_nominal_models,
+    camera=Camera(target=(0.25, 0.0, 0.0), distance=1.0, yaw=0.0, pitch=-70.0),
+    # About ten times SCARA's peak perturbation torque along the paper's motion (the viscous
+    # friction, 5.5 N*m*s at 0.27 rad/s: about 1.5 N*m), within its 50 N*m limits.
+    residual_scale=(10.0, 10.0),
 )
 
 ROBOTS: dict[str, RobotSpec] = {spec.name: spec for spec in (PUMA560, SCARA)}

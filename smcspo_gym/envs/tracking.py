@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from smcspo_gym.envs import nominal, trajectories
+from smcspo_gym.envs import trajectories
 from smcspo_gym.envs.robots import ROBOTS, RobotSpec
 from smcspo_gym.envs.sensors import Encoder, Tachometer
 from smcspo_gym.sim import linalg
@@ -40,12 +40,6 @@ def _flag(name: str, value: Any) -> bool:
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
     raise ValueError(f"{name} must be True or False, got {value!r}")
-
-
-CAMERAS = {
-    "PUMA560": dict(target=(0.2, 0.0, 0.6), distance=2.0, yaw=50.0, pitch=-20.0),
-    "SCARA": dict(target=(0.25, 0.0, 0.0), distance=1.0, yaw=0.0, pitch=-70.0),
-}
 
 
 def _positive(name: str, value: Any, *, integer: bool = False) -> float:
@@ -183,12 +177,9 @@ class ArmTrackingEnv(gym.Env):
             if robot not in ROBOTS:
                 raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
             robot = ROBOTS[robot]
+        if not isinstance(robot, RobotSpec):
+            raise TypeError(f"robot must be a robot name or a RobotSpec, got {robot!r}")
         spec = robot
-        if spec.name not in CAMERAS:
-            raise ValueError(
-                f"robot spec name must be one of {sorted(CAMERAS)} (it selects the nominal model "
-                f"and the default reference), got {spec.name!r}"
-            )
         n = spec.n_joints
         self.spec_robot = spec
         if isinstance(encoder_counts, str) and encoder_counts == _DEFAULT:
@@ -279,24 +270,15 @@ class ArmTrackingEnv(gym.Env):
 
         # ---- reference and nominal models
         if trajectory is None:
-            trajectory = (
-                trajectories.paper_puma() if spec.name == "PUMA560" else trajectories.paper_scara()
-            )
+            trajectory = spec.reference()
         if not callable(trajectory):
             raise ValueError(f"trajectory must be a callable t -> (q, qd, qdd), got {trajectory!r}")
         self.trajectory = trajectory
         self._reset_trajectory(np.random.default_rng(0))
         trajectories.evaluate(trajectory, 0.0, n)  # fail at make time, not at the first step
 
-        if spec.name == "PUMA560":
-            paper = nominal.PumaSlenderRod()
-            self.nominal_models = {
-                "paper": paper,
-                "paper+motor": nominal.AddedInertia(paper, tuple(spec.reflected_inertia)),
-            }
-        else:
-            self.nominal_models = {"paper": nominal.ScaraInertia()}
-        self.nominal_model = self.nominal_models["paper"]
+        self.nominal_models = dict(spec.nominal_models(spec))
+        self.nominal_model = next(iter(self.nominal_models.values()))
 
         # ---- spaces
         self.torque_limit = np.array(spec.torque_limit, dtype=float)
@@ -560,7 +542,7 @@ class ArmTrackingEnv(gym.Env):
         """An RGB frame (``"rgb_array"``), or nothing (``"human"``: the GUI shows the arm)."""
         if self.render_mode != "rgb_array":
             return None
-        return self.sim.render(480, 360, **CAMERAS[self.spec_robot.name])
+        return self.sim.render(480, 360, **self.spec_robot.camera.as_kwargs())
 
     def close(self) -> None:
         """Disconnect this env's PyBullet client. Safe to call twice."""
