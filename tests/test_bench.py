@@ -230,3 +230,35 @@ def test_raw_loop_replays_exactly_the_motion_of_the_env_with_extras_off(env_id: 
         assert max(abs(a - b) for a, b in zip(q, env.unwrapped.trajectory(0.0)[0])) > 1e-3
     finally:
         env.close()
+
+
+PIPE_SCRIPT = """
+import sys
+from smcspo_gym import bench
+from smcspo_gym.cli import bench as cli
+
+def fake_rows(env_id, config, log):  # the table's shape without the minutes of measuring
+    return [bench.Row(1, f"r{i}", f"row {i}", env_id, i + 1.0, "steps/s") for i in range(500)]
+
+bench._env_rows = fake_rows
+sys.exit(cli.main(sys.argv[1:]))
+"""
+
+
+def test_a_reader_closing_stdout_early_ends_quietly_and_the_json_is_written(
+    tmp_path: Path,
+) -> None:
+    """``smcspo-bench | head``: the reader is gone before the table is printed."""
+    path = tmp_path / "bench.json"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", PIPE_SCRIPT, "--env", "SCARA-v0", "--json", str(path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=tmp_path,
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # as `head` does once it has its lines
+    stderr = proc.stderr.read().decode()
+    assert proc.wait(timeout=300) == 0, stderr
+    assert stderr == ""  # no BrokenPipeError traceback, no "Exception ignored" note
+    assert len(json.loads(path.read_text())["rows"]) == 500

@@ -252,7 +252,6 @@ BAD_INPUT = {
     "bad option value": ["--set", "payload_kg=-1"],
     "unknown nominal": ["--env", "SCARA-v0", "--nominal", "paper+motor"],
     "missing model": ["--agents", "smcspo", "residual:does/not/exist/model.zip"],
-    "zero episodes": ["--episodes", "0"],
     "window after the end": ["--set", "episode_seconds=0.5"],
 }
 
@@ -265,6 +264,60 @@ def test_bad_input_one_line_error_and_no_results(tmp_path: Path, args: list[str]
     lines = stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("smcspo-eval: error: "), stderr
     assert not out.exists()
+
+
+BAD_NUMBERS = {
+    "negative seed": ["--seed", "-1"],
+    "window start not a number": ["--window-start", "nan"],
+    "infinite window start": ["--window-start", "inf"],
+    "negative window start": ["--window-start", "-1"],
+    "zero episodes": ["--episodes", "0"],
+    "negative episodes": ["--episodes", "-3"],
+}
+
+
+@pytest.mark.parametrize("args", BAD_NUMBERS.values(), ids=BAD_NUMBERS.keys())
+def test_a_bad_number_is_an_argparse_error_before_any_episode(
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    args: list[str],
+) -> None:
+    def no_episode(*_: Any, **__: Any) -> None:
+        raise AssertionError("an episode ran despite the bad number")
+
+    monkeypatch.setattr(evaluation, "run_episode", no_episode)
+    out = tmp_path / "results"
+    with pytest.raises(SystemExit) as exc:
+        main([*TINY, *args, "--out", str(out)])
+    assert exc.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    flag = args[0]
+    assert len(lines) == 1 and lines[0].startswith(f"smcspo-eval: error: argument {flag}: ")
+    assert repr(args[1]) in lines[0]
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"seeds": [0, -1]}, "seeds must be integers >= 0, got -1"),
+        ({"seeds": [0.5]}, "seeds must be integers >= 0"),
+        ({"window_start": math.nan}, "must be a finite number, got nan"),
+        ({"window_start": -0.01}, "must be >= 0 s, got -0.01"),
+    ],
+)
+def test_evaluate_refuses_a_negative_seed_or_window_before_any_episode(
+    monkeypatch: pytest.MonkeyPatch, kwargs: dict[str, Any], match: str
+) -> None:
+    def no_episode(*_: Any, **__: Any) -> None:
+        raise AssertionError("an episode ran despite the bad input")
+
+    monkeypatch.setattr(evaluation, "run_episode", no_episode)
+    with pytest.raises(ValueError, match=match):
+        evaluation.evaluate(
+            ["SCARA-v0"], ["smcspo"], options={"episode_seconds": 0.05}, claims=False, **kwargs
+        )
 
 
 def test_argparse_error_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
@@ -341,6 +394,57 @@ def test_failed_write_keeps_the_old_file(tmp_path: Path, monkeypatch: pytest.Mon
     assert code == 1 and "disk full" in stderr
     assert json.loads((tmp_path / "results.json").read_text()) == {"old": True}
     assert not list(tmp_path.glob(".*.tmp"))
+
+
+def _unwritable_folders(tmp_path: Path) -> list[Path]:
+    (tmp_path / "a-file").write_text("")
+    folders = [tmp_path / "a-file" / "results"]  # a folder inside a regular file
+    if Path("/proc/self").is_dir():  # Linux: nothing can be made in /proc, not even by root
+        folders.append(Path("/proc/smcspo-eval-test/results"))
+    return folders
+
+
+def test_an_unwritable_out_folder_fails_before_any_episode(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def no_episode(*_: Any, **__: Any) -> None:
+        raise AssertionError("an episode ran although --out cannot be written")
+
+    monkeypatch.setattr(evaluation, "run_episode", no_episode)
+    for out in _unwritable_folders(tmp_path):
+        code, stdout, stderr = run_cli([*TINY, "--out", str(out)])
+        assert code == 2, stderr
+        lines = stderr.strip().splitlines()
+        assert lines == [lines[0]] and lines[0].startswith(f"smcspo-eval: error: --out {out} ")
+        assert "cannot be created or written" in lines[0]
+        assert stdout == ""
+
+
+def test_a_failed_run_takes_back_the_out_folders_it_made(tmp_path: Path) -> None:
+    out = tmp_path / "a" / "b" / "results"
+    code, _, _ = run_cli(["--env", "Nope-v0", "--quiet", "--out", str(out)])
+    assert code == 2
+    assert list(tmp_path.iterdir()) == []  # neither results/ nor a/ nor a/b/ is left
+
+
+def test_a_reader_closing_stdout_early_ends_quietly_and_results_are_written(
+    tmp_path: Path,
+) -> None:
+    """``smcspo-eval ... | head``: the reader is gone before the first table is printed."""
+    out = tmp_path / "results"
+    code = "import sys; from smcspo_gym.cli.evaluate import main; sys.exit(main())"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, *TINY, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=tmp_path,
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # as `head` does once it has its lines
+    stderr = proc.stderr.read().decode()
+    assert proc.wait(timeout=300) == 0, stderr
+    assert stderr == ""  # no BrokenPipeError traceback, no "Exception ignored" note
+    assert json.loads((out / "results.json").read_text())["agents"] == ["smcspo"]
 
 
 # ---------------------------------------------------------------------------- trained policies

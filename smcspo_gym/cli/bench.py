@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from smcspo_gym.cli import positive_int as _positive_int
+from smcspo_gym.cli._common import emit
 from smcspo_gym.io import write_json
 
 #: ``--quick`` sizes, unless ``--steps`` / ``--repeats`` are given too.
@@ -71,8 +72,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         argv: Arguments without the program name (default ``sys.argv[1:]``).
 
     Returns:
-        The exit status: 0 on success, 1 if the JSON file cannot be written (checked before
-        the run where possible: its directory must exist).
+        The exit status: 0 on success, also when the reader of stdout went away early
+        (``smcspo-bench | head``: the rest of the table is dropped quietly, the JSON still
+        written); 1 if the JSON file cannot be written (checked before the run where possible:
+        its directory must exist).
     """
     from smcspo_gym import bench
 
@@ -90,7 +93,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(message, file=sys.stderr, flush=True)
 
     result = bench.run(config, log=log if args.progress else None)
-    print(bench.format_table(result), flush=True)
+    emit(bench.format_table(result))  # a closed pipe (`| head`) mutes it; the JSON is still written
     if args.json:
         try:
             write_json(args.json, bench.to_json(result))

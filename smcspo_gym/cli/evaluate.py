@@ -7,8 +7,11 @@ Examples::
     smcspo-eval --set payload_kg=2 --set coulomb_friction=false
     smcspo-eval --agents smcspo residual:runs/sac/model.zip
 
-Bad input (an unknown env, agent or option, a bad option value, a missing model file) prints one
-line on stderr and exits with status 2 before any file is written.
+Bad input (an unknown env, agent or option, a bad option value, a missing model file, a negative
+seed, a metrics window that is negative, not a number or after the episodes' end, an output folder
+that cannot be created or written) prints one line on stderr and exits with status 2 before any
+episode runs and before any file is written. A reader that closes stdout early
+(``smcspo-eval | head``) ends the printing quietly; the results files are still written.
 """
 
 from __future__ import annotations
@@ -21,6 +24,14 @@ from pathlib import Path
 from typing import NoReturn
 
 from smcspo_gym import ENV_IDS, __version__
+from smcspo_gym.cli import positive_int
+from smcspo_gym.cli._common import (
+    emit,
+    non_negative_float,
+    non_negative_int,
+    prepare_out_folder,
+    remove_folders,
+)
 from smcspo_gym.evaluation.records import CLASSICAL_AGENTS
 from smcspo_gym.evaluation.report import markdown_claims, markdown_tables, write_results
 from smcspo_gym.evaluation.run import DEFAULT_WINDOW_START, evaluate
@@ -61,11 +72,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--episodes",
-        type=int,
+        type=positive_int,
         default=1,
         help="episodes per agent and env, seeds SEED..SEED+N-1 (default: 1)",
     )
-    p.add_argument("--seed", type=int, default=0, help="first seed (default: 0)")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="first seed, >= 0 (default: 0)")
     p.add_argument(
         "--out", type=Path, default=Path("results"), help="output folder (default: results/)"
     )
@@ -86,10 +97,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--window-start",
-        type=float,
+        type=non_negative_float,
         default=DEFAULT_WINDOW_START,
         metavar="SECONDS",
-        help=f"metrics window start, s (default: {DEFAULT_WINDOW_START:g}, as the paper)",
+        help="metrics window start, s, at least 0 and before the episodes' end "
+        f"(default: {DEFAULT_WINDOW_START:g}, as the paper)",
     )
     p.add_argument(
         "--no-claims",
@@ -121,13 +133,25 @@ def _fail(message: object, status: int = 2) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``smcspo-eval``; returns the exit status."""
     args = build_parser().parse_args(argv)
-    if args.episodes < 1:
-        return _fail(f"--episodes must be at least 1, got {args.episodes}")
     if args.out.exists() and not args.out.is_dir():
         return _fail(f"--out {args.out} exists and is not a folder")
     missing = _missing_eval_extra(figures=not args.no_figures)
     if missing:
         return _fail(f'{missing} is missing: install the eval extra, pip install ".[eval]"')
+    try:
+        created = prepare_out_folder(args.out, PROG)
+    except OSError as exc:
+        return _fail(f"--out {args.out} cannot be created or written: {exc.strerror or exc}")
+    status = 1
+    try:
+        status = _run(args, argv)
+    finally:
+        if status != 0:  # take back the folders made above, if nothing was written to them
+            remove_folders(created)
+    return status
+
+
+def _run(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
     from smcspo_gym.envs.options import parse_set_options  # imports the env, hence pybullet
 
     start = time.perf_counter()
@@ -146,9 +170,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail(exc)
     except KeyboardInterrupt:
         return _fail("interrupted; no results written", 130)
-    print(markdown_tables(ev))
+    # A reader that went away (`| head`) mutes stdout; the files below are still written.
+    emit(markdown_tables(ev))
     if ev.claims:
-        print(markdown_claims(ev))
+        emit(markdown_claims(ev))
     try:
         figures: list[Path] = []
         if not args.no_figures:
@@ -167,7 +192,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         return _fail("interrupted; results.json not written", 130)
     written = [*(str(p) for p in results), f"{len(figures)} figures"]
-    print(f"wrote {', '.join(written)} in {time.perf_counter() - start:.1f} s")
+    emit(f"wrote {', '.join(written)} in {time.perf_counter() - start:.1f} s")
     return 0
 
 

@@ -24,6 +24,7 @@ SMCSPO, a tachometer too (``velocity_sensor=True``) for SMC and CTM.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -281,8 +282,9 @@ def evaluate(
         progress: Show a tqdm progress bar on stderr.
 
     Raises:
-        ValueError: For an unknown env, agent, option or nominal model, a bad option value, or a
-            window that starts after the episodes end.
+        ValueError: For an unknown env, agent, option or nominal model, a bad option value, a
+            negative or non-integer seed, or a window start that is negative, not finite or
+            after the episodes' end.
         FileNotFoundError: For a missing model file.
     """
     from smcspo_gym.envs.options import env_option_names
@@ -299,6 +301,16 @@ def evaluate(
         raise ValueError("no envs given")
     if not seeds:
         raise ValueError("no seeds given")
+    bad_seed = next(
+        (s for s in seeds if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0),
+        None,
+    )
+    if bad_seed is not None:
+        raise ValueError(f"seeds must be integers >= 0, got {bad_seed!r}")
+    if not isinstance(window_start, numbers.Real) or not math.isfinite(window_start):
+        raise ValueError(f"the metrics window start must be a finite number, got {window_start!r}")
+    if window_start < 0:
+        raise ValueError(f"the metrics window start must be >= 0 s, got {window_start:g}")
     for env_id in env_ids:
         Condition.of(env_id)  # an unknown env id fails before anything runs
     runner = Runner(seeds, window_start)
