@@ -3,14 +3,21 @@
 ``Simulator.step`` runs its physics substeps in C when the extension is built, and in Python
 otherwise. The two must make the same PyBullet calls and the same floating-point operations in
 the same order: every test here asserts exact equality of the joint states (``==`` on floats,
-not a tolerance), over every combination of the torque terms and the branches of the Coulomb
+not a tolerance), over every combination of the drive terms and the branches of the Coulomb
 solve (slip, the projected Gauss-Seidel stick/slip solve, the exact at-rest hold).
+
+The grid of drive terms is read from ``Simulator``'s signature (gravity, viscous and Coulomb
+friction, armature, payload), so a new term joins it or fails the coverage test; each term is
+checked to change the motion, and each case to move the arm, so no case compares two still arms.
+The fallback test spies on both loops to show which one ran.
 """
 
 from __future__ import annotations
 
 import functools
+import inspect
 import itertools
+import types
 from collections.abc import Callable
 from typing import Any
 
@@ -103,32 +110,124 @@ def _run(sim: Simulator, q0: np.ndarray, qd0: np.ndarray, torques: list[list[flo
     return states, sim.friction_torque
 
 
-@needs_extension
-@pytest.mark.parametrize(
-    ("gravity", "viscous", "coulomb", "armature"),
-    list(itertools.product([False, True], repeat=4)),
+def _moved(states: list[Any], q0: np.ndarray) -> float:
+    """How far the arm got from ``q0`` over the run, rad (largest joint, largest step)."""
+    return max(abs(x - y) for q, _ in states for x, y in zip(q, q0))
+
+
+# ------------------------------------------------------------------ the drive-term grid
+#: ``Simulator``'s constructor parameters that are not terms of the drive model.
+NOT_DRIVE_TERMS = frozenset({"self", "spec", "physics_hz", "gui", "native"})
+#: The drive terms, read from ``Simulator``'s signature: a term added there joins the grid.
+DRIVE_TERMS = tuple(
+    name for name in inspect.signature(Simulator.__init__).parameters if name not in NOT_DRIVE_TERMS
 )
-def test_puma_native_loop_is_bit_identical_to_the_python_loop(
-    make_sim: MakeSim, gravity: bool, viscous: bool, coulomb: bool, armature: bool
+#: Each term switched off, as ``Simulator`` takes it.
+DRIVE_OFF: dict[str, Any] = {
+    "gravity": False,
+    "viscous": None,
+    "coulomb": None,
+    "armature": None,
+    "payload_kg": 0.0,
+}
+#: Each term switched on, per robot: the spec's own data, or a value of ours where the spec has
+#: none (the SCARA of the paper has no Coulomb friction and no rotor inertia).
+DRIVE_ON: dict[str, dict[str, Any]] = {
+    "PUMA560": {
+        "gravity": True,
+        "viscous": ROBOTS["PUMA560"].viscous,
+        "coulomb": ROBOTS["PUMA560"].coulomb,
+        "armature": ROBOTS["PUMA560"].reflected_inertia,
+        "payload_kg": 1.5,
+    },
+    "SCARA": {
+        "gravity": True,  # a horizontal arm: gravity does no work, but the loops must agree
+        "viscous": ROBOTS["SCARA"].viscous,
+        "coulomb": np.array([[2.0, -1.5], [1.0, -1.2]]),
+        "armature": np.array([0.05, 0.02]),
+        "payload_kg": 1.5,
+    },
+}
+PHYSICS_HZ = {"PUMA560": 6000, "SCARA": 10000}
+START = {
+    "PUMA560": (np.array([0.1, 0.3, -0.2]), np.zeros(3)),
+    "SCARA": (np.array([0.2, -0.4]), np.array([0.5, 0.0])),
+}
+GRID = [
+    (robot, dict(zip(DRIVE_TERMS, on, strict=True)))
+    for robot in DRIVE_ON
+    for on in itertools.product([False, True], repeat=len(DRIVE_TERMS))
+]
+
+
+def _grid_id(case: tuple[str, dict[str, bool]]) -> str:
+    robot, on = case
+    return f"{robot}-" + ("+".join(t for t, v in on.items() if v) or "none")
+
+
+@pytest.fixture
+def drive_sim() -> Any:
+    """``drive_sim(robot, terms_on, native)``: a Simulator with the chosen drive terms on."""
+    sims: list[Simulator] = []
+
+    def _make(robot: str, on: dict[str, bool], native: bool) -> Simulator:
+        terms = {t: DRIVE_ON[robot][t] if on.get(t) else DRIVE_OFF[t] for t in DRIVE_TERMS}
+        sim = Simulator(ROBOTS[robot], physics_hz=PHYSICS_HZ[robot], native=native, **terms)
+        sims.append(sim)
+        return sim
+
+    yield _make
+    for sim in sims:
+        sim.close()
+
+
+def test_the_grid_covers_every_drive_term_of_the_simulator() -> None:
+    assert DRIVE_TERMS, "no drive term found in Simulator's signature"
+    assert set(DRIVE_OFF) == set(DRIVE_TERMS)
+    for robot in DRIVE_ON:
+        assert set(DRIVE_ON[robot]) == set(DRIVE_TERMS)
+    assert len(GRID) == len(DRIVE_ON) * 2 ** len(DRIVE_TERMS)
+
+
+@pytest.mark.parametrize(
+    ("robot", "term"),
+    [(r, t) for r in DRIVE_ON for t in DRIVE_TERMS if (r, t) != ("SCARA", "gravity")],
+)
+def test_each_drive_term_of_the_grid_changes_the_motion(
+    drive_sim: Any, robot: str, term: str
 ) -> None:
-    options: dict[str, Any] = dict(
-        gravity=gravity, viscous=viscous, coulomb=coulomb, armature=armature
-    )
-    native = make_sim("PUMA560", 6000, native=True, **options)
-    python = make_sim("PUMA560", 6000, native=False, **options)
-    torques = _torque_sequence("PUMA560", np.random.default_rng(7), 250)
-    q0 = np.array([0.1, 0.3, -0.2])
-    a, friction_a = _run(native, q0, np.zeros(3), torques, 10)
-    b, friction_b = _run(python, q0, np.zeros(3), torques, 10)
+    """A term whose "on" value changed nothing would make its half of the grid a duplicate.
+
+    (SCARA's gravity is left out: its joints turn about the vertical, so gravity does no work.)
+    """
+    torques = _torque_sequence(robot, np.random.default_rng(5), 100)
+    q0, qd0 = START[robot]
+    off, _ = _run(drive_sim(robot, {}, False), q0, qd0, torques, 10)
+    on, _ = _run(drive_sim(robot, {term: True}, False), q0, qd0, torques, 10)
+    assert _moved(off, q0) > 1e-3
+    assert max(abs(a - b) for (qa, _), (qb, _) in zip(off, on) for a, b in zip(qa, qb)) > 1e-6
+
+
+@needs_extension
+@pytest.mark.parametrize(("robot", "on"), GRID, ids=[_grid_id(c) for c in GRID])
+def test_native_loop_is_bit_identical_to_the_python_loop_for_every_drive_term_combination(
+    drive_sim: Any, robot: str, on: dict[str, bool]
+) -> None:
+    native = drive_sim(robot, on, True)
+    python = drive_sim(robot, on, False)
+    assert native.native is True and python.native is False
+    torques = _torque_sequence(robot, np.random.default_rng(7), 250)
+    q0, qd0 = START[robot]
+    a, friction_a = _run(native, q0, qd0, torques, 10)
+    b, friction_b = _run(python, q0, qd0, torques, 10)
     assert a == b
     assert friction_a == friction_b
-    moved = max(abs(x - y) for x, y in zip(a[-1][0], q0))
-    assert moved > 1e-3  # the arm did move: the comparison is not of a still arm
+    assert _moved(a, q0) > 1e-3  # the arm did move: the comparison is not of a still arm
 
 
 @needs_extension
 @pytest.mark.parametrize("coulomb", [False, True])
-@pytest.mark.parametrize("substeps", [0, 1, 7])
+@pytest.mark.parametrize("substeps", [1, 7])
 def test_scara_native_loop_is_bit_identical_with_payload_and_any_substep_count(
     make_sim: MakeSim, coulomb: bool, substeps: int
 ) -> None:
@@ -136,11 +235,31 @@ def test_scara_native_loop_is_bit_identical_with_payload_and_any_substep_count(
     native = make_sim("SCARA", 10000, viscous=True, coulomb=levels, payload_kg=1.5, native=True)
     python = make_sim("SCARA", 10000, viscous=True, coulomb=levels, payload_kg=1.5, native=False)
     torques = _torque_sequence("SCARA", np.random.default_rng(3), 200)
-    q0, qd0 = np.array([0.2, -0.4]), np.array([0.5, 0.0])
+    q0, qd0 = START["SCARA"]
     a, friction_a = _run(native, q0, qd0, torques, substeps)
     b, friction_b = _run(python, q0, qd0, torques, substeps)
     assert a == b
     assert friction_a == friction_b
+    assert _moved(a, q0) > 1e-3  # the arm did move: the comparison is not of a still arm
+
+
+@pytest.mark.parametrize("native", [pytest.param(True, marks=needs_extension), False])
+@pytest.mark.parametrize("coulomb", [False, True])
+def test_zero_substeps_leave_the_arm_exactly_where_it_was(
+    make_sim: MakeSim, native: bool, coulomb: bool
+) -> None:
+    """``step(tau, 0)`` runs no physics: the state after reset, to the bit, and no friction."""
+    levels = np.array([[2.0, -1.5], [1.0, -1.2]]) if coulomb else False
+    sim = make_sim("SCARA", 10000, viscous=True, coulomb=levels, payload_kg=1.5, native=native)
+    q0, qd0 = START["SCARA"]
+    sim.reset(q0, qd0)
+    before = sim.joint_state()
+    assert before == (q0.tolist(), qd0.tolist())
+    for tau in _torque_sequence("SCARA", np.random.default_rng(3), 50):
+        assert sim.step(tau, 0) == before
+    assert sim.joint_state() == before  # PyBullet did not step either
+    assert sim.friction_torque == [0.0, 0.0]
+    assert sim.step([5.0, -5.0], 1) != before  # while one substep does move it
 
 
 def _closed_loop(env_id: str, steps: int, **options: Any) -> list[Any]:
@@ -172,7 +291,24 @@ def _closed_loop(env_id: str, steps: int, **options: Any) -> list[Any]:
 def test_env_closed_loop_is_bit_identical_without_the_extension(
     monkeypatch: pytest.MonkeyPatch, env_id: str, options: dict[str, Any]
 ) -> None:
+    """The same closed loop on the C loop, then on the Python loop; spies say which one ran."""
+    calls = {"C": 0, "Python": 0}
+    real_run = sim_module._substeps.run
+    real_step_python = Simulator._step_python
+
+    def spy_run(*args: Any) -> Any:
+        calls["C"] += 1
+        return real_run(*args)
+
+    def spy_step_python(self: Simulator, tau: list[float], n_substeps: int) -> Any:
+        calls["Python"] += 1
+        return real_step_python(self, tau, n_substeps)
+
+    monkeypatch.setattr(sim_module, "_substeps", types.SimpleNamespace(run=spy_run))
+    monkeypatch.setattr(Simulator, "_step_python", spy_step_python)
     native = _closed_loop(env_id, 600, **options)
+    assert calls == {"C": 600, "Python": 0}
     monkeypatch.setattr(sim_module, "_substeps", None)
     python = _closed_loop(env_id, 600, **options)
+    assert calls == {"C": 600, "Python": 600}  # the fallback really ran the Python loop
     assert native == python
