@@ -104,18 +104,76 @@ def test_ratios_and_real_time_factor_are_consistent(quick_run: Any) -> None:
     rows = _rows(data)
     dt = {"PUMA560-v0": 1 / 600, "SCARA-v0": 1 / 1000}
     for env in bench.ENV_ROBOTS:
+        # The reference rows' own ratio (1 by construction) tells nothing; what can go wrong is
+        # the reference the others are divided by (checked with known figures below, too).
         raw = rows[env, "raw_pybullet"]["value"]
-        assert rows[env, "raw_pybullet"]["ratio"] == 1.0
         for key in ("env_step_default", "env_step_extras_off", "closed_loop_smcspo"):
             assert rows[env, key]["ratio"] == pytest.approx(rows[env, key]["value"] / raw)
         loop = rows[env, "closed_loop_smcspo"]["value"]
         assert rows[env, "closed_loop_smcspo_rtf"]["value"] == pytest.approx(loop * dt[env])
         for prefix in ("async_vector", "processes"):
             one = rows[env, f"{prefix}_1"]["value"]
-            assert rows[env, f"{prefix}_1"]["ratio"] == 1.0
             assert rows[env, f"{prefix}_2"]["ratio"] == pytest.approx(
                 rows[env, f"{prefix}_2"]["value"] / one
             )
+
+
+#: Known figures for every measurement, told apart by their arguments (fakes of bench's timers).
+RAW, REPLAY_DEFAULT, REPLAY_OFF, CLOSED_LOOP = 1000.0, 500.0, 800.0, 250.0
+VECTOR = {1: 300.0, 2: 540.0}
+PROCESSES = {1: 350.0, 2: 700.0}
+PREDICT = {"SMCSPO": (12.0, 30.0), "SMC": (5.0, 9.0), "CTM": (7.0, 11.0)}
+
+
+def test_each_ratio_is_its_value_over_the_named_reference_with_known_figures(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Every timer replaced by a fake with a known figure: each row's value and ratio is exact."""
+    steps, dt = 40, 1 / 600
+
+    def closed_loop(env_id: str, cls: Any, n: int, repeats: int, **kwargs: Any) -> Any:
+        actions = [np.zeros(3)] * n
+        return bench.Recording(actions, [np.zeros(6)] * n, n / CLOSED_LOOP, n, dt)
+
+    def raw_rate(spec: Any, actions: Any, n: int, repeats: int) -> tuple[float, Any]:
+        return RAW, None
+
+    def replay(env_id: str, actions: Any, n: int, repeats: int, **kwargs: Any) -> float:
+        return REPLAY_OFF if kwargs == bench.EXTRAS_OFF else REPLAY_DEFAULT
+
+    def timing(make_agent: Any, observations: Any, repeats: int) -> tuple[float, float]:
+        return PREDICT[type(make_agent()).__name__]
+
+    monkeypatch.setattr(bench, "closed_loop", closed_loop)
+    monkeypatch.setattr(bench, "raw_pybullet_rate", raw_rate)
+    monkeypatch.setattr(bench, "replay_rate", replay)
+    monkeypatch.setattr(bench, "predict_timing", timing)
+    monkeypatch.setattr(bench, "vector_rate", lambda env_id, w, *_: VECTOR[w])
+    monkeypatch.setattr(bench, "process_rate", lambda env_id, w, *_: PROCESSES[w])
+    config = bench.BenchConfig(steps=steps, repeats=1, env_ids=("PUMA560-v0",))
+    rows = {row.key: row for row in bench._env_rows("PUMA560-v0", config, lambda _: None)}
+    expected = {
+        "raw_pybullet": (RAW, 1.0),
+        "env_step_default": (REPLAY_DEFAULT, 0.5),
+        "env_step_extras_off": (REPLAY_OFF, 0.8),
+        "closed_loop_smcspo": (CLOSED_LOOP, 0.25),
+        "closed_loop_smcspo_rtf": (CLOSED_LOOP * dt, None),
+        "async_vector_1": (VECTOR[1], 1.0),
+        "async_vector_2": (VECTOR[2], 1.8),
+        "processes_1": (PROCESSES[1], 1.0),
+        "processes_2": (PROCESSES[2], 2.0),
+    }
+    for name, (mean, p99) in PREDICT.items():
+        expected[f"{name.lower()}_predict_mean"] = (mean, None)
+        expected[f"{name.lower()}_predict_p99"] = (p99, None)
+    assert set(rows) == set(KEYS) == set(expected)
+    for key, (value, ratio) in expected.items():
+        assert rows[key].value == pytest.approx(value, rel=1e-12), key
+        if ratio is None:
+            assert rows[key].ratio is None and rows[key].ratio_to == "", key
+        else:
+            assert rows[key].ratio == pytest.approx(ratio, rel=1e-12), key
+            assert rows[key].ratio_to == RATIO_TO[key], key
 
 
 def test_machine_lines_come_above_one_table_of_the_same_figures(quick_run: Any) -> None:
