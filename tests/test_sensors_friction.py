@@ -98,6 +98,35 @@ def test_tachometer_ripple_bound_is_respected_and_nearly_reached(
     assert np.all(np.max(ratios, axis=0) >= 0.99)
 
 
+@pytest.mark.parametrize("env_id", ["PUMA560-v0", "SCARA-v0"])
+def test_the_default_tachometer_has_the_papers_5_percent_ripple(
+    make_env: MakeEnv, env_id: str
+) -> None:
+    """The default env (no ripple option) under SMC: the tachometer error reaches 5 % of |qd|.
+
+    The error is ``|qd| |0.05 sin(...)|``, so over 2 s of motion its ratio to ``|qd|`` comes
+    within 1 % of 0.05 on every joint and never exceeds it (a 4 % default fails the first, a 6 %
+    one the second).
+    """
+    from agents import SMC
+
+    env = make_env(env_id, velocity_sensor=True)
+    n = env.unwrapped.spec_robot.n_joints
+    agent = SMC.from_env(env)
+    obs, info = env.reset(seed=0)
+    ratios = []
+    for _ in range(round(2.0 / env.unwrapped.dt)):
+        action, _ = agent.predict(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        assert not (terminated or truncated)
+        qd, measured = info["qd"], obs[4 * n :]
+        moving = np.abs(qd) > 1e-6
+        ratios.append(np.where(moving, np.abs(measured - qd) / np.where(moving, np.abs(qd), 1), 0))
+    worst = np.max(ratios, axis=0)
+    assert np.all(worst <= 0.05 * (1 + 1e-9)), worst
+    assert np.all(worst >= 0.99 * 0.05), worst
+
+
 def test_tachometer_phases_follow_the_seed() -> None:
     tach = Tachometer(0.05, np.array(PUMA560.gear_ratio), PUMA560.tachometer_segments)
     q, qd = np.array([0.1, 0.2, 0.3]), np.array([1.0, -1.0, 0.5])
