@@ -253,6 +253,9 @@ BAD_INPUT = {
     "unknown nominal": ["--env", "SCARA-v0", "--nominal", "paper+motor"],
     "missing model": ["--agents", "smcspo", "residual:does/not/exist/model.zip"],
     "window after the end": ["--set", "episode_seconds=0.5"],
+    "window after the last sample": [
+        *("--env", "SCARA-v0", "--set", "episode_seconds=0.05", "--window-start", "0.0495"),
+    ],
 }
 
 

@@ -326,6 +326,16 @@ def evaluate(
                     f"the metrics window starts at {window_start:g} s but {env_id} episodes last "
                     f"{info['episode_seconds']:g} s; pass a smaller window start"
                 )
+            # The samples are at t_k = k dt, k < episode_seconds / dt: the last one is one control
+            # period before the end, and a window after it would hold no sample (NaN metrics).
+            steps = max(1, round(info["episode_seconds"] * info["control_hz"]))
+            last = (steps - 1) / info["control_hz"]
+            if window_start > last + 1e-9:  # the tolerance of records.window_mask
+                raise ValueError(
+                    f"the metrics window starts at {window_start:g} s, after the last control "
+                    f"step of {env_id} at {last:g} s (episodes of {info['episode_seconds']:g} s "
+                    f"at {info['control_hz']:g} Hz); pass a smaller window start"
+                )
             env_info[env_id] = info
             available = info["nominal_models"]
             chosen = [n for n in (nominals or available) if n in available]
