@@ -320,7 +320,7 @@ BAD_OPTIONS = {
     "control_hz<0": ("SCARA-v0", {"control_hz": -1000.0}, r"control_hz.*> 0"),
     "control_hz=nan": ("PUMA560-v0", {"control_hz": math.nan}, r"control_hz.*> 0"),
     "control_hz=inf": ("PUMA560-v0", {"control_hz": math.inf}, r"control_hz.*> 0"),
-    "control_hz=text": ("PUMA560-v0", {"control_hz": "fast"}, r"control_hz.*positive"),
+    "control_hz=text": ("PUMA560-v0", {"control_hz": "fast"}, r"control_hz must be a number"),
     "physics_hz=0": ("PUMA560-v0", {"physics_hz": 0}, r"physics_hz.*> 0"),
     "physics-not-multiple": ("PUMA560-v0", {"physics_hz": 1000}, r"physics_hz.*multiple of"),
     "physics-below-control": ("PUMA560-v0", {"physics_hz": 300}, r"physics_hz.*multiple of"),
@@ -375,31 +375,35 @@ def test_initial_offset_beyond_the_joint_limits_fails_at_make() -> None:
         gym.make("PUMA560-v0", initial_offset=10.0)
 
 
-def test_failed_reset_leaves_the_env_needing_a_reset() -> None:
-    env = ArmTrackingEnv("PUMA560")
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"initial_offset": 10.0}, "initial_offset puts joint1"),
+        ({"trajectory": _traj((2,))}, "trajectory"),
+        ({"payload_kg": 2.0, "trajectory": 3}, "trajectory must be a callable"),
+        ({"payload_kg": "2"}, "payload_kg must be a number"),
+    ],
+    ids=["offset", "trajectory-shape", "payload-and-bad-trajectory", "payload-string"],
+)
+def test_a_failed_reset_changes_nothing(options: dict[str, Any], match: str) -> None:
+    env, twin = ArmTrackingEnv("PUMA560"), ArmTrackingEnv("PUMA560")
     try:
-        env.reset(seed=0)
-        env.step(np.zeros(3))
-        with pytest.raises(ValueError, match="initial state is invalid"):
-            env.reset(options={"initial_offset": 10.0})
-        with pytest.raises(RuntimeError, match="reset"):
-            env.step(np.zeros(3))
+        for e in (env, twin):
+            e.reset(seed=0)
+            e.step(np.full(3, 5.0))
+        with pytest.raises(ValueError, match=match):
+            env.reset(options=options)
+        assert env.options == twin.options and env.payload_kg == twin.payload_kg == 0.0
+        assert env.sim.payload_kg == 0.0 and env.trajectory is not options.get("trajectory")
+        # The episode goes on exactly as the untouched twin's, and so does the next reset.
+        for _ in range(3):
+            a, b = env.step(np.full(3, 5.0)), twin.step(np.full(3, 5.0))
+            np.testing.assert_array_equal(a[0], b[0])
+            assert a[1] == b[1]
+        np.testing.assert_array_equal(env.reset(seed=1)[0], twin.reset(seed=1)[0])
     finally:
         env.close()
-
-
-def test_rejected_trajectory_does_not_advance_the_physics() -> None:
-    env = ArmTrackingEnv("PUMA560")
-    try:
-        env.reset(seed=0)
-        with pytest.raises(ValueError, match="trajectory"):
-            env.reset(options={"trajectory": _traj((2,))})
-        q_before = env.sim.state()[0]
-        with pytest.raises((ValueError, RuntimeError)):
-            env.step(np.zeros(3))
-        np.testing.assert_array_equal(env.sim.state()[0], q_before)
-    finally:
-        env.close()
+        twin.close()
 
 
 class _GoesTwoDimensional:

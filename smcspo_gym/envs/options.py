@@ -1,31 +1,382 @@
-"""Env options from the command line: ``--set key=value`` as used by smcspo-eval and smcspo-train.
+"""The env's options: one frozen, validated object, and the one table of their names and docs.
 
-Values are read as Python literals where they are ones (numbers, lists, ``None``), as booleans
-for ``true``/``false`` in any case, and as strings otherwise. Keys are checked against the
-env's constructor so that a typo fails at once, naming the options that exist.
+:data:`OPTIONS` holds each option's name, type, default, unit and doc, once. :class:`EnvOptions`
+is the validated set for one arm: ``ArmTrackingEnv.__init__`` builds it from keyword arguments,
+``reset(options=...)`` derives a new one with :meth:`EnvOptions.replace`, pickling stores
+:meth:`EnvOptions.as_kwargs`, and ``--set key=value`` (:func:`parse_set_options`) and the sweeps
+name options from :data:`OPTIONS`.
+
+Types are strict: a number is an ``int`` or a ``float`` (or a numpy number), never a string or a
+bool, so ``control_hz="600"`` is refused with an :class:`OptionTypeError` (a ``TypeError`` that
+is also a ``ValueError``) naming the option; flags are bools.
+A value of the right type but out of range gets a ``ValueError`` naming the option and the range.
 """
 
 from __future__ import annotations
 
 import ast
-import inspect
-from collections.abc import Iterable
+import dataclasses
+import math
+import numbers
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
-from smcspo_gym.envs.tracking import ArmTrackingEnv
+import numpy as np
 
-#: Constructor options that ``--set`` may not change: they are fixed by the env id or the agent.
-RESERVED = ("robot", "render_mode", "velocity_sensor")
+from smcspo_gym.envs import trajectories
+from smcspo_gym.envs.robots import RobotSpec
+
+#: Most physics steps one control step may hold (a guard against nonsensical rates).
+MAX_SUBSTEPS = 10_000
+#: Render modes the env offers.
+RENDER_MODES = ("human", "rgb_array")
 
 
+class OptionTypeError(TypeError, ValueError):
+    """An option of the wrong type (a string where a number belongs, a number for a flag).
+
+    A ``TypeError``, and also a ``ValueError``, so that code written against the documented
+    "bad values raise ValueError" catches it too.
+    """
+
+
+@dataclass(frozen=True)
+class Option:
+    """One env option: what the docs, ``--set`` and the sweeps know of it.
+
+    Attributes:
+        name: Keyword of ``gym.make`` and ``ArmTrackingEnv``.
+        type: Its type, as written in the docs.
+        default: The default as a user reads it (``"robot"``: the RobotSpec's).
+        unit: Physical unit, or ``""``.
+        doc: One line.
+        reset: Whether ``reset(options=...)`` may change it.
+        cli: Whether ``--set`` may change it (not those fixed by the env id or the agent).
+    """
+
+    name: str
+    type: str
+    default: str
+    unit: str
+    doc: str
+    reset: bool = False
+    cli: bool = True
+
+
+OPTIONS: dict[str, Option] = {
+    o.name: o
+    for o in (
+        Option("control_hz", "float", "robot", "Hz", "control rate (PUMA 600, SCARA 1000)"),
+        Option(
+            "physics_hz",
+            "float",
+            "robot",
+            "Hz",
+            "physics rate, a whole multiple of control_hz (PUMA 6000, SCARA 10000)",
+        ),
+        Option("episode_seconds", "float", "8.0", "s", "episode length"),
+        Option("gravity", "bool", "robot", "", "gravity on (SCARA is horizontal: no effect)"),
+        Option("viscous_friction", "bool", "True", "", "link-side viscous friction B G^2 on"),
+        Option("armature", "bool", "True", "", "exact reflected rotor inertia Jm G^2 on"),
+        Option(
+            "coulomb_friction",
+            "bool | float | per joint",
+            "robot",
+            "N*m",
+            "True: the catalogued levels; False: none; a number: a symmetric link-side level",
+        ),
+        Option(
+            "velocity_sensor",
+            "bool",
+            "False",
+            "",
+            "append a tachometer reading to the observation",
+            cli=False,
+        ),
+        Option(
+            "encoder_counts",
+            "float | None",
+            "robot",
+            "counts/motor rev",
+            "encoder resolution, None for ideal positions (PUMA 5000, SCARA None)",
+        ),
+        Option("payload_kg", "float", "0.0", "kg", "point mass at the wrist or tip", reset=True),
+        Option(
+            "trajectory",
+            "callable t -> (q, qd, qdd)",
+            "robot",
+            "rad",
+            "the reference; default the paper's",
+            reset=True,
+            cli=False,
+        ),
+        Option(
+            "initial_offset",
+            "float | per joint",
+            "0.0",
+            "rad",
+            "offset of the initial position from the reference's",
+            reset=True,
+        ),
+        Option(
+            "render_mode",
+            "None | 'rgb_array' | 'human'",
+            "None",
+            "",
+            "rgb_array: headless frames; human: PyBullet's GUI (needs a display)",
+            cli=False,
+        ),
+        Option("tachometer_ripple", "float", "robot", "", "relative tachometer ripple (0.05)"),
+        Option("reward_error_scale", "float", "0.01", "rad", "tracking-error scale of the reward"),
+        Option("reward_torque_weight", "float", "1e-3", "", "weight of the reward's torque term"),
+    )
+}
+
+
+# ---------------------------------------------------------------------------------- checks
+def _is_number(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _number(name: str, value: Any) -> float:
+    """``value`` as a float, or a ``TypeError`` naming the option (strings and bools refused)."""
+    if not _is_number(value):
+        raise OptionTypeError(f"{name} must be a number, got {value!r} ({type(value).__name__})")
+    return float(value)
+
+
+def _positive(name: str, value: Any) -> float:
+    x = _number(name, value)
+    if not math.isfinite(x) or x <= 0.0:
+        raise ValueError(f"{name} must be a positive finite number (> 0), got {value!r}")
+    return x
+
+
+def _non_negative(name: str, value: Any) -> float:
+    x = _number(name, value)
+    if not math.isfinite(x) or x < 0.0:
+        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+    return x
+
+
+def _flag(name: str, value: Any) -> bool:
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise OptionTypeError(f"{name} must be True or False, got {value!r} ({type(value).__name__})")
+
+
+def per_joint(name: str, value: Any, n: int, *, minimum: float = -math.inf) -> tuple[float, ...]:
+    """A number (for every joint) or ``n`` numbers, each finite and ``>= minimum``.
+
+    Raises:
+        TypeError: For anything but numbers (strings included).
+        ValueError: For the wrong count, a non-finite value or one below ``minimum``.
+    """
+    if _is_number(value):
+        values = [float(value)] * n
+    elif isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
+        raise OptionTypeError(
+            f"{name} must be a number or {n} numbers (one per joint), got {value!r} "
+            f"({type(value).__name__})"
+        )
+    else:
+        items = list(np.asarray(value, dtype=object).ravel()) if np.ndim(value) else [value]
+        if np.ndim(value) > 1 or len(items) != n:
+            raise ValueError(
+                f"{name} must be a number or {n} numbers (one per joint), got {len(items)} "
+                f"values: {value!r}"
+            )
+        values = [_number(f"{name}[{j}]", v) for j, v in enumerate(items)]
+    for j, x in enumerate(values):
+        if not math.isfinite(x) or x < minimum:
+            bound = "" if minimum == -math.inf else f" and >= {minimum:g}"
+            raise ValueError(f"{name} must be finite{bound} for every joint; joint {j} is {x!r}")
+    return tuple(values)
+
+
+def _trajectory(name: str, value: Any, n: int) -> trajectories.Trajectory | None:
+    if value is None:
+        return None
+    if not callable(value):
+        raise OptionTypeError(f"{name} must be a callable t -> (q, qd, qdd), got {value!r}")
+    return value
+
+
+# ---------------------------------------------------------------------------------- options
+@dataclass(frozen=True)
+class EnvOptions:
+    """The validated options of one env; see :data:`OPTIONS` and ``ArmTrackingEnv``.
+
+    Build it with :meth:`create`, which fills the robot's defaults and checks every value. The
+    fields hold resolved values (the robot defaults filled in), which are themselves valid
+    inputs: ``EnvOptions.create(spec, **opts.as_kwargs()) == opts``.
+    """
+
+    control_hz: float
+    physics_hz: float
+    episode_seconds: float
+    gravity: bool
+    viscous_friction: bool
+    armature: bool
+    coulomb_friction: bool | tuple[float, ...]
+    velocity_sensor: bool
+    encoder_counts: float | None
+    payload_kg: float
+    trajectory: trajectories.Trajectory | None
+    initial_offset: tuple[float, ...]
+    render_mode: str | None
+    tachometer_ripple: float
+    reward_error_scale: float
+    reward_torque_weight: float
+
+    @classmethod
+    def create(cls, spec: RobotSpec, **kwargs: Any) -> EnvOptions:
+        """Validate ``kwargs`` for the arm ``spec``; an option not given takes its default.
+
+        Raises:
+            TypeError: For an unknown option, or a value of the wrong type, naming it.
+            ValueError: For a value out of range, naming the option and the range.
+        """
+        unknown = sorted(set(kwargs) - set(OPTIONS))
+        if unknown:
+            raise OptionTypeError(
+                f"unknown env option(s) {unknown}; the options are: {', '.join(OPTIONS)}"
+            )
+        n = spec.n_joints
+        get = kwargs.get
+
+        def given(name: str, default: Any) -> Any:
+            value = get(name)
+            return default if value is None else value
+
+        control_hz = _positive("control_hz", given("control_hz", spec.control_hz))
+        physics_hz = _positive("physics_hz", given("physics_hz", spec.physics_hz))
+        ratio = physics_hz / control_hz
+        substeps = round(ratio)
+        if substeps < 1 or abs(ratio - substeps) > 1e-9 * ratio:
+            raise ValueError(
+                f"physics_hz ({physics_hz:g}) must be a whole multiple of control_hz "
+                f"({control_hz:g}); their ratio is {ratio:g}"
+            )
+        if substeps > MAX_SUBSTEPS:
+            raise ValueError(
+                f"physics_hz / control_hz = {ratio:g} physics steps per control step; at most "
+                f"{MAX_SUBSTEPS} are allowed (control_hz {control_hz:g} Hz is too low, or "
+                f"physics_hz {physics_hz:g} Hz too high)"
+            )
+        coulomb: Any = given("coulomb_friction", spec.coulomb_default)
+        if isinstance(coulomb, (bool, np.bool_)):
+            coulomb = bool(coulomb)
+        else:
+            coulomb = per_joint("coulomb_friction", coulomb, n, minimum=0.0)
+        encoder = get("encoder_counts", spec.encoder_counts)
+        if encoder is not None:
+            encoder = _positive("encoder_counts", encoder)
+            if encoder < 1:
+                raise ValueError(
+                    f"encoder_counts must be at least 1 count per motor revolution (or None "
+                    f"for ideal positions), got {encoder!r}"
+                )
+        render_mode = get("render_mode")
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ValueError(
+                f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}"
+            )
+        if render_mode == "human" and not os.environ.get("DISPLAY"):
+            raise ValueError(
+                "render_mode='human' opens PyBullet's GUI and needs a display, but DISPLAY is "
+                "not set; use render_mode='rgb_array' for headless rendering"
+            )
+        return cls(
+            control_hz=control_hz,
+            physics_hz=physics_hz,
+            episode_seconds=_positive("episode_seconds", given("episode_seconds", 8.0)),
+            gravity=_flag("gravity", given("gravity", spec.gravity_default)),
+            viscous_friction=_flag("viscous_friction", given("viscous_friction", True)),
+            armature=_flag("armature", given("armature", True)),
+            coulomb_friction=coulomb,
+            velocity_sensor=_flag("velocity_sensor", given("velocity_sensor", False)),
+            encoder_counts=encoder,
+            payload_kg=_non_negative("payload_kg", given("payload_kg", 0.0)),
+            trajectory=_trajectory("trajectory", get("trajectory"), n),
+            initial_offset=per_joint("initial_offset", given("initial_offset", 0.0), n),
+            render_mode=render_mode,
+            tachometer_ripple=_non_negative(
+                "tachometer_ripple", given("tachometer_ripple", spec.tachometer_ripple)
+            ),
+            reward_error_scale=_positive("reward_error_scale", given("reward_error_scale", 0.01)),
+            reward_torque_weight=_non_negative(
+                "reward_torque_weight", given("reward_torque_weight", 1e-3)
+            ),
+        )
+
+    def as_kwargs(self) -> dict[str, Any]:
+        """The options as keyword arguments (for pickling, logs and :meth:`create`)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    def replace(self, spec: RobotSpec, **changes: Any) -> EnvOptions:
+        """A new validated set with ``changes`` applied; this one is left as it was."""
+        return EnvOptions.create(spec, **{**self.as_kwargs(), **changes})
+
+    @property
+    def n_substeps(self) -> int:
+        """Physics steps per control step."""
+        return round(self.physics_hz / self.control_hz)
+
+    @property
+    def dt(self) -> float:
+        """The control period, s."""
+        return 1.0 / self.control_hz
+
+    @property
+    def max_episode_steps(self) -> int:
+        """Control steps per episode."""
+        return max(1, round(self.episode_seconds * self.control_hz))
+
+    def coulomb_levels(self, spec: RobotSpec) -> np.ndarray:
+        """Link-side Coulomb levels, shape (n, 2): ``(Tc+ >= 0, Tc- <= 0)`` per joint."""
+        if self.coulomb_friction is True:
+            return spec.coulomb
+        if self.coulomb_friction is False:
+            return np.zeros((spec.n_joints, 2))
+        level = np.array(self.coulomb_friction)
+        return np.stack([level, -level], axis=1)
+
+
+def reset_options(options: Any) -> dict[str, Any]:
+    """Check ``reset(options=...)``: a mapping of the options :data:`OPTIONS` marks ``reset``.
+
+    Raises:
+        TypeError: For a non-mapping.
+        ValueError: For an unknown key, naming it and the keys that exist.
+    """
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise OptionTypeError(
+            f"reset options must be a dict, got {options!r} ({type(options).__name__})"
+        )
+    allowed = sorted(name for name, o in OPTIONS.items() if o.reset)
+    unknown = sorted(map(str, set(options) - set(allowed)))
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {unknown}; the options are {allowed}")
+    return dict(options)
+
+
+# ---------------------------------------------------------------------------------- --set
 def env_option_names() -> list[str]:
-    """The keyword options of :class:`~smcspo_gym.envs.tracking.ArmTrackingEnv` for ``--set``."""
-    params = inspect.signature(ArmTrackingEnv.__init__).parameters
-    return sorted(p for p in params if p not in ("self", *RESERVED))
+    """The options ``--set`` accepts (those not fixed by the env id or the agent)."""
+    return sorted(name for name, o in OPTIONS.items() if o.cli)
 
 
 def parse_value(text: str) -> Any:
-    """A command-line value as a Python value (see the module docstring)."""
+    """A command-line value as a Python value.
+
+    Values are read as Python literals where they are ones (numbers, lists, ``None``), as
+    booleans for ``true``/``false`` (and yes/no, on/off) in any case, and as strings otherwise.
+    """
     lowered = text.strip().lower()
     if lowered in ("true", "yes", "on"):
         return True
@@ -40,7 +391,7 @@ def parse_value(text: str) -> Any:
 
 
 def parse_set_options(items: Iterable[str] | None) -> dict[str, Any]:
-    """Parse ``key=value`` strings into env options.
+    """Parse ``key=value`` strings into env options; keys are checked against :data:`OPTIONS`.
 
     Raises:
         ValueError: For an item without ``=``, or an option the env does not have.
@@ -56,3 +407,17 @@ def parse_set_options(items: Iterable[str] | None) -> dict[str, Any]:
             raise ValueError(f"unknown env option {key!r}; options are: {', '.join(allowed)}")
         options[key] = parse_value(value)
     return options
+
+
+__all__ = [
+    "MAX_SUBSTEPS",
+    "OPTIONS",
+    "EnvOptions",
+    "Option",
+    "OptionTypeError",
+    "env_option_names",
+    "parse_set_options",
+    "parse_value",
+    "per_joint",
+    "reset_options",
+]

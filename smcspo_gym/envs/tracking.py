@@ -6,9 +6,9 @@ reference trajectory), not in subclasses. See :class:`ArmTrackingEnv` for the do
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
-import os
-from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -16,50 +16,30 @@ import numpy as np
 from gymnasium import spaces
 
 from smcspo_gym.envs import trajectories
+from smcspo_gym.envs.options import EnvOptions, reset_options
 from smcspo_gym.envs.robots import ROBOTS, RobotSpec
 from smcspo_gym.envs.sensors import Encoder, Tachometer
 from smcspo_gym.sim import linalg
 from smcspo_gym.sim.simulator import Simulator
 
-_DEFAULT: Any = "default"
 #: The package's own trajectory types, checked once at reset: finite arrays of shape (n,) by
 #: construction, so the per-step checks of a user callable are skipped for them.
 _TRUSTED_TRAJECTORIES = (trajectories.Harmonic, trajectories.RandomHarmonic)
-#: Most physics steps one control step may hold (a guard against nonsensical rates).
-MAX_SUBSTEPS = 10_000
 
 #: The per-joint arrays of ``info`` after a reset, and after a step.
 _STATE_KEYS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref")
 _STEP_KEYS = (*_STATE_KEYS, "torque", "perturbation")
 
-#: The keys ``reset(options=...)`` takes.
-_RESET_OPTIONS = frozenset({"initial_offset", "trajectory", "payload_kg"})
 
-
-def _flag(name: str, value: Any) -> bool:
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    raise ValueError(f"{name} must be True or False, got {value!r}")
-
-
-def _positive(name: str, value: Any, *, integer: bool = False) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
-    if not math.isfinite(x) or x <= 0.0:
-        raise ValueError(f"{name} must be a positive finite number (> 0), got {value!r}")
-    return x
-
-
-def _per_joint(name: str, value: Any, n: int, *, minimum: float = 0.0) -> np.ndarray:
-    try:
-        a = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number or {n} numbers, got {value!r}") from None
-    if not np.all(np.isfinite(a)) or np.any(a < minimum):
-        raise ValueError(f"{name} must be finite and >= {minimum} per joint, got {value!r}")
-    return a
+def resolve_robot(robot: str | RobotSpec) -> RobotSpec:
+    """A robot name (a key of :data:`ROBOTS`) or a RobotSpec, as a RobotSpec."""
+    if isinstance(robot, str):
+        if robot not in ROBOTS:
+            raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
+        return ROBOTS[robot]
+    if not isinstance(robot, RobotSpec):
+        raise TypeError(f"robot must be a robot name or a RobotSpec, got {robot!r}")
+    return robot
 
 
 class ArmTrackingEnv(gym.Env):
@@ -152,135 +132,45 @@ class ArmTrackingEnv(gym.Env):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
 
-    def __init__(
-        self,
-        robot: str | RobotSpec = "PUMA560",
-        *,
-        control_hz: float | None = None,
-        physics_hz: float | None = None,
-        episode_seconds: float = 8.0,
-        gravity: bool | None = None,
-        viscous_friction: bool = True,
-        armature: bool = True,
-        coulomb_friction: bool | float | Sequence[float] | None = None,
-        velocity_sensor: bool = False,
-        encoder_counts: float | None = _DEFAULT,
-        payload_kg: float = 0.0,
-        trajectory: trajectories.Trajectory | None = None,
-        initial_offset: float | Sequence[float] = 0.0,
-        render_mode: str | None = None,
-        tachometer_ripple: float = 0.05,
-        reward_error_scale: float = 0.01,
-        reward_torque_weight: float = 1e-3,
-    ) -> None:
-        if isinstance(robot, str):
-            if robot not in ROBOTS:
-                raise ValueError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
-            robot = ROBOTS[robot]
-        if not isinstance(robot, RobotSpec):
-            raise TypeError(f"robot must be a robot name or a RobotSpec, got {robot!r}")
-        spec = robot
-        n = spec.n_joints
+    def __init__(self, robot: str | RobotSpec = "PUMA560", **options: Any) -> None:
+        spec = resolve_robot(robot)
         self.spec_robot = spec
-        if isinstance(encoder_counts, str) and encoder_counts == _DEFAULT:
-            encoder_counts = spec.encoder_counts
-        self._init_kwargs = dict(
-            robot=spec,
-            control_hz=control_hz,
-            physics_hz=physics_hz,
-            episode_seconds=episode_seconds,
-            gravity=gravity,
-            viscous_friction=viscous_friction,
-            armature=armature,
-            coulomb_friction=coulomb_friction,
-            velocity_sensor=velocity_sensor,
-            encoder_counts=encoder_counts,
-            payload_kg=payload_kg,
-            trajectory=trajectory,
-            initial_offset=initial_offset,
-            render_mode=render_mode,
-            tachometer_ripple=tachometer_ripple,
-            reward_error_scale=reward_error_scale,
-            reward_torque_weight=reward_torque_weight,
-        )
+        #: The validated options (:class:`~smcspo_gym.envs.options.EnvOptions`).
+        self.options = EnvOptions.create(spec, **options)
+        self._build(spec, self.options)
 
-        # ---- rates
-        self.control_hz = _positive(
-            "control_hz", spec.control_hz if control_hz is None else control_hz
-        )
-        self.physics_hz = _positive(
-            "physics_hz", spec.physics_hz if physics_hz is None else physics_hz
-        )
-        ratio = self.physics_hz / self.control_hz
-        self.n_substeps = round(ratio)
-        if self.n_substeps < 1 or abs(ratio - self.n_substeps) > 1e-9 * ratio:
-            raise ValueError(
-                f"physics_hz ({self.physics_hz:g}) must be a whole multiple of control_hz "
-                f"({self.control_hz:g}); their ratio is {ratio:g}"
-            )
-        if self.n_substeps > MAX_SUBSTEPS:
-            raise ValueError(
-                f"physics_hz / control_hz = {ratio:g} physics steps per control step; at most "
-                f"{MAX_SUBSTEPS} are allowed (control_hz {self.control_hz:g} Hz is too low, or "
-                f"physics_hz {self.physics_hz:g} Hz too high)"
-            )
-        self.dt = 1.0 / self.control_hz
-        self.episode_seconds = _positive("episode_seconds", episode_seconds)
-        self.max_episode_steps = max(1, round(self.episode_seconds * self.control_hz))
+    @property
+    def _init_kwargs(self) -> dict[str, Any]:
+        """The constructor's arguments that rebuild this env (what pickling stores).
 
-        # ---- plant options
-        self.gravity = spec.gravity_default if gravity is None else _flag("gravity", gravity)
-        viscous_friction = _flag("viscous_friction", viscous_friction)
-        armature = _flag("armature", armature)
-        if coulomb_friction is None:
-            coulomb_friction = spec.coulomb_default
-        if isinstance(coulomb_friction, (bool, np.bool_)):
-            coulomb = spec.coulomb if coulomb_friction else np.zeros((n, 2))
-        else:
-            level = _per_joint("coulomb_friction", coulomb_friction, n)
-            coulomb = np.stack([level, -level], axis=1)
-        self.coulomb = coulomb
-        self.payload_kg = float(_per_joint("payload_kg", payload_kg, 1)[0])
-        if encoder_counts is not None:
-            encoder_counts = _positive("encoder_counts", encoder_counts)
-            if encoder_counts < 1:
-                raise ValueError(
-                    f"encoder_counts must be at least 1 count per motor revolution (or None "
-                    f"for ideal positions), got {encoder_counts!r}"
-                )
-        self.encoder = Encoder(encoder_counts, np.array(spec.gear_ratio))
-        self.velocity_sensor = _flag("velocity_sensor", velocity_sensor)
-        ripple = float(_per_joint("tachometer_ripple", tachometer_ripple, 1)[0])
-        self.tachometer = Tachometer(ripple, np.array(spec.gear_ratio), spec.tachometer_segments)
-        self.initial_offset = _per_joint("initial_offset", initial_offset, n, minimum=-math.inf)
-        self.reward_error_scale = _positive("reward_error_scale", reward_error_scale)
-        self.reward_torque_weight = float(
-            _per_joint("reward_torque_weight", reward_torque_weight, 1)[0]
-        )
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(
-                f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}"
-            )
-        if render_mode == "human" and not os.environ.get("DISPLAY"):
-            raise ValueError(
-                "render_mode='human' opens PyBullet's GUI and needs a display, but DISPLAY is "
-                "not set; use render_mode='rgb_array' for headless rendering"
-            )
-        self.render_mode = render_mode
+        The payload and reference set by ``reset(options=...)`` are included.
+        """
+        return {"robot": self.spec_robot, **self.options.as_kwargs()}
 
-        # ---- reference and nominal models
-        if trajectory is None:
-            trajectory = spec.reference()
-        if not callable(trajectory):
-            raise ValueError(f"trajectory must be a callable t -> (q, qd, qdd), got {trajectory!r}")
-        self.trajectory = trajectory
-        self._reset_trajectory(np.random.default_rng(0))
-        trajectories.evaluate(trajectory, 0.0, n)  # fail at make time, not at the first step
+    def _build(self, spec: RobotSpec, opts: EnvOptions) -> None:
+        """Set the env up from validated options: sensors, reference, models, spaces, world."""
+        n = spec.n_joints
+        self.control_hz, self.physics_hz = opts.control_hz, opts.physics_hz
+        self.n_substeps, self.dt = opts.n_substeps, opts.dt
+        self.episode_seconds, self.max_episode_steps = opts.episode_seconds, opts.max_episode_steps
+        self.gravity = opts.gravity
+        self.coulomb = opts.coulomb_levels(spec)
+        self.payload_kg = opts.payload_kg
+        self.encoder = Encoder(opts.encoder_counts, np.array(spec.gear_ratio))
+        self.velocity_sensor = opts.velocity_sensor
+        gears = np.array(spec.gear_ratio)
+        self.tachometer = Tachometer(opts.tachometer_ripple, gears, spec.tachometer_segments)
+        self.initial_offset = np.array(opts.initial_offset)
+        self.reward_error_scale = opts.reward_error_scale
+        self.reward_torque_weight = opts.reward_torque_weight
+        self.render_mode = opts.render_mode
+        self.trajectory = spec.reference() if opts.trajectory is None else opts.trajectory
+        self._reset_trajectory(self.trajectory, np.random.default_rng(0))
+        start = self._start_state(self.trajectory, self.initial_offset, limits=None)
 
         self.nominal_models = dict(spec.nominal_models(spec))
         self.nominal_model = next(iter(self.nominal_models.values()))
 
-        # ---- spaces
         self.torque_limit = np.array(spec.torque_limit, dtype=float)
         self._limit_list = self.torque_limit.tolist()
         self._action_shape = (n,)
@@ -289,16 +179,15 @@ class ArmTrackingEnv(gym.Env):
         obs_dim = (5 if self.velocity_sensor else 4) * n
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(obs_dim,), dtype=np.float64)
 
-        # ---- simulator
         self.sim = Simulator(
             spec,
             physics_hz=self.physics_hz,
             gravity=self.gravity,
-            viscous=spec.viscous if viscous_friction else None,
-            coulomb=coulomb,
-            armature=spec.reflected_inertia if armature else None,
+            viscous=spec.viscous if opts.viscous_friction else None,
+            coulomb=self.coulomb,
+            armature=spec.reflected_inertia if opts.armature else None,
             payload_kg=self.payload_kg,
-            gui=render_mode == "human",
+            gui=self.render_mode == "human",
         )
         self._obs = np.zeros(obs_dim)
         self._t = 0.0
@@ -310,24 +199,60 @@ class ArmTrackingEnv(gym.Env):
         self._needs_reset = True
         self._closed = False
         # Check the initial state against the URDF's joint limits now, not at the first reset.
-        start = trajectories.evaluate(self.trajectory, 0.0, n)
-        self.sim.reset(start[0] + self.initial_offset, start[1])
-        lower, upper = self.sim.lower, self.sim.upper
-        q0 = start[0] + self.initial_offset
-        for j in range(n):
-            if not lower[j] <= q0[j] <= upper[j]:
-                self.sim.close()
-                raise ValueError(
-                    f"initial_offset puts {spec.joint_names[j]} at {q0[j]:.4g} rad, outside its "
-                    f"limits [{lower[j]:.4g}, {upper[j]:.4g}] rad (reference start "
-                    f"{start[0][j]:.4g} rad + offset {self.initial_offset[j]:.4g} rad)"
-                )
+        self.sim.reset(*start)
+        try:
+            self._start_state(
+                self.trajectory, self.initial_offset, limits=(self.sim.lower, self.sim.upper)
+            )
+        except ValueError:
+            self.sim.close()
+            raise
 
     # ------------------------------------------------------------------ helpers
-    def _reset_trajectory(self, rng: np.random.Generator) -> None:
-        reset = getattr(self.trajectory, "reset", None)
+    @staticmethod
+    def _reset_trajectory(trajectory: Any, rng: np.random.Generator) -> None:
+        reset = getattr(trajectory, "reset", None)
         if callable(reset):
             reset(rng)
+
+    def _start_state(
+        self,
+        trajectory: Any,
+        offset: np.ndarray,
+        limits: tuple[np.ndarray, np.ndarray] | None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The initial state ``(q_ref(0) + offset, qd_ref(0))``, checked; raises naming the cause.
+
+        Checks the reference's output, its start speed against the robot's velocity limit and,
+        given the joint limits, the start position against them, blaming the reference or the
+        offset, whichever puts the joint outside.
+        """
+        spec = self.spec_robot
+        q_ref, qd_ref, _ = trajectories.evaluate(trajectory, 0.0, spec.n_joints)
+        vmax = spec.velocity_limit
+        for j, v in enumerate(qd_ref):
+            if abs(v) > vmax:
+                raise ValueError(
+                    f"the reference starts {spec.joint_names[j]} at {v:.4g} rad/s, beyond the "
+                    f"arm's velocity limit of {vmax:.4g} rad/s: the reference is too fast"
+                )
+        q0 = q_ref + offset
+        if limits is not None:
+            lower, upper = limits
+            for j in range(spec.n_joints):
+                if lower[j] <= q0[j] <= upper[j]:
+                    continue
+                where = f"outside its limits [{lower[j]:.4g}, {upper[j]:.4g}] rad"
+                if not lower[j] <= q_ref[j] <= upper[j]:
+                    detail = f"the reference starts {spec.joint_names[j]} at {q_ref[j]:.4g} rad, "
+                    if offset[j]:
+                        detail += f"and initial_offset adds {offset[j]:.4g} rad; "
+                    raise ValueError(detail + where)
+                raise ValueError(
+                    f"initial_offset puts {spec.joint_names[j]} at {q0[j]:.4g} rad, {where} "
+                    f"(reference start {q_ref[j]:.4g} rad + offset {offset[j]:.4g} rad)"
+                )
+        return q0, qd_ref
 
     def _nominal_inverse(self, q: list[float]) -> list[list[float]]:
         return linalg.inv(self.nominal_model.inertia_rows(q))
@@ -459,31 +384,49 @@ class ArmTrackingEnv(gym.Env):
         """
         if self._closed:
             raise RuntimeError("this env is closed; make a new one")
+        changes = reset_options(options)
+        spec = self.spec_robot
+        # Everything that can fail is checked before anything changes: a reset that raises
+        # leaves the env exactly as it was.
+        new = self.options.replace(spec, **changes) if changes else self.options
+        trajectory = self.trajectory if "trajectory" not in changes else new.trajectory
+        offset = np.array(new.initial_offset)
+        if "trajectory" in changes or "initial_offset" in changes:
+            try:  # a stateful reference (reset(rng)) is drawn on a copy, not on the one in use
+                probe = copy.deepcopy(trajectory)
+                self._reset_trajectory(probe, np.random.default_rng(0))
+            except Exception:  # noqa: BLE001 - an uncopyable reference is checked as it is
+                probe = trajectory
+            self._start_state(probe, offset, limits=(self.sim.lower, self.sim.upper))
+        saved = (self.options, self.trajectory, self.payload_kg)
+        try:
+            return self._start_episode(seed, new, trajectory, offset, "payload_kg" in changes)
+        except BaseException:
+            # A reference whose start depends on its random draw can still fail here: the
+            # options, the reference and the payload go back to what they were.
+            self.options, self.trajectory, self.payload_kg = saved
+            self.sim.payload_kg = self.payload_kg
+            self._needs_reset = True
+            raise
+
+    def _start_episode(
+        self,
+        seed: int | None,
+        new: EnvOptions,
+        trajectory: Any,
+        offset: np.ndarray,
+        payload_changed: bool,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """The part of :meth:`reset` after every check: commit the options and rebuild the world."""
+        n = self.spec_robot.n_joints
         self._needs_reset = True
         super().reset(seed=seed)
-        options = options or {}
-        unknown = sorted(set(options) - _RESET_OPTIONS)
-        if unknown:
-            raise ValueError(
-                f"unknown reset option(s) {unknown}; the options are {sorted(_RESET_OPTIONS)}"
-            )
-        n = self.spec_robot.n_joints
-        if "payload_kg" in options:
-            payload = float(_per_joint("payload_kg", options["payload_kg"], 1)[0])
-            self.payload_kg = self.sim.payload_kg = payload
-        if "trajectory" in options:
-            new = options["trajectory"]
-            if not callable(new):
-                raise ValueError("options['trajectory'] must be a callable t -> (q, qd, qdd)")
-            reset = getattr(new, "reset", None)
-            if callable(reset):
-                reset(self.np_random)
-            trajectories.evaluate(new, 0.0, n)
-            self.trajectory = new
-        offset = self.initial_offset
-        if "initial_offset" in options:
-            offset = _per_joint("initial_offset", options["initial_offset"], n, minimum=-math.inf)
-        self._reset_trajectory(self.np_random)
+        if payload_changed:
+            self.payload_kg = self.sim.payload_kg = new.payload_kg
+        # The offset is for this episode only; the payload and the trajectory stay.
+        self.options = dataclasses.replace(new, initial_offset=self.options.initial_offset)
+        self.trajectory = trajectory
+        self._reset_trajectory(self.trajectory, self.np_random)
         self.tachometer.reset(self.np_random)
         self._t = 0.0
         ref = self._reference(0.0)

@@ -181,7 +181,13 @@ def evaluate(trajectory: Trajectory, t: float, n: int) -> tuple[np.ndarray, np.n
         ) from exc
     arrays = []
     for name, value in (("q", q), ("qd", qd), ("qdd", qdd)):
-        a = np.asarray(value, dtype=float)
+        try:
+            a = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"trajectory returned {name} that is not numbers at t={t}: {value!r}; expected "
+                f"({n},) floats"
+            ) from None
         if a.shape != (n,):
             raise ValueError(
                 f"trajectory returned {name} of shape {a.shape} at t={t}; expected ({n},)"

@@ -1,32 +1,14 @@
-"""The PyBullet simulator of one arm: physics substeps, friction, rotor inertia and payload.
+"""The PyBullet adapter of one arm: its own client, the URDF, state I/O and the substep loop.
 
 This module knows nothing of Gymnasium. It owns one PyBullet connection (``BulletClient``) and
-the body loaded in it; no global client id is used anywhere.
-
-What PyBullet lacks, and how it is added here (see REFERENCE.md, section 2):
-
-- Rotor inertia (armature) ``A = diag(Jm G^2)``, exactly. With ``M`` PyBullet's mass matrix and
-  ``h`` its bias torque (gravity, Coriolis), the torque handed to PyBullet is
-  ``tau' = M (M + A)^-1 (tau - h) + h``, so that PyBullet's acceleration is
-  ``(M + A)^-1 (tau - h)``.
-- Viscous friction ``-B qd``, applied explicitly at every physics step (the URDF damping is 0), so
-  that it acts through ``M + A`` like every other torque.
-- Coulomb friction with true stick/slip, as a velocity-level complementarity problem, the way
-  time-stepping rigid-body engines treat friction. Over one physics step ``dt``,
-  ``qd+ = v_free - W f`` with ``W = dt (M + A)^-1``; each joint's friction torque ``f_j`` lies in
-  ``[Tc-_j, Tc+_j]`` and either holds the joint still (``qd+_j = 0``) or sits at the bound that
-  opposes its motion. The box-constrained problem has a unique solution because ``W`` is
-  positive definite; it is solved by projected Gauss-Seidel. A joint at rest stays exactly at
-  rest while the torque on it is below the breakaway level.
-
-Torques, friction and the armature correction are recomputed at every physics step (not held
-over PyBullet's ``numSubSteps``), which is more accurate for the same step size.
+the body loaded in it; no global client id is used anywhere. What PyBullet lacks (friction,
+rotor inertia) is the drive model of :mod:`smcspo_gym.sim.drive`, applied at every physics step.
 
 The physics steps of :meth:`Simulator.step` run in C when the optional extension
 ``smcspo_gym.sim._substeps`` (``_substeps.c``) was built at install. It makes the same PyBullet
-calls and the same floating-point operations in the same order as :meth:`Simulator._step_python` and
-:meth:`Simulator.joint_torque`, the reference implementation here, so both give bit-identical
-states (``tests/test_native_substeps.py``). A change to the physics must be made in both.
+calls and the same floating-point operations in the same order as :meth:`Simulator._step_python`
+and :func:`smcspo_gym.sim.drive.joint_torque`, the reference implementation, so both give
+bit-identical states (``tests/test_sim.py``). A change to the physics must be made in both.
 """
 
 from __future__ import annotations
@@ -35,15 +17,15 @@ import contextlib
 import os
 import sys
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from importlib import resources
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
-from smcspo_gym.envs.robots import RobotSpec
-from smcspo_gym.sim import linalg
-from smcspo_gym.sim.linalg import Matrix
+from smcspo_gym.sim import drive as drive_model
+from smcspo_gym.sim.drive import Drive, solve_box_friction
 
 GRAVITY = 9.81
 
@@ -103,50 +85,35 @@ with _silenced(2):
     from pybullet_utils import bullet_client
 
 
-def solve_box_friction(
-    w: Matrix, v_free: list[float], lo: list[float], hi: list[float], f0: list[float]
-) -> list[float]:
-    """Solve the joint-friction complementarity problem by projected Gauss-Seidel.
+class Arm(Protocol):
+    """What the simulator reads of an arm's description (a RobotSpec has it all)."""
 
-    Finds ``f`` with ``lo <= f <= hi`` such that, with ``v = v_free - w @ f``, each joint has
-    ``v_j = 0`` (stick, ``f_j`` inside its box), or ``v_j > 0`` and ``f_j = hi_j``, or ``v_j < 0``
-    and ``f_j = lo_j`` (slip).
+    @property
+    def urdf(self) -> str: ...  # noqa: D102 - file name under assets/
+    @property
+    def joint_names(self) -> tuple[str, ...]: ...  # noqa: D102 - actuated joints, in order
+    @property
+    def payload_link(self) -> str: ...  # noqa: D102 - the link that carries the payload
+    @property
+    def restore_inertia(self) -> Mapping[int, tuple[float, float, float]]: ...  # noqa: D102
 
-    Args:
-        w: Delassus matrix ``dt (M + A)^-1``, symmetric positive definite, (n, n).
-        v_free: Joint velocities after the step without friction, (n,).
-        lo: Lower friction bounds (``Tc-``, <= 0), (n,).
-        hi: Upper friction bounds (``Tc+``, >= 0), (n,).
-        f0: Warm start, (n,).
 
-    Returns:
-        The friction torques, (n,).
-    """
-    n = len(v_free)
-    f = [min(max(f0[j], lo[j]), hi[j]) for j in range(n)]
-    tol = 1e-13 * max(1e-300, max(max(hi), -min(lo)))
-    for _ in range(100):
-        change = 0.0
-        for j in range(n):
-            row = w[j]
-            v = v_free[j]
-            for i in range(n):
-                v -= row[i] * f[i]
-            new = min(max(f[j] + v / row[j], lo[j]), hi[j])
-            d = abs(new - f[j])
-            if d > change:
-                change = d
-            f[j] = new
-        if change <= tol:
-            break
-    return f
+__all__ = [
+    "GRAVITY",
+    "Arm",
+    "Simulator",
+    "asset_path",
+    "native_available",
+    "quiet_stdout",
+    "solve_box_friction",
+]
 
 
 class Simulator:
     """One arm in its own PyBullet world, stepped by joint torques.
 
     Args:
-        spec: The arm's drive and limit data.
+        spec: The arm: its URDF, actuated joints, payload link and inertias to restore.
         physics_hz: Physics rate, Hz.
         gravity: Whether gravity (9.81 m/s^2 along -z) acts.
         viscous: Link-side viscous coefficients, N*m*s/rad, shape (n,), or ``None``.
@@ -162,7 +129,7 @@ class Simulator:
 
     def __init__(
         self,
-        spec: RobotSpec,
+        spec: Arm,
         *,
         physics_hz: float,
         gravity: bool,
@@ -174,24 +141,19 @@ class Simulator:
         native: bool | None = None,
     ) -> None:
         self.spec = spec
-        self.n = spec.n_joints
+        self.n = len(spec.joint_names)
         self.physics_dt = 1.0 / physics_hz
         self.gravity = gravity
-        self.viscous = (
-            None if viscous is None or not np.any(viscous) else np.asarray(viscous, float)
+        #: The drive model's parameters (:mod:`smcspo_gym.sim.drive`).
+        self.drive = Drive.of(
+            self.n, viscous=viscous, coulomb=coulomb, armature=armature, payload_kg=payload_kg
         )
-        self.coulomb = (
-            None if coulomb is None or not np.any(coulomb) else np.asarray(coulomb, float)
-        )
-        self.armature = (
-            None if armature is None or not np.any(armature) else np.asarray(armature, float)
-        )
-        self.payload_kg = float(payload_kg)
-        # Plain-float copies for the per-physics-step hot path.
-        self._viscous = None if self.viscous is None else self.viscous.tolist()
-        self._armature = None if self.armature is None else self.armature.tolist()
-        self._coulomb_hi = None if self.coulomb is None else self.coulomb[:, 0].tolist()
-        self._coulomb_lo = None if self.coulomb is None else self.coulomb[:, 1].tolist()
+        # Plain lists for the compiled loop, which reads them with the list API.
+        d = self.drive
+        self._viscous = None if d.viscous is None else list(d.viscous)
+        self._armature = None if d.armature is None else list(d.armature)
+        self._coulomb_hi = None if d.coulomb_hi is None else list(d.coulomb_hi)
+        self._coulomb_lo = None if d.coulomb_lo is None else list(d.coulomb_lo)
         if native and _substeps is None:
             raise RuntimeError(
                 "native=True, but the compiled extension smcspo_gym.sim._substeps is not built; "
@@ -232,6 +194,40 @@ class Simulator:
         self._q, self._qd = [0.0] * self.n, [0.0] * self.n
 
     # ------------------------------------------------------------------ set-up
+    @property
+    def viscous(self) -> np.ndarray | None:
+        """Link-side viscous coefficients, N*m*s/rad, or ``None`` (off)."""
+        d = self.drive.viscous
+        return None if d is None else np.array(d)
+
+    @property
+    def coulomb(self) -> np.ndarray | None:
+        """Link-side Coulomb levels, shape (n, 2): ``(Tc+, Tc-)``, or ``None`` (off)."""
+        d = self.drive
+        return None if d.coulomb_hi is None else np.array([d.coulomb_hi, d.coulomb_lo]).T
+
+    @property
+    def armature(self) -> np.ndarray | None:
+        """Link-side reflected rotor inertia, kg*m^2, or ``None`` (off)."""
+        d = self.drive.armature
+        return None if d is None else np.array(d)
+
+    @property
+    def payload_kg(self) -> float:
+        """Point mass at the payload link, kg; a new value takes effect at the next reset."""
+        return self.drive.payload_kg
+
+    @payload_kg.setter
+    def payload_kg(self, value: float) -> None:
+        d = self.drive
+        self.drive = Drive.of(
+            self.n,
+            viscous=d.viscous,
+            coulomb=None if d.coulomb_hi is None else np.array([d.coulomb_hi, d.coulomb_lo]).T,
+            armature=d.armature,
+            payload_kg=value,
+        )
+
     @property
     def client_id(self) -> int:
         """The PyBullet physics client id owned by this simulator."""
@@ -345,57 +341,29 @@ class Simulator:
         )
 
     def joint_torque(self, tau: list[float], q: list[float], qd: list[float]) -> list[float]:
-        """The torque to hand PyBullet for one physics step, given the motor torque ``tau``.
+        """The torque to hand PyBullet for one physics step: :func:`drive.joint_torque` here.
 
-        Adds viscous and Coulomb friction and the rotor-inertia correction described in the
-        module docstring. With ``qdd = (M + A)^-1 (tau_net - h)``, the armature torque
-        ``M (M + A)^-1 (tau_net - h) + h`` equals ``tau_net - A qdd``, which is what is computed.
-        Plain floats: this runs at every physics step.
+        Updates :attr:`friction_torque` (the Coulomb solver's warm start for the next step).
         """
-        visc = self._viscous
-        net = list(tau) if visc is None else [t - b * v for t, b, v in zip(tau, visc, qd)]
-        arm = self._armature
-        hi = self._coulomb_hi
-        if arm is None and hi is None:
-            return net
-        cid = self._cid
-        h = None
-        if hi is not None and not any(qd):
-            # At rest: if friction can hold every joint, its exact solution is the static torque
-            # (no viscous term at rest), and the arm stays exactly still.
-            h = pybullet.calculateInverseDynamics(
-                self._body, q, qd, self._zeros, physicsClientId=cid
-            )
-            static = [t - x for t, x in zip(net, h)]
-            if all(lw <= s <= u for s, lw, u in zip(static, self._coulomb_lo, hi)):
-                self._friction = static
-                return list(h)
-        m = pybullet.calculateMassMatrix(self._body, q, physicsClientId=cid)
-        if h is None:
-            h = pybullet.calculateInverseDynamics(
-                self._body, q, qd, self._zeros, physicsClientId=cid
-            )
-        m_inv = linalg.inv(m, arm)  # (M + A)^-1, the diagonal added inside the closed form
-        qdd = linalg.matvec(m_inv, [a - b for a, b in zip(net, h)])
-        if hi is not None:
-            lo = self._coulomb_lo
-            dt = self.physics_dt
-            v_free = [v + dt * a for v, a in zip(qd, qdd)]
-            # Fast path: every joint slips in the direction of its free motion.
-            f = [u if v > 0.0 else lw for u, lw, v in zip(hi, lo, v_free)]
-            dv = linalg.matvec(m_inv, f)
-            for vf, d in zip(v_free, dv):
-                if (vf - dt * d) * vf <= 0.0:
-                    w = [[dt * x for x in row] for row in m_inv]
-                    f = solve_box_friction(w, v_free, lo, hi, self._friction)
-                    dv = linalg.matvec(m_inv, f)
-                    break
-            self._friction = f
-            net = [a - b for a, b in zip(net, f)]
-            qdd = [a - b for a, b in zip(qdd, dv)]
-        if arm is None:
-            return net
-        return [t - a * x for t, a, x in zip(net, arm, qdd)]
+        applied, self._friction = drive_model.joint_torque(
+            self.drive,
+            tau,
+            q,
+            qd,
+            self._friction,
+            self.physics_dt,
+            self._mass_matrix_rows,
+            self._bias_rows,
+        )
+        return applied
+
+    def _mass_matrix_rows(self, q: list[float]) -> list[list[float]]:
+        return pybullet.calculateMassMatrix(self._body, q, physicsClientId=self._cid)
+
+    def _bias_rows(self, q: list[float], qd: list[float]) -> list[float]:
+        return pybullet.calculateInverseDynamics(
+            self._body, q, qd, self._zeros, physicsClientId=self._cid
+        )
 
     def step(self, tau: Sequence[float], n_substeps: int) -> tuple[list[float], list[float]]:
         """Hold the motor torque ``tau`` (N*m) for ``n_substeps`` physics steps.
@@ -447,7 +415,7 @@ class Simulator:
         q, qd = self._q, self._qd
         # Without viscous, armature and Coulomb terms the torque is tau whatever the state, and
         # the joints need reading only after the last step.
-        state_free = self._viscous is None and self._armature is None and self._coulomb_hi is None
+        state_free = self.drive.state_free
         for k in range(n_substeps):
             applied = self.joint_torque(tau, q, qd)
             pb.setJointMotorControlArray(

@@ -1,0 +1,239 @@
+"""The drive model: what a PUMA-like drive adds to PyBullet's rigid bodies, per physics step.
+
+PyBullet has no joint friction and no rotor inertia (REFERENCE.md, section 2); this module adds
+them, exactly. It is the contract that ``_substeps.c`` mirrors operation for operation: a change
+here must be made there too, and ``tests/test_sim.py`` asserts that the two agree bit for bit.
+
+- **Viscous friction** ``-B qd``, link side, applied at every physics step so that it acts
+  through ``M + A`` like every other torque.
+- **Rotor inertia** (armature) ``A = diag(Jm G^2)``. With ``M`` PyBullet's mass matrix and ``h``
+  its bias torque (gravity, Coriolis), the torque handed to PyBullet is
+  ``tau' = M (M + A)^-1 (tau - h) + h = tau - A qdd``, so that PyBullet's acceleration is
+  ``qdd = (M + A)^-1 (tau - h)``.
+- **Coulomb friction** with true stick/slip, as a velocity-level complementarity problem, the way
+  time-stepping rigid-body engines treat friction. Over one physics step ``dt``,
+  ``qd+ = v_free - W f`` with ``W = dt (M + A)^-1``; each joint's friction torque ``f_j`` lies in
+  ``[Tc-_j, Tc+_j]`` and either holds the joint still (``qd+_j = 0``) or sits at the bound that
+  opposes its motion. The box-constrained problem has a unique solution because ``W`` is
+  positive definite; :func:`solve_box_friction` solves it by projected Gauss-Seidel. A joint at
+  rest stays exactly at rest while the torque on it is below the breakaway level.
+- **Payload**: a point mass at the arm's payload link, applied by the engine adapter at reset.
+
+Torques, friction and the armature correction are recomputed at every physics step (not held
+over PyBullet's ``numSubSteps``), which is more accurate for the same step size.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from smcspo_gym.sim import linalg
+from smcspo_gym.sim.linalg import Matrix
+
+#: The drive's torque terms, each on or off (the payload is a mass, not a torque term).
+TERMS = ("viscous", "coulomb", "armature")
+
+
+def _per_joint(name: str, value: object, n: int, shape: tuple[int, ...]) -> np.ndarray | None:
+    """``value`` as a finite float array of ``shape``, or ``None`` for no term (None or zeros)."""
+    if value is None:
+        return None
+    array = np.asarray(value, dtype=float)
+    if array.shape != shape:
+        raise ValueError(f"drive {name} must have shape {shape} for {n} joints, got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"drive {name} must be finite, got {array.tolist()}")
+    return array if np.any(array) else None
+
+
+@dataclass(frozen=True)
+class Drive:
+    """The drive parameters of one arm, link side; a term that is ``None`` is off.
+
+    Build it with :meth:`of`, which validates the shapes and turns all-zero terms off.
+
+    Attributes:
+        n: Number of joints.
+        viscous: Viscous coefficient ``B G^2`` per joint, N*m*s/rad.
+        coulomb_hi: Coulomb level for ``qd > 0`` per joint, N*m, ``>= 0``.
+        coulomb_lo: Coulomb level for ``qd < 0`` per joint, N*m, ``<= 0``.
+        armature: Reflected rotor inertia ``Jm G^2`` per joint, kg*m^2, ``>= 0``.
+        payload_kg: Point mass at the payload link, kg.
+    """
+
+    n: int
+    viscous: tuple[float, ...] | None = None
+    coulomb_hi: tuple[float, ...] | None = None
+    coulomb_lo: tuple[float, ...] | None = None
+    armature: tuple[float, ...] | None = None
+    payload_kg: float = 0.0
+
+    @classmethod
+    def of(
+        cls,
+        n: int,
+        *,
+        viscous: Sequence[float] | np.ndarray | None = None,
+        coulomb: Sequence[Sequence[float]] | np.ndarray | None = None,
+        armature: Sequence[float] | np.ndarray | None = None,
+        payload_kg: float = 0.0,
+    ) -> Drive:
+        """A validated drive from per-joint arrays.
+
+        Args:
+            n: Number of joints.
+            viscous: Shape (n,), or ``None``.
+            coulomb: Shape (n, 2): ``(Tc+ >= 0, Tc- <= 0)`` per joint, or ``None``.
+            armature: Shape (n,), ``>= 0``, or ``None``.
+            payload_kg: ``>= 0``.
+
+        Raises:
+            ValueError: For a wrong shape, a non-finite value, a Coulomb level of the wrong sign,
+                a negative rotor inertia or payload.
+        """
+        v = _per_joint("viscous", viscous, n, (n,))
+        c = _per_joint("coulomb", coulomb, n, (n, 2))
+        a = _per_joint("armature", armature, n, (n,))
+        if c is not None and (np.any(c[:, 0] < 0.0) or np.any(c[:, 1] > 0.0)):
+            raise ValueError(
+                f"drive coulomb levels must be (Tc+ >= 0, Tc- <= 0) per joint, got {c.tolist()}"
+            )
+        if a is not None and np.any(a < 0.0):
+            raise ValueError(f"drive armature must be >= 0 per joint, got {a.tolist()}")
+        payload = float(payload_kg)
+        if not (math.isfinite(payload) and payload >= 0.0):
+            raise ValueError(f"drive payload_kg must be finite and >= 0, got {payload_kg!r}")
+        return cls(
+            n=int(n),
+            viscous=None if v is None else tuple(v.tolist()),
+            coulomb_hi=None if c is None else tuple(c[:, 0].tolist()),
+            coulomb_lo=None if c is None else tuple(c[:, 1].tolist()),
+            armature=None if a is None else tuple(a.tolist()),
+            payload_kg=payload,
+        )
+
+    @property
+    def state_free(self) -> bool:
+        """Whether no torque term depends on the state: the torque applied is the one commanded."""
+        return self.viscous is None and self.armature is None and self.coulomb_hi is None
+
+    def terms(self) -> dict[str, bool]:
+        """Which torque terms of :data:`TERMS` are on."""
+        return {
+            "viscous": self.viscous is not None,
+            "coulomb": self.coulomb_hi is not None,
+            "armature": self.armature is not None,
+        }
+
+
+def solve_box_friction(
+    w: Matrix, v_free: list[float], lo: list[float], hi: list[float], f0: list[float]
+) -> list[float]:
+    """Solve the joint-friction complementarity problem by projected Gauss-Seidel.
+
+    Finds ``f`` with ``lo <= f <= hi`` such that, with ``v = v_free - w @ f``, each joint has
+    ``v_j = 0`` (stick, ``f_j`` inside its box), or ``v_j > 0`` and ``f_j = hi_j``, or ``v_j < 0``
+    and ``f_j = lo_j`` (slip).
+
+    Args:
+        w: Delassus matrix ``dt (M + A)^-1``, symmetric positive definite, (n, n).
+        v_free: Joint velocities after the step without friction, (n,).
+        lo: Lower friction bounds (``Tc-``, <= 0), (n,).
+        hi: Upper friction bounds (``Tc+``, >= 0), (n,).
+        f0: Warm start, (n,).
+
+    Returns:
+        The friction torques, (n,).
+    """
+    n = len(v_free)
+    f = [min(max(f0[j], lo[j]), hi[j]) for j in range(n)]
+    tol = 1e-13 * max(1e-300, max(max(hi), -min(lo)))
+    for _ in range(100):
+        change = 0.0
+        for j in range(n):
+            row = w[j]
+            v = v_free[j]
+            for i in range(n):
+                v -= row[i] * f[i]
+            new = min(max(f[j] + v / row[j], lo[j]), hi[j])
+            d = abs(new - f[j])
+            if d > change:
+                change = d
+            f[j] = new
+        if change <= tol:
+            break
+    return f
+
+
+def joint_torque(
+    drive: Drive,
+    tau: list[float],
+    q: list[float],
+    qd: list[float],
+    friction: list[float],
+    dt: float,
+    mass_matrix: Callable[[list[float]], Matrix],
+    bias_torque: Callable[[list[float], list[float]], list[float]],
+) -> tuple[list[float], list[float]]:
+    """The torque to hand the engine for one physics step, given the motor torque ``tau``.
+
+    Adds viscous and Coulomb friction and the rotor-inertia correction of the module docstring.
+    With ``qdd = (M + A)^-1 (tau_net - h)``, the armature torque ``M (M + A)^-1 (tau_net - h) + h``
+    equals ``tau_net - A qdd``, which is what is computed. Plain floats: this runs at every physics
+    step, and ``_substeps.c`` repeats it operation for operation.
+
+    Args:
+        drive: The drive parameters.
+        tau: Motor torque per joint, N*m.
+        q: Joint positions at the start of the step, rad.
+        qd: Joint velocities at the start of the step, rad/s.
+        friction: The Coulomb torques of the last physics step (the solver's warm start).
+        dt: The physics step, s.
+        mass_matrix: ``q -> M(q)``, the engine's rigid-body mass matrix.
+        bias_torque: ``(q, qd) -> h(q, qd)``, the engine's gravity plus Coriolis torque.
+
+    Returns:
+        The torque to apply, and the Coulomb friction torques of this step (``friction``
+        unchanged without Coulomb friction).
+    """
+    visc = drive.viscous
+    net = list(tau) if visc is None else [t - b * v for t, b, v in zip(tau, visc, qd)]
+    arm = drive.armature
+    hi = drive.coulomb_hi
+    if arm is None and hi is None:
+        return net, friction
+    lo = drive.coulomb_lo
+    h = None
+    if hi is not None and not any(qd):
+        # At rest: if friction can hold every joint, its exact solution is the static torque
+        # (no viscous term at rest), and the arm stays exactly still.
+        h = bias_torque(q, qd)
+        static = [t - x for t, x in zip(net, h)]
+        if all(lw <= s <= u for s, lw, u in zip(static, lo, hi)):  # type: ignore[arg-type]
+            return list(h), static
+    m = mass_matrix(q)
+    if h is None:
+        h = bias_torque(q, qd)
+    m_inv = linalg.inv(m, arm)  # (M + A)^-1, the diagonal added inside the closed form
+    qdd = linalg.matvec(m_inv, [a - b for a, b in zip(net, h)])
+    if hi is not None:
+        v_free = [v + dt * a for v, a in zip(qd, qdd)]
+        # Fast path: every joint slips in the direction of its free motion.
+        f = [u if v > 0.0 else lw for u, lw, v in zip(hi, lo, v_free)]  # type: ignore[arg-type]
+        dv = linalg.matvec(m_inv, f)
+        for vf, d in zip(v_free, dv):
+            if (vf - dt * d) * vf <= 0.0:
+                w = [[dt * x for x in row] for row in m_inv]
+                f = solve_box_friction(w, v_free, list(lo), list(hi), friction)  # type: ignore[arg-type]
+                dv = linalg.matvec(m_inv, f)
+                break
+        friction = f
+        net = [a - b for a, b in zip(net, f)]
+        qdd = [a - b for a, b in zip(qdd, dv)]
+    if arm is None:
+        return net, friction
+    return [t - a * x for t, a, x in zip(net, arm, qdd)], friction
