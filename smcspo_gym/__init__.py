@@ -19,17 +19,26 @@ ENV_IDS: tuple[str, ...] = ("SCARA-v0", "PUMA560-v0")
 
 
 def make_tracking_env(robot: str, **kwargs: Any) -> gym.Env:
-    """Entry point of the registered ids: an ArmTrackingEnv in a TimeLimit of its episode."""
-    from gymnasium.wrappers import TimeLimit
+    """Entry point of the registered ids: a bare ArmTrackingEnv.
 
+    The episode's ``TimeLimit`` is added by ``gym.make`` as the spec's last wrapper,
+    :class:`~smcspo_gym.envs.episode.EpisodeTimeLimit`, which reconciles ``gym.make``'s
+    ``max_episode_steps`` with the env's ``episode_seconds``.
+    """
     from smcspo_gym.envs.tracking import ArmTrackingEnv
 
-    env = ArmTrackingEnv(robot, **kwargs)
-    return TimeLimit(env, max_episode_steps=env.max_episode_steps)
+    return ArmTrackingEnv(robot, **kwargs)
 
 
 def register() -> None:
-    """Register the ids with Gymnasium (idempotent)."""
+    """Register the ids with Gymnasium (idempotent).
+
+    The specs carry no ``max_episode_steps`` of their own: the episode length is the env's
+    (``episode_seconds``, default 8 s) unless ``gym.make(..., max_episode_steps=N)`` gives one;
+    ``env.spec.max_episode_steps`` of a made env reports the length in force.
+    """
+    from smcspo_gym.envs.episode import wrapper_spec
+
     for env_id, robot in zip(ENV_IDS, ("SCARA", "PUMA560")):
         if env_id not in gym.registry:
             gym.register(
@@ -37,6 +46,7 @@ def register() -> None:
                 entry_point="smcspo_gym:make_tracking_env",
                 kwargs={"robot": robot},
                 disable_env_checker=False,
+                additional_wrappers=(wrapper_spec(),),
             )
 
 

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import copy
 import math
+import pickle
+import sys
 import warnings
 from collections.abc import Callable
 from typing import Any
@@ -11,9 +14,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env, env_render_passive_checker
+from gymnasium.wrappers import RecordVideo, TimeLimit
 
 import smcspo_gym
 from smcspo_gym.envs.robots import PUMA560, SCARA
+from smcspo_gym.envs.tracking import ArmTrackingEnv
 
 MakeEnv = Callable[..., gym.Env]
 ENV_IDS = list(smcspo_gym.ENV_IDS)
@@ -53,23 +58,32 @@ def _pd_torque(env: gym.Env, info: dict[str, Any]) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- Gymnasium API
 @pytest.mark.parametrize("env_id", ENV_IDS)
-def test_check_env(make_env: MakeEnv, env_id: str) -> None:
-    """Gymnasium's checker on ``env.unwrapped``.
+def test_check_env_passes_headless_with_its_default_arguments(
+    make_env: MakeEnv, env_id: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Gymnasium's checker on ``env.unwrapped``, render and close checks included (issue 12.2).
 
-    Its render check is skipped because it instantiates every declared render mode, and
-    ``"human"`` (PyBullet's GUI) needs a display by design (test_render_mode_human_*);
-    rgb_array rendering is checked in test_render_rgb_array.
+    The checker makes the env again in every mode of ``metadata["render_modes"]``. Without a
+    display an instance lists only ``"rgb_array"`` (``"human"`` could not be made here), so the
+    checker renders that one; the class still declares both. With a display, see
+    tests/test_render_human.py.
     """
+    monkeypatch.delenv("DISPLAY", raising=False)
     env = make_env(env_id)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        check_env(env.unwrapped, skip_render_check=True)
+        check_env(env.unwrapped)
+    assert env.unwrapped.metadata["render_modes"] == ["rgb_array"]
+    assert ArmTrackingEnv.metadata["render_modes"] == ["human", "rgb_array"]
     unexpected = [
         str(w.message)
         for w in caught
         if not any(advice in str(w.message) for advice in ACCEPTED_CHECKER_ADVICE)
     ]
     assert unexpected == []
+    # An env made with a display set lists "human" too: the list follows the machine.
+    monkeypatch.setenv("DISPLAY", ":0")
+    assert make_env(env_id).unwrapped.metadata["render_modes"] == ["human", "rgb_array"]
 
 
 def _rollout(env: gym.Env, seed: int, actions: np.ndarray) -> list[tuple[Any, ...]]:
@@ -747,3 +761,191 @@ def test_reward_error_scale_and_torque_weight(make_env: MakeEnv, env_id: str) ->
     for bad in (0.0, -0.01):
         with pytest.raises(ValueError):
             make_env(env_id, reward_error_scale=bad)
+
+
+# ----------------------------------------------------------------------------- episode length
+# Issue 12.3: gym.make's max_episode_steps and the env's episode_seconds give one TimeLimit.
+def _time_limits(env: gym.Env) -> list[int]:
+    """The limits of every TimeLimit in the wrapper stack, outermost first."""
+    limits = []
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, TimeLimit):
+            limits.append(env._max_episode_steps)
+        env = env.env
+    return limits
+
+
+def _steps_to_truncation(env: gym.Env, most: int) -> int:
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape)
+    for k in range(1, most + 1):
+        _, _, terminated, truncated, _ = env.step(action)
+        assert not terminated
+        if truncated:
+            return k
+    raise AssertionError(f"no truncation in {most} steps")
+
+
+def test_max_episode_steps_longer_than_the_default_episode_is_obeyed(make_env: MakeEnv) -> None:
+    """PUMA at rest (no gravity): 4810 steps, past the default 4800 (8 s at 600 Hz)."""
+    env = make_env("PUMA560-v0", gravity=False, max_episode_steps=4810)
+    assert _time_limits(env) == [4810]
+    assert env.spec.max_episode_steps == 4810
+    assert env.unwrapped.max_episode_steps == 4810
+    assert env.unwrapped.episode_seconds == pytest.approx(4810 / 600, rel=1e-15)
+    assert _steps_to_truncation(env, 5000) == 4810
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_each_way_of_giving_the_episode_length_leaves_one_time_limit(
+    make_env: MakeEnv, env_id: str
+) -> None:
+    hz = SPECS[env_id].control_hz
+    cases = [
+        ({}, round(8.0 * hz)),
+        ({"max_episode_steps": 25}, 25),
+        ({"episode_seconds": 0.03}, round(0.03 * hz)),
+        ({"max_episode_steps": round(0.03 * hz), "episode_seconds": 0.03}, round(0.03 * hz)),
+    ]
+    for kwargs, steps in cases:
+        env = make_env(env_id, **kwargs)
+        assert _time_limits(env) == [steps], kwargs
+        assert env.spec.max_episode_steps == steps, kwargs
+        assert env.unwrapped.max_episode_steps == steps, kwargs
+        assert round(env.unwrapped.episode_seconds * hz) == steps, kwargs
+        assert isinstance(env.env, gym.wrappers.OrderEnforcing)  # gym.make's wrappers are kept
+        assert isinstance(env.env.env, gym.wrappers.PassiveEnvChecker)
+        if steps < 100:
+            assert _steps_to_truncation(env, 100) == steps, kwargs
+        # gym.make(env.spec) makes the same stack again.
+        again = make_env(env.spec)
+        assert _time_limits(again) == [steps], kwargs
+        assert again.unwrapped.max_episode_steps == steps, kwargs
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_max_episode_steps_and_episode_seconds_that_disagree_are_an_error(
+    make_env: MakeEnv, env_id: str
+) -> None:
+    with pytest.raises(ValueError, match=r"max_episode_steps=100 and episode_seconds=2.*disagree"):
+        make_env(env_id, max_episode_steps=100, episode_seconds=2)
+
+
+def test_the_module_id_form_and_make_vec_take_max_episode_steps(make_env: MakeEnv) -> None:
+    env = make_env("smcspo_gym:PUMA560-v0", max_episode_steps=7)
+    assert _time_limits(env) == [7] and _steps_to_truncation(env, 20) == 7
+    envs = gym.make_vec("PUMA560-v0", num_envs=2, max_episode_steps=7)
+    try:
+        envs.reset(seed=0)
+        for k in range(1, 8):
+            _, _, terminated, truncated, _ = envs.step(np.zeros((2, 3)))
+            assert not terminated.any()
+            assert list(truncated) == [k == 7, k == 7], k
+    finally:
+        envs.close()
+
+
+def test_a_pickled_env_keeps_the_episode_length_that_gym_make_gave(make_env: MakeEnv) -> None:
+    env = make_env("SCARA-v0", max_episode_steps=12)
+    clone = pickle.loads(pickle.dumps(env))
+    try:
+        assert _time_limits(clone) == [12]
+        assert clone.unwrapped.max_episode_steps == 12
+        assert clone.unwrapped.spec == env.unwrapped.spec
+        assert clone.spec.max_episode_steps == 12
+        assert _steps_to_truncation(clone, 20) == 12
+    finally:
+        clone.close()
+
+
+# ----------------------------------------------------------------------------- render after close
+@pytest.mark.parametrize("render_mode", [None, "rgb_array"])
+def test_render_after_close_raises_the_closed_env_error(
+    make_env: MakeEnv, render_mode: str | None
+) -> None:
+    """Issue 12.6: not PyBullet's "Not connected to physics server"."""
+    env = make_env("PUMA560-v0", render_mode=render_mode)
+    env.reset(seed=0)
+    env.close()
+    for call in (env.render, env.unwrapped.render, lambda: env.unwrapped.step(np.zeros(3))):
+        with pytest.raises(RuntimeError, match="this env is closed; make a new one"):
+            call()
+
+
+# ----------------------------------------------------------------------------- video speed
+# Issue 12.7: render() gives one frame per control step, so render_fps is the control rate.
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_render_fps_is_the_control_rate_of_each_instance(make_env: MakeEnv, env_id: str) -> None:
+    class_metadata = dict(ArmTrackingEnv.metadata)
+    default = make_env(env_id)
+    slow = make_env(env_id, control_hz=250, physics_hz=5000)
+    assert default.metadata["render_fps"] == SPECS[env_id].control_hz  # 600 (PUMA), 1000 (SCARA)
+    assert slow.metadata["render_fps"] == 250
+    assert default.unwrapped.metadata is not slow.unwrapped.metadata
+    assert ArmTrackingEnv.metadata == class_metadata  # the class dict is never written to
+
+
+class _FakeClip:
+    """Stands in for moviepy's ImageSequenceClip (not installed here): records frames and fps."""
+
+    made: list[tuple[int, float]] = []
+
+    def __init__(self, frames: list[np.ndarray], fps: float) -> None:
+        _FakeClip.made.append((len(frames), fps))
+
+    def write_videofile(self, path: str, logger: Any = None) -> None:
+        pass
+
+
+def test_a_video_recorded_by_record_video_lasts_as_long_as_the_episode(
+    make_env: MakeEnv, monkeypatch: pytest.MonkeyPatch, tmp_path: Any
+) -> None:
+    """Gymnasium's RecordVideo, its moviepy encoder replaced by a recorder of what it is given.
+
+    A 0.05 s PUMA episode is 30 control steps: 31 frames (reset and each step) at the fps that
+    RecordVideo takes from ``metadata["render_fps"]``, so the video lasts 31/600 s = 0.0517 s,
+    the episode plus one frame (it was 31/30 s, 20 times the episode, with render_fps 30).
+    """
+    import types
+
+    fake = types.ModuleType("moviepy.video.io.ImageSequenceClip")
+    fake.ImageSequenceClip = _FakeClip  # type: ignore[attr-defined]
+    for name in ("moviepy", "moviepy.video", "moviepy.video.io"):
+        monkeypatch.setitem(sys.modules, name, types.ModuleType(name))
+    monkeypatch.setitem(sys.modules, "moviepy.video.io.ImageSequenceClip", fake)
+    _FakeClip.made = []
+    env = RecordVideo(
+        make_env("PUMA560-v0", render_mode="rgb_array", episode_seconds=0.05, gravity=False),
+        str(tmp_path / "videos"),
+        disable_logger=True,
+    )
+    assert _steps_to_truncation(env, 100) == 30
+    env.close()
+    ((frames, fps),) = _FakeClip.made
+    assert frames == 31 and fps == 600
+    assert frames / fps == pytest.approx(0.05 + 1 / 600, rel=1e-12)
+
+
+# ----------------------------------------------------------------------------- pickling
+# Issue 12.8: a copy is the env as made, in a new world that was never reset (the README says why).
+def test_a_copy_made_mid_episode_is_a_new_env_that_must_be_reset(make_env: MakeEnv) -> None:
+    env = make_env("PUMA560-v0", velocity_sensor=True, episode_seconds=0.5)
+    env.reset(seed=5)
+    for _ in range(10):
+        env.step(np.full(3, 5.0))
+    for clone in (copy.deepcopy(env.unwrapped), pickle.loads(pickle.dumps(env.unwrapped))):
+        try:
+            assert clone.sim.client_id != env.unwrapped.sim.client_id
+            with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
+                clone.step(np.zeros(3))
+            assert clone.spec == env.unwrapped.spec and clone.max_episode_steps == 300
+            # Reset with a seed, the copy runs the episode the original runs after the same reset.
+            a, _ = env.unwrapped.reset(seed=9)
+            b, _ = clone.reset(seed=9)
+            np.testing.assert_array_equal(a, b)
+            for _ in range(5):
+                a = env.unwrapped.step(np.full(3, 5.0))[0]
+                b = clone.step(np.full(3, 5.0))[0]
+                np.testing.assert_array_equal(a, b)
+        finally:
+            clone.close()

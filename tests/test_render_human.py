@@ -24,6 +24,17 @@ assert env.unwrapped.sim.connected
 assert env.render() is None
 env.close()
 print("GUI-OK", info["time"])
+# With a display, an instance offers "human" too, and Gymnasium's checker with its default
+# arguments makes and renders an env in each mode: here it opens the GUI (issue 12.2).
+import warnings
+from gymnasium.utils.env_checker import check_env
+env = gym.make("SCARA-v0")
+assert env.unwrapped.metadata["render_modes"] == ["human", "rgb_array"], env.unwrapped.metadata
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    check_env(env.unwrapped)
+env.close()
+print("CHECK-OK")
 """
 
 
@@ -53,6 +64,7 @@ def test_human_render_mode_opens_the_gui_on_a_display() -> None:
         )
         assert result.returncode == 0, result.stderr[-2000:]
         assert "GUI-OK 0.005" in result.stdout
+        assert "CHECK-OK" in result.stdout
     finally:
         server.terminate()
         server.wait(timeout=10)

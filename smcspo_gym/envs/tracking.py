@@ -112,7 +112,9 @@ class ArmTrackingEnv(gym.Env):
     velocity change). It is everything the controllers' nominal model leaves out.
 
     ## Episode End
-    ``truncated`` after ``episode_seconds`` (a ``TimeLimit`` added by ``gym.make``).
+    ``truncated`` after ``episode_seconds``, or after ``gym.make``'s ``max_episode_steps`` if it
+    is given (both given must agree): one ``TimeLimit`` added by ``gym.make``, see
+    :mod:`smcspo_gym.envs.episode`. The env made directly, without ``gym.make``, never truncates.
     ``terminated`` with ``info["failure"]`` saying why if the state becomes non-finite, a joint
     leaves its URDF limits, or a joint speed exceeds the robot's velocity limit (unstable
     physics); the observation is then the last valid one, so no NaN ever reaches an observation.
@@ -150,6 +152,8 @@ class ArmTrackingEnv(gym.Env):
     - v0: first release.
     """
 
+    #: The class's render modes. Each instance gets its own copy (see :meth:`_instance_metadata`):
+    #: ``render_fps`` is its control rate, and ``"human"`` is listed only where a display exists.
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
 
     def __init__(
@@ -322,8 +326,33 @@ class ArmTrackingEnv(gym.Env):
                     f"limits [{lower[j]:.4g}, {upper[j]:.4g}] rad (reference start "
                     f"{start[0][j]:.4g} rad + offset {self.initial_offset[j]:.4g} rad)"
                 )
+        self.metadata = self._instance_metadata()
 
     # ------------------------------------------------------------------ helpers
+    def _instance_metadata(self) -> dict[str, Any]:
+        """This instance's metadata: a copy of the class's, never the class dict itself.
+
+        - ``render_fps`` is ``control_hz``: ``render()`` shows the arm after each control step,
+          so a video of one frame per step (Gymnasium's ``RecordVideo``) plays in real time.
+        - ``render_modes`` lists the modes this instance could be made in here: ``"human"``
+          (PyBullet's GUI) only when a display is set (``DISPLAY``) or the instance is itself
+          ``"human"``. Without a display, making a ``"human"`` env raises ``ValueError``, so it is
+          not offered (this is what lets ``check_env`` pass headless).
+        """
+        metadata = dict(type(self).metadata)
+        hz = self.control_hz
+        metadata["render_fps"] = int(hz) if float(hz).is_integer() else hz
+        modes = list(metadata["render_modes"])
+        if self.render_mode != "human" and not os.environ.get("DISPLAY"):
+            modes.remove("human")
+        metadata["render_modes"] = modes
+        return metadata
+
+    def _set_episode_steps(self, steps: int) -> None:
+        """Set the episode length to ``steps`` control steps (``gym.make(max_episode_steps=)``)."""
+        self.max_episode_steps = int(steps)
+        self.episode_seconds = int(steps) / self.control_hz
+
     def _reset_trajectory(self, rng: np.random.Generator) -> None:
         reset = getattr(self.trajectory, "reset", None)
         if callable(reset):
@@ -540,6 +569,8 @@ class ArmTrackingEnv(gym.Env):
 
     def render(self) -> np.ndarray | None:
         """An RGB frame (``"rgb_array"``), or nothing (``"human"``: the GUI shows the arm)."""
+        if self._closed:
+            raise RuntimeError("this env is closed; make a new one")
         if self.render_mode != "rgb_array":
             return None
         return self.sim.render(480, 360, **self.spec_robot.camera.as_kwargs())
@@ -552,8 +583,25 @@ class ArmTrackingEnv(gym.Env):
 
     # ------------------------------------------------------------------ pickling
     def __getstate__(self) -> dict[str, Any]:
-        """Pickle the constructor arguments only: the PyBullet world is rebuilt on unpickle."""
-        return {"init_kwargs": self._init_kwargs}
+        """Pickle what rebuilds this env, not the episode in progress.
+
+        A copy (``pickle``, ``copy.deepcopy``, a vector env's worker) is this env as it was made:
+        the constructor arguments, the episode length and the ``spec``, in a new PyBullet world
+        that has not been reset, so its ``step`` raises until ``reset()`` is called. The episode
+        (state, time, RNG, tachometer phases) is not restored: a PyBullet world cannot be
+        pickled, and ``resetJointState`` into a world that has run is not reliably
+        deterministic (REFERENCE.md, section 2, item 9), so a "resumed" copy would not be exact.
+        Reset options given since (``trajectory``, ``payload_kg``) are not carried over either.
+        """
+        return {
+            "init_kwargs": self._init_kwargs,
+            "max_episode_steps": self.max_episode_steps,
+            "spec": self.spec,
+        }
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(**state["init_kwargs"])  # type: ignore[misc]
+        steps = state.get("max_episode_steps", self.max_episode_steps)
+        if steps != self.max_episode_steps:  # set by gym.make(..., max_episode_steps=)
+            self._set_episode_steps(steps)
+        self.spec = state.get("spec")
