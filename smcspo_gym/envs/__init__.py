@@ -6,5 +6,6 @@
 - :mod:`~smcspo_gym.envs.nominal`, :mod:`~smcspo_gym.envs.sensors`,
   :mod:`~smcspo_gym.envs.trajectories`: the controllers' model, the encoders and tachometer,
   and the references;
-- :mod:`~smcspo_gym.envs.wrappers`: :class:`ResidualAction`.
+- :mod:`~smcspo_gym.envs.wrappers`: :class:`ResidualAction`;
+- :mod:`~smcspo_gym.envs.episode`: the registered ids' one ``TimeLimit``.
 """
