@@ -1,12 +1,16 @@
 """The paper's controllers and observers, independent of any simulator.
 
 - :class:`SMCSPO`: sliding mode control with sliding perturbation observer, eqs. (21)-(37).
-- :class:`SMC`: conventional sliding mode control, eq. (53), with measured velocity.
-- :class:`CTM`: the computed torque method, eq. (54), with measured velocity.
+- :class:`SMC`: conventional sliding mode control, eq. (53), with measured velocity, or on any
+  observer of :mod:`agents.observers` (``observer="eso"``).
+- :class:`CTM`: the computed torque method, eq. (54), likewise (on the ESO: linear ADRC).
 - :class:`SlidingObserver` (eq. (15)) and :class:`SlidingPerturbationObserver` (eqs. (21)-(22)).
+- :mod:`agents.observers`: eight perturbation observers behind one protocol
+  (``observers.make(name, nominal_model, dt, lambda_d)``), and their analysis.
 - :func:`design` (eqs. (39), (43)) and :func:`lambda_from_delay` (eq. (47)).
 """
 
+from agents import observers
 from agents.controllers import CTM, SMC, SMCSPO, Estimate, NominalModel
 from agents.design import PAPER_GAINS, Gains, design, lambda_from_delay
 from agents.observers import SlidingObserver, SlidingPerturbationObserver
@@ -23,4 +27,5 @@ __all__ = [
     "SlidingPerturbationObserver",
     "design",
     "lambda_from_delay",
+    "observers",
 ]

@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any, Protocol, Self
 
 import numpy as np
 
+from agents import observers as _observers
 from agents.design import PAPER_GAINS, Gains, design
-from agents.observers import SlidingObserver, SlidingPerturbationObserver
+from agents.observers import Estimate, Observer, SlidingObserver, SlidingPerturbationObserver
 
 
 class NominalModel(Protocol):
@@ -32,26 +32,6 @@ class NominalModel(Protocol):
     def inertia(self, q: np.ndarray) -> np.ndarray:
         """Inertia matrix at ``q``, shape (n, n)."""
         ...
-
-
-@dataclass(frozen=True)
-class Estimate:
-    """The latest observer output of an SMCSPO agent, arrays of shape (n,).
-
-    Attributes:
-        q_hat: Position estimate ``x1^``, rad.
-        qd_hat: Velocity estimate ``x2^``, rad/s.
-        perturbation_hat: Perturbation estimate ``Psi^``, rad/s^2 (zero for the SO variant).
-        s_hat: Estimated sliding function ``s^``, eq. (31), rad/s.
-    """
-
-    q_hat: np.ndarray
-    qd_hat: np.ndarray
-    perturbation_hat: np.ndarray
-    s_hat: np.ndarray
-
-    def __getitem__(self, key: str) -> np.ndarray:
-        return getattr(self, key)
 
 
 _FLOAT64 = np.dtype(np.float64)
@@ -76,8 +56,24 @@ def _paper_defaults(model: Any, lambda_d: Any, robust_gain: Any) -> tuple[Any, A
     return lambda_d, robust_gain
 
 
-def _env_parts(env: Any, nominal: str | NominalModel) -> tuple[NominalModel, float, int]:
+def _check_single_env(env: Any, agent: str) -> None:
+    """A TypeError if ``env`` is a vector env (gymnasium or SB3): one agent serves one env."""
+    num_envs = getattr(env, "num_envs", None)
+    if num_envs is None:
+        return
+    raise TypeError(
+        f"{agent} serves one env, but got the vector env {type(env).__name__} of {num_envs} "
+        f"sub-env(s): an agent is stateful (its observer follows one arm), so build one agent per "
+        f"sub-env, e.g. [{agent}.from_env(e) for e in vec.envs] for a gymnasium SyncVectorEnv or "
+        f"an SB3 DummyVecEnv, or [{agent}.from_env(gym.make(env_id)) for _ in range(n)]"
+    )
+
+
+def _env_parts(
+    env: Any, nominal: str | NominalModel, agent: str = "agent"
+) -> tuple[NominalModel, float, int]:
     """Read the nominal model, control period and observation size of an env, by name only."""
+    _check_single_env(env, agent)
     base = env.unwrapped
     if isinstance(nominal, str):
         models = getattr(base, "nominal_models", {"paper": base.nominal_model})
@@ -87,6 +83,43 @@ def _env_parts(env: Any, nominal: str | NominalModel) -> tuple[NominalModel, flo
     else:
         model = nominal
     return model, float(base.dt), int(np.prod(env.observation_space.shape))
+
+
+def _law_observer(
+    observer: str | Observer,
+    nominal_model: NominalModel,
+    dt: float,
+    lambda_d: np.ndarray,
+    robust_gain: Any,
+    observer_kwargs: dict[str, Any] | None,
+    n: int,
+) -> Observer:
+    """The observer a law runs on: built by :func:`agents.observers.make`, or the one given.
+
+    ``observer_kwargs`` go to ``make`` (``lambda_d`` there overrides the law's); a robust gain of
+    the law is handed on as the SO/SPO's ``robust_gain``, the HGO's ``psi_max`` and Levant's
+    ``psi_bound`` unless ``observer_kwargs`` sets them.
+    """
+    if isinstance(observer, str):
+        kwargs = dict(observer_kwargs or {})
+        obs_lambda = kwargs.pop("lambda_d", lambda_d)
+        bound_key = {"so": "robust_gain", "spo": "robust_gain", "hgo": "psi_max"}.get(
+            observer, "psi_bound" if observer == "levant" else None
+        )
+        if robust_gain is not None and bound_key is not None and bound_key not in kwargs:
+            kwargs[bound_key] = robust_gain
+        return _observers.make(observer, nominal_model, dt, obs_lambda, **kwargs)
+    if observer_kwargs:
+        raise TypeError("observer_kwargs is for an observer given by name, not an instance")
+    methods = (getattr(observer, "reset", None), getattr(observer, "update", None))
+    if not all(callable(m) for m in methods):
+        raise TypeError(
+            f"observer must be one of {_observers.NAMES} or an object with reset(q0) and "
+            f"update(q_meas, u), got {observer!r}"
+        )
+    if getattr(observer, "n", n) != n:
+        raise ValueError(f"the observer estimates {observer.n} joints, the law has {n}")
+    return observer
 
 
 class _Agent:
@@ -119,7 +152,7 @@ class _Agent:
             ValueError: If the env's observation does not suit the agent, e.g. SMC or CTM on a
                 position-only env.
         """
-        model, dt, size = _env_parts(env, nominal)
+        model, dt, size = _env_parts(env, nominal, cls.__name__)
         agent = cls(model, dt, **kwargs)
         agent._check_obs_size(size)
         return agent
@@ -134,7 +167,8 @@ class _Agent:
             raise ValueError(
                 f"{name} uses measured joint velocity (eq. (53)/(54), the paper's tachometers), "
                 f"but the observation has only {size} = 4n entries (position-only): make the env "
-                f"with velocity_sensor=True, e.g. gym.make(env_id, velocity_sensor=True)"
+                f"with velocity_sensor=True, e.g. gym.make(env_id, velocity_sensor=True), or run "
+                f"the law on an observer, e.g. {name}.from_env(env, observer='eso')"
             )
         raise ValueError(
             f"{name} expects an observation of {' or '.join(map(str, allowed))} entries "
@@ -323,21 +357,92 @@ class SMCSPO(_Agent):
         return self.nominal_model.inertia(q).dot(v)
 
 
-class SMC(_Agent):
-    """Conventional sliding mode control with measured velocity, eq. (53).
+class _ObserverLaw(_Agent):
+    """A law that runs either on measured velocity (no observer) or on any observer's estimates.
+
+    With ``observer=`` the agent needs positions only: each sample the observer is advanced to
+    the measured position with the acceleration commanded over the period just ended, and the
+    law uses its ``q_hat``, ``qd_hat`` and cancels its ``perturbation_hat``.
+    """
+
+    needs_velocity = True
+
+    def _setup_observer(
+        self,
+        observer: str | Observer | None,
+        robust_gain: Any,
+        observer_kwargs: dict[str, Any] | None,
+    ) -> None:
+        self.observer: Observer | None = None
+        if observer is None:
+            if observer_kwargs:
+                raise TypeError("observer_kwargs needs an observer= to go to")
+            return
+        self.observer = _law_observer(
+            observer,
+            self.nominal_model,
+            self.dt,
+            self.lambda_d,
+            robust_gain,
+            observer_kwargs,
+            self.n,
+        )
+        self._accel = [0.0] * self.n
+        self._torque = np.zeros(self.n)
+        self._s_hat: np.ndarray | None = None
+
+    @property
+    def estimate(self) -> Estimate:
+        """The observer's latest ``q_hat``, ``qd_hat``, ``perturbation_hat`` (and SMC's ``s_hat``).
+
+        Raises:
+            AttributeError: Without an observer (the law then reads the tachometer).
+        """
+        if self.observer is None:
+            raise AttributeError(
+                f"{type(self).__name__} without observer= reads measured velocity and has no "
+                "estimate"
+            )
+        est = self.observer.estimate
+        return Estimate(est.q_hat, est.qd_hat, est.perturbation_hat, getattr(self, "_s_hat", None))
+
+    def _observe(self, q: np.ndarray) -> Estimate:
+        ob = self.observer
+        assert ob is not None
+        if self._needs_reset:
+            self._needs_reset = False
+            return ob.reset(q)
+        update_accel = getattr(ob, "update_accel", None)
+        if callable(update_accel):
+            return update_accel(q, self._accel)
+        return ob.update(q, self._torque)
+
+    def _finish(self, q: np.ndarray, a: list[float]) -> np.ndarray:
+        self._accel = a
+        self._torque = self.nominal_model.inertia(q).dot(a)
+        return self._torque
+
+
+class SMC(_ObserverLaw):
+    """Conventional sliding mode control, eq. (53), on measured velocity or on an observer.
 
     ``u = I(q) [-K sat(s / eps) - c e' + x1d'']`` with ``s = e' + c e``, ``e = q - q_d`` and
     ``e' = qd_measured - qd_d`` (the paper's tachometers). Gains: ``K`` is the robust gain (an
     upper bound of ``|Psi|``, as in eq. (49)) and ``K / eps = c = lambda_d``.
+
+    With ``observer=`` (a name of :data:`agents.observers.NAMES` or an observer) it needs
+    positions only: ``e = q^ - q_d``, ``e' = qd^ - qd_d`` from the observer, and the observer's
+    ``Psi^`` is cancelled, ``u = I(q) [-K sat(s^/eps) - c e^' + x1d'' - Psi^]``.
 
     Args:
         nominal_model: ``I(q)`` that the controller may know.
         dt: Control period, s.
         lambda_d: Pole location, rad/s. Default: the paper's.
         robust_gain: ``K`` per joint, rad/s^2. Default: the paper's.
+        observer: ``None`` (measured velocity, eq. (53) as in the paper) or an observer.
+        observer_kwargs: Options for :func:`agents.observers.make` (e.g. ``tuning``,
+            ``lambda_d``; default: the law's ``lambda_d``).
     """
-
-    needs_velocity = True
 
     def __init__(
         self,
@@ -345,7 +450,10 @@ class SMC(_Agent):
         dt: float,
         lambda_d: float | Sequence[float] | None = None,
         robust_gain: float | Sequence[float] | None = None,
+        observer: str | Observer | None = None,
+        observer_kwargs: dict[str, Any] | None = None,
     ) -> None:
+        self.needs_velocity = observer is None
         super().__init__(nominal_model, dt)
         lambda_d, robust_gain = _paper_defaults(nominal_model, lambda_d, robust_gain)
         lam, k = np.broadcast_arrays(
@@ -356,11 +464,33 @@ class SMC(_Agent):
             raise ValueError("lambda_d and robust_gain must be positive")
         self.lambda_d = lam.copy()
         self.gains = {"K": k.copy(), "eps": k / lam, "c": lam.copy()}
+        self._setup_observer(observer, k.copy(), observer_kwargs)
 
     def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
         n = self.n
-        self._needs_reset = False
         g = self.gains
+        if self.observer is not None:
+            q = obs[:n]
+            est = self._observe(q)
+            a, s_hat = [], []
+            for qh, qdh, psi, q_ref, qd_ref, qdd_ref, big_k, eps, c in zip(
+                est.q_hat.tolist(),
+                est.qd_hat.tolist(),
+                est.perturbation_hat.tolist(),
+                values[n : 2 * n],
+                values[2 * n : 3 * n],
+                values[3 * n : 4 * n],
+                g["K"].tolist(),
+                g["eps"].tolist(),
+                g["c"].tolist(),
+            ):
+                e, edot = qh - q_ref, qdh - qd_ref
+                s = edot + c * e
+                s_hat.append(s)
+                a.append(-big_k * _sat(s / eps) - c * edot + qdd_ref - psi)
+            self._s_hat = np.array(s_hat)
+            return self._finish(q, a)
+        self._needs_reset = False
         a = []
         for q, q_ref, qd_ref, qdd_ref, qd, big_k, eps, c in zip(
             *(values[i * n : (i + 1) * n] for i in range(5)),
@@ -374,26 +504,34 @@ class SMC(_Agent):
         return self.nominal_model.inertia(obs[:n]).dot(a)
 
 
-class CTM(_Agent):
-    """The computed torque method with measured velocity, eq. (54).
+class CTM(_ObserverLaw):
+    """The computed torque method, eq. (54), on measured velocity or on an observer.
 
     ``u = I(q) [x1d'' - Kp e - Kv e']``, ``Kp = lambda_d^2``, ``Kv = 2 lambda_d``: the error
     dynamics of eq. (56) have a double pole at ``-lambda_d``.
+
+    With ``observer=`` it needs positions only: ``e``, ``e'`` from the observer's ``q^``,
+    ``qd^`` and ``u = I(q) [x1d'' - Kp e^ - Kv e^' - Psi^]``. On the ESO this is linear active
+    disturbance rejection control (ADRC, Gao 2003; Han 2009), with the controller and observer
+    poles both at ``-lambda_d``.
 
     Args:
         nominal_model: ``I(q)`` that the controller may know.
         dt: Control period, s.
         lambda_d: Pole location, rad/s. Default: the paper's.
+        observer: ``None`` (measured velocity, eq. (54) as in the paper) or an observer.
+        observer_kwargs: Options for :func:`agents.observers.make`.
     """
-
-    needs_velocity = True
 
     def __init__(
         self,
         nominal_model: NominalModel,
         dt: float,
         lambda_d: float | Sequence[float] | None = None,
+        observer: str | Observer | None = None,
+        observer_kwargs: dict[str, Any] | None = None,
     ) -> None:
+        self.needs_velocity = observer is None
         super().__init__(nominal_model, dt)
         lambda_d, _ = _paper_defaults(nominal_model, lambda_d, 1.0)
         lam = np.broadcast_to(np.asarray(lambda_d, float), (self.n,)).copy()
@@ -401,11 +539,29 @@ class CTM(_Agent):
             raise ValueError("lambda_d must be positive")
         self.lambda_d = lam
         self.gains = {"Kp": lam * lam, "Kv": 2.0 * lam}
+        self._setup_observer(observer, None, observer_kwargs)
 
     def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
         n = self.n
-        self._needs_reset = False
         g = self.gains
+        if self.observer is not None:
+            q = obs[:n]
+            est = self._observe(q)
+            a = [
+                qdd_ref - kp * (qh - q_ref) - kv * (qdh - qd_ref) - psi
+                for qh, qdh, psi, q_ref, qd_ref, qdd_ref, kp, kv in zip(
+                    est.q_hat.tolist(),
+                    est.qd_hat.tolist(),
+                    est.perturbation_hat.tolist(),
+                    values[n : 2 * n],
+                    values[2 * n : 3 * n],
+                    values[3 * n : 4 * n],
+                    g["Kp"].tolist(),
+                    g["Kv"].tolist(),
+                )
+            ]
+            return self._finish(q, a)
+        self._needs_reset = False
         a = []
         for q, q_ref, qd_ref, qdd_ref, qd, kp, kv in zip(
             *(values[i * n : (i + 1) * n] for i in range(5)),

@@ -1,0 +1,274 @@
+"""The one observer protocol: ``reset(q0)``, ``update(q_meas, u) -> Estimate``.
+
+Every observer of :mod:`agents.observers` estimates, per joint, the position, the velocity and
+the lumped perturbation ``Psi`` of eq. (13), ``q'' = I_nom(q)^-1 u + Psi``, from the measured
+positions and the applied torques alone. ``update`` is given the torque held over the period that
+just ended; the observer turns it into the nominal acceleration ``v = I_nom(q_prev)^-1 u`` at the
+position measured when that torque was computed (eq. (12) with ``B = I^-1``), then advances one
+period. :meth:`Observer.update_accel` takes ``v`` directly (a controller that computed ``u`` from
+``v`` passes ``v``, exactly as SMCSPO feeds its SPO).
+
+:class:`LinearObserver` is the shared machinery of the linear ones: a continuous observer
+``z' = A z + B [y, v]`` discretised exactly over each period with ``v`` held (zero-order hold) and
+the measurement ``y`` interpolated linearly between the previous and the current sample
+(first-order hold), the same discretisation as the SPO's default ``"foh"`` (see
+:mod:`agents.observers.sliding`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from agents.observers.sliding import expm
+
+ArrayLike = float | Sequence[float] | np.ndarray
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """An observer's latest output, arrays of shape (n,).
+
+    Attributes:
+        q_hat: Position estimate ``x1^``, rad.
+        qd_hat: Velocity estimate ``x2^``, rad/s.
+        perturbation_hat: Perturbation estimate ``Psi^``, rad/s^2 (zero for the SO).
+        s_hat: Estimated sliding function ``s^`` of eq. (31), rad/s: set by SMCSPO only,
+            ``None`` for a bare observer.
+    """
+
+    q_hat: np.ndarray
+    qd_hat: np.ndarray
+    perturbation_hat: np.ndarray
+    s_hat: np.ndarray | None = None
+
+    def __getitem__(self, key: str) -> np.ndarray | None:
+        return getattr(self, key)
+
+
+def check_model(nominal_model: Any) -> int:
+    """The number of joints of a nominal model, or a TypeError naming what it lacks."""
+    n = getattr(nominal_model, "n_joints", None)
+    if not isinstance(n, (int, np.integer)) or isinstance(n, bool) or n < 1:
+        raise TypeError(
+            "nominal_model must have a positive integer n_joints and inertia(q), got "
+            f"{type(nominal_model).__name__} with n_joints={n!r}"
+        )
+    if not callable(getattr(nominal_model, "inertia", None)):
+        raise TypeError(
+            f"nominal_model must have an inertia(q) method, {type(nominal_model).__name__} has none"
+        )
+    return int(n)
+
+
+def check_dt(dt: Any) -> float:
+    """A positive finite sampling period, or a ValueError/TypeError naming it."""
+    if isinstance(dt, (bool, str)) or not isinstance(dt, (int, float, np.floating, np.integer)):
+        raise TypeError(f"dt must be a number of seconds, got {type(dt).__name__} {dt!r}")
+    if not (math.isfinite(float(dt)) and dt > 0):
+        raise ValueError(f"dt must be a positive sampling period in seconds, got {dt!r}")
+    return float(dt)
+
+
+def per_joint(name: str, value: Any, n: int) -> np.ndarray:
+    """``value`` (a number, or one per joint) as a positive finite array of shape (n,)."""
+    if isinstance(value, (str, bytes, bool)) or value is None:
+        raise TypeError(f"{name} must be a number or one number per joint, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a number or one number per joint, got {value!r}") from None
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must be a number or {n} numbers (one per joint), got {value!r}")
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ValueError(f"{name} must be positive and finite, got {value!r}")
+    return arr.copy()
+
+
+class Observer:
+    """Base of the protocol: the nominal inverse, the sample bookkeeping and the estimate.
+
+    Subclasses implement :meth:`_reset` and :meth:`_advance` and the three estimate arrays.
+
+    Attributes:
+        name: The observer's name in :data:`agents.observers.NAMES`.
+        n: Number of joints.
+        dt: Sampling period, s.
+        lambda_d: The pole location (or equivalent bandwidth) it was tuned from, rad/s.
+        omega: The parameter actually used (``lambda_d`` with ``tuning="poles"``), rad/s.
+    """
+
+    name = ""
+
+    def __init__(self, nominal_model: Any, dt: float, lambda_d: ArrayLike) -> None:
+        self.n = check_model(nominal_model)
+        self.nominal_model = nominal_model
+        self.dt = check_dt(dt)
+        self.lambda_d = per_joint("lambda_d", lambda_d, self.n)
+        self.omega = self.lambda_d.copy()
+        self._y_prev: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ protocol
+    def reset(self, q0: ArrayLike) -> Estimate:
+        """Start at the measured position ``q0`` (zero velocity and perturbation estimates)."""
+        y = self._check_q(q0, "q0")
+        self._y_prev = y
+        self._reset(y)
+        return self.estimate
+
+    def update(self, q_meas: ArrayLike, u: ArrayLike) -> Estimate:
+        """Advance one period to the measurement ``q_meas``, with ``u`` held over it.
+
+        Args:
+            q_meas: The positions measured at the end of the period, rad.
+            u: The torque applied over the period that just ended, N*m.
+
+        Returns:
+            The estimate at the new sample.
+        """
+        if self._y_prev is None:
+            raise RuntimeError(f"{self.name} observer: call reset(q0) before update()")
+        u_arr = self._check_vector(u, "u")
+        v = np.linalg.solve(self.nominal_model.inertia(self._y_prev), u_arr)
+        return self.update_accel(q_meas, v)
+
+    def update_accel(self, q_meas: ArrayLike, v: ArrayLike) -> Estimate:
+        """As :meth:`update`, given the nominal acceleration ``v = I_nom^-1 u`` (rad/s^2)."""
+        if self._y_prev is None:
+            raise RuntimeError(f"{self.name} observer: call reset(q0) before update()")
+        y = self._check_q(q_meas, "q_meas")
+        v_arr = self._check_vector(v, "v")
+        self._advance(self._y_prev, y, v_arr)
+        self._y_prev = y
+        return self.estimate
+
+    @property
+    def estimate(self) -> Estimate:
+        """The latest ``q_hat``, ``qd_hat`` and ``perturbation_hat``."""
+        return Estimate(self.q_hat, self.qd_hat, self.perturbation_hat)
+
+    # ------------------------------------------------------------------ to implement
+    def _reset(self, y: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def _advance(self, y0: np.ndarray, y1: np.ndarray, v: np.ndarray) -> None:
+        raise NotImplementedError
+
+    @property
+    def q_hat(self) -> np.ndarray:
+        """Position estimate, rad."""
+        raise NotImplementedError
+
+    @property
+    def qd_hat(self) -> np.ndarray:
+        """Velocity estimate, rad/s."""
+        raise NotImplementedError
+
+    @property
+    def perturbation_hat(self) -> np.ndarray:
+        """Perturbation estimate ``Psi^``, rad/s^2."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ helpers
+    def _check_vector(self, value: ArrayLike, name: str) -> np.ndarray:
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != (self.n,):
+            raise ValueError(
+                f"{self.name} observer: {name} must have one value per joint "
+                f"(shape ({self.n},)), got shape {arr.shape}"
+            )
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{self.name} observer: {name} has non-finite entries: {arr}")
+        return arr
+
+    def _check_q(self, value: ArrayLike, name: str) -> np.ndarray:
+        return self._check_vector(value, name).copy()
+
+
+class LinearObserver(Observer):
+    """A linear observer ``z' = A z + B [y, v]``, discretised exactly (FOH on y, ZOH on v).
+
+    Per joint, the continuous matrices come from :meth:`continuous`; the outputs are
+    ``q_hat = z[0]``, ``qd_hat = z[1]`` and ``perturbation_hat = c_psi . z + d_psi y``.
+
+    Over a period ``[t_k, t_k+1]`` with ``y(t) = y_k + (t - t_k)/h (y_k+1 - y_k)`` and ``v``
+    held, the exact solution is ``z_k+1 = Phi z_k + G0 [y_k, v] + G1 (y_k+1 - y_k)`` with
+    ``Phi = e^{Ah}``, ``G0 = int_0^h e^{A s} ds B`` and
+    ``G1 = int_0^h e^{A(h-s)} (s/h) ds B[:, 0]``, all read off one matrix exponential of the
+    augmented system, as for the SPO.
+    """
+
+    n_states = 3
+
+    def __init__(self, nominal_model: Any, dt: float, lambda_d: ArrayLike) -> None:
+        super().__init__(nominal_model, dt, lambda_d)
+        self._z = np.zeros((self.n, self.n_states))
+        self._y = np.zeros(self.n)
+
+    def _build(self) -> None:
+        """Discretise every joint's observer (call once ``omega`` is set)."""
+        m, h = self.n_states, self.dt
+        rows = np.zeros((self.n, m, m + 3))
+        self._c_psi = np.zeros((self.n, m))
+        self._d_psi = np.zeros(self.n)
+        self._a = np.zeros((self.n, m, m))
+        self._b = np.zeros((self.n, m, 2))
+        for j in range(self.n):
+            a, b, c_psi, d_psi = self.continuous(j)
+            self._a[j], self._b[j] = a, b
+            self._c_psi[j], self._d_psi[j] = c_psi, d_psi
+            big = np.zeros((m + 4, m + 4))
+            big[:m, :m] = a * h
+            big[:m, m : m + 2] = b * h
+            big[m : m + 2, m + 2 :] = np.eye(2)
+            e = expm(big)
+            rows[j, :, :m] = e[:m, :m]
+            rows[j, :, m : m + 2] = e[:m, m : m + 2]
+            rows[j, :, m + 2] = e[:m, m + 2]
+        self._rows = rows
+
+    def continuous(self, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """Joint ``j``'s ``A`` (m, m), ``B`` (m, 2) on ``[y, v]``, ``c_psi`` (m,) and ``d_psi``."""
+        raise NotImplementedError
+
+    def discrete(self, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Joint ``j``'s exact discrete step: ``Phi`` (m, m), ``G0`` (m, 2), ``G1`` (m,)."""
+        m = self.n_states
+        r = self._rows[j]
+        return r[:, :m].copy(), r[:, m : m + 2].copy(), r[:, m + 2].copy()
+
+    def _reset(self, y: np.ndarray) -> None:
+        self._z = np.zeros((self.n, self.n_states))
+        self._z[:, 0] = y
+        self._y = y
+
+    def _advance(self, y0: np.ndarray, y1: np.ndarray, v: np.ndarray) -> None:
+        stacked = np.concatenate([self._z, y0[:, None], v[:, None], (y1 - y0)[:, None]], axis=1)
+        self._z = np.einsum("jab,jb->ja", self._rows, stacked)
+        self._y = y1
+
+    @property
+    def state(self) -> np.ndarray:
+        """The observer state, shape (n, n_states)."""
+        return self._z.copy()
+
+    @property
+    def q_hat(self) -> np.ndarray:
+        """Position estimate ``z[0]``, rad."""
+        return self._z[:, 0].copy()
+
+    @property
+    def qd_hat(self) -> np.ndarray:
+        """Velocity estimate ``z[1]``, rad/s."""
+        return self._z[:, 1].copy()
+
+    @property
+    def perturbation_hat(self) -> np.ndarray:
+        """Perturbation estimate ``c_psi . z + d_psi y``, rad/s^2."""
+        return np.einsum("ja,ja->j", self._c_psi, self._z) + self._d_psi * self._y

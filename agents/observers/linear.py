@@ -1,0 +1,396 @@
+"""The linear observers behind the protocol: SO, SPO, ESO, DOB, Kalman, TDE.
+
+Each is tuned from ``lambda_d`` (rad/s, one per joint): with ``tuning="poles"`` (the paper's
+Section 9 rule) every pole of its error dynamics sits at ``-lambda_d`` (the Kalman filter: on the
+circle of radius ``lambda_d``, see :class:`KalmanObserver`); with ``tuning="bandwidth"`` its
+parameter ``omega`` is scaled so that the -3 dB bandwidth of ``Psi^/Psi`` equals the ESO's (and
+the SPO's) at ``lambda_d``, ``lambda_d sqrt(2^(1/3) - 1) = 0.510 lambda_d``
+(:func:`agents.observers.analysis.bandwidth_omega`). All but the TDE are integrated exactly over
+each period with the measurement interpolated linearly (:class:`~agents.observers.base.
+LinearObserver`), as the SPO's default ``"foh"``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from agents.design import PAPER_GAINS, design
+from agents.observers.base import ArrayLike, LinearObserver, Observer, per_joint
+from agents.observers.sliding import SlidingObserver, SlidingPerturbationObserver
+
+TUNINGS = ("poles", "bandwidth")
+
+
+def check_tuning(tuning: Any) -> str:
+    """``tuning`` if it is one of :data:`TUNINGS`, else a ValueError naming it."""
+    if tuning not in TUNINGS:
+        raise ValueError(f"tuning must be one of {TUNINGS}, got {tuning!r}")
+    return str(tuning)
+
+
+def paper_robust_gain(nominal_model: Any, robust_gain: ArrayLike | None, n: int) -> np.ndarray:
+    """``robust_gain`` per joint, defaulting to the paper's for ``nominal_model.robot``."""
+    if robust_gain is None:
+        robot = getattr(nominal_model, "robot", None)
+        paper = PAPER_GAINS.get(robot, {}) if isinstance(robot, str) else {}
+        robust_gain = paper.get("robust_gain")
+        if robust_gain is None:
+            raise ValueError(
+                f"no paper robust gain (bound of |Psi|, eq. (9)) for robot {robot!r}: pass "
+                "robust_gain= explicitly"
+            )
+    return per_joint("robust_gain", robust_gain, n)
+
+
+def _omega(obs: Observer, tuning: str) -> np.ndarray:
+    if check_tuning(tuning) == "poles":
+        return obs.lambda_d.copy()
+    from agents.observers.analysis import bandwidth_omega
+
+    return np.array([bandwidth_omega(obs.name, lam, obs.dt) for lam in obs.lambda_d])
+
+
+# ---------------------------------------------------------------------------- SO and SPO
+
+
+class SlidingProtocolObserver(Observer):
+    """The SO (eq. (15)) or the SPO (eqs. (21)-(22)) behind the protocol.
+
+    A thin wrapper of :class:`~agents.observers.sliding.SlidingObserver` or
+    :class:`~agents.observers.sliding.SlidingPerturbationObserver` (``.core``), designed by
+    :func:`agents.design` (eq. (43): ``k1/eps_o = 3 lambda_d``, ``k2/k1 = lambda_d``,
+    ``alpha3 = sqrt(lambda_d/3)``, every pole of eq. (42) at ``-lambda_d``). The core gets the
+    same nominal accelerations and measurements as inside SMCSPO, so its estimates are the same.
+    ``tuning="bandwidth"`` changes nothing: the SPO is the reference bandwidth, and the SO has
+    no ``Psi^`` to equalise.
+
+    Args:
+        nominal_model: ``I(q)``, used for ``v = I^-1 u``.
+        dt: Sampling period, s.
+        lambda_d: Pole location, rad/s.
+        tuning: ``"poles"`` or ``"bandwidth"`` (no effect here).
+        robust_gain: ``k2 = Gamma``, an upper bound of ``|Psi|`` (eq. (9)), rad/s^2. Default:
+            the paper's for ``nominal_model.robot``.
+        discretisation: The core's, ``"foh"`` (default), ``"zoh"`` or ``"euler"``.
+    """
+
+    def __init__(
+        self,
+        nominal_model: Any,
+        dt: float,
+        lambda_d: ArrayLike,
+        tuning: str = "poles",
+        robust_gain: ArrayLike | None = None,
+        discretisation: str = "foh",
+        *,
+        perturbation: bool = True,
+    ) -> None:
+        super().__init__(nominal_model, dt, lambda_d)
+        check_tuning(tuning)
+        self.name = "spo" if perturbation else "so"
+        self.gains = design(self.lambda_d, paper_robust_gain(nominal_model, robust_gain, self.n))
+        cls = SlidingPerturbationObserver if perturbation else SlidingObserver
+        self.core: SlidingObserver = cls(self.gains, self.dt, discretisation)
+
+    def _reset(self, y: np.ndarray) -> None:
+        self.core.reset(y)
+
+    def _advance(self, y0: np.ndarray, y1: np.ndarray, v: np.ndarray) -> None:
+        self.core.update(y1, v.tolist())
+
+    @property
+    def q_hat(self) -> np.ndarray:
+        """``x1^``, rad."""
+        return self.core.q_hat
+
+    @property
+    def qd_hat(self) -> np.ndarray:
+        """``x2^``, rad/s."""
+        return self.core.qd_hat
+
+    @property
+    def perturbation_hat(self) -> np.ndarray:
+        """``Psi^`` of eq. (22) (zero for the SO), rad/s^2."""
+        return self.core.perturbation_hat
+
+
+# ---------------------------------------------------------------------------- ESO
+
+
+class ExtendedStateObserver(LinearObserver):
+    """The linear extended state observer in Gao's bandwidth form (Gao 2003; Han 2009).
+
+    For ``y'' = Psi + b0 u`` with ``b0 = I_nom(q)^-1`` (so ``b0 u = v``) and ``e = y - z1``:
+    ``z1' = z2 + beta1 e``, ``z2' = z3 + v + beta2 e``, ``z3' = beta3 e``, with
+    ``beta = (3 w, 3 w^2, w^3)`` and ``w = lambda_d`` (Gao 2003, eq. (23)'s bandwidth
+    parameterisation): the characteristic polynomial of the error is ``(s + w)^3``, every pole at
+    ``-lambda_d``. ``z3 = Psi^`` (rad/s^2), ``z2 = qd^``.
+
+    Its transfer functions (:mod:`agents.observers.analysis`): ``Psi^/Psi = w^3/(s + w)^3`` and
+    ``x2~/Psi = -s (s + 3w)/(s + w)^3``, eq. (45): inside its boundary layer the SPO's error
+    dynamics are this ESO's at ``w = lambda_d``.
+
+    Args:
+        nominal_model: ``I(q)``, for ``v = I^-1 u``.
+        dt: Sampling period, s.
+        lambda_d: ``w``, rad/s.
+        tuning: ``"poles"`` (``w = lambda_d``) or ``"bandwidth"`` (the same here: the ESO sets
+            the reference bandwidth).
+    """
+
+    name = "eso"
+    n_states = 3
+
+    def __init__(
+        self, nominal_model: Any, dt: float, lambda_d: ArrayLike, tuning: str = "poles"
+    ) -> None:
+        super().__init__(nominal_model, dt, lambda_d)
+        self.tuning = check_tuning(tuning)
+        self.omega = _omega(self, tuning)
+        self._build()
+
+    def gains(self, j: int) -> tuple[float, float, float]:
+        """``(beta1, beta2, beta3)`` of joint ``j``."""
+        w = float(self.omega[j])
+        return 3.0 * w, 3.0 * w * w, w**3
+
+    def continuous(self, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """``z' = A z + B [y, v]``, ``Psi^ = z3``."""
+        b1, b2, b3 = self.gains(j)
+        a = np.array([[-b1, 1.0, 0.0], [-b2, 0.0, 1.0], [-b3, 0.0, 0.0]])
+        b = np.array([[b1, 0.0], [b2, 1.0], [b3, 0.0]])
+        return a, b, np.array([0.0, 0.0, 1.0]), 0.0
+
+
+# ---------------------------------------------------------------------------- DOB
+
+
+class DisturbanceObserver(LinearObserver):
+    """A disturbance observer (Ohnishi) with a binomial Q-filter of relative degree 2.
+
+    ``Psi^ = Q(s) [s^2 y - v]``, ``Q(s) = w^2/(s + w)^2``, with ``v = I_nom(q)^-1 u`` the nominal
+    inverse (acceleration units): position only, so ``Q`` needs relative degree >= 2 to make
+    ``Q s^2`` proper (Sariyildiz & Ohnishi 2014, "A guide to design disturbance observer", JDSMC
+    136(2) 021011; a binomial is one of the low-order Q-filters it discusses). ``w = lambda_d``: the
+    double pole of ``Q`` at ``-lambda_d``. Then ``Psi^/Psi = Q`` exactly.
+
+    It is realised in an equivalent two-state observer form (derived here):
+    ``z1' = z2 + 2w (y - z1)``, ``z2' = v + w^2 (y - z1)``, ``Psi^ = w^2 (y - z1)``.
+    With ``e1 = y - z1``, ``e1'' + 2w e1' + w^2 e1 = Psi``, so ``Psi^ = w^2 e1 = Q Psi``, and
+    ``z1`` is ``[(2w s + w^2) y + v]/(s + w)^2``, which gives ``Psi^ = Q (s^2 y - v)`` identically.
+    The DOB estimates the perturbation; as usual for a DOB its position is the measurement,
+    ``q^ = y``, and its velocity is the derivative of its filtered position,
+    ``qd^ = z1' = z2 + 2w (y - z1)``, with ``x2~/Psi = -s/(s + w)^2`` (no steady-state offset;
+    ``z2`` alone would carry ``-(s + 2w)/(s + w)^2``, an offset ``-2 Psi/w``).
+
+    Args:
+        nominal_model: ``I(q)``, for ``v = I^-1 u``.
+        dt: Sampling period, s.
+        lambda_d: Q-filter pole, rad/s.
+        tuning: ``"poles"`` (``w = lambda_d``) or ``"bandwidth"`` (``w`` such that
+            ``|Q|`` is -3 dB at the ESO's bandwidth: ``w = 0.792 lambda_d``).
+    """
+
+    name = "dob"
+    n_states = 2
+
+    def __init__(
+        self, nominal_model: Any, dt: float, lambda_d: ArrayLike, tuning: str = "poles"
+    ) -> None:
+        super().__init__(nominal_model, dt, lambda_d)
+        self.tuning = check_tuning(tuning)
+        self.omega = _omega(self, tuning)
+        self._build()
+
+    def continuous(self, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """``z' = A z + B [y, v]``, ``Psi^ = w^2 (y - z1)``."""
+        w = float(self.omega[j])
+        a = np.array([[-2.0 * w, 1.0], [-w * w, 0.0]])
+        b = np.array([[2.0 * w, 0.0], [w * w, 1.0]])
+        return a, b, np.array([-w * w, 0.0]), w * w
+
+    @property
+    def q_hat(self) -> np.ndarray:
+        """The measured position, rad."""
+        return self._y.copy()
+
+    @property
+    def qd_hat(self) -> np.ndarray:
+        """``z1' = z2 + 2w (y - z1)``, rad/s."""
+        return self._z[:, 1] + 2.0 * self.omega * (self._y - self._z[:, 0])
+
+
+# ---------------------------------------------------------------------------- Kalman
+
+
+def kalman_unit_gains() -> np.ndarray:
+    """Steady-state Kalman-Bucy gain of the triple integrator at unit noise ratio ``q/r = 1``.
+
+    Model: ``x = [q, qd, Psi]``, ``x' = A x + [0, v, 0] + [0, 0, 1] w_psi`` (``Psi`` a random
+    walk of intensity ``q``), ``y = x1 + n`` (intensity ``r``). The filter Riccati equation
+    ``A P + P A^T - P C^T C P / r + G q G^T = 0`` is solved through the stable invariant
+    subspace of its Hamiltonian (numpy only). The gain ``L = P C^T / r``.
+
+    Returns:
+        ``L`` at ``q/r = 1``: ``(2, 2, 1)`` (third-order Butterworth, poles on the unit circle).
+    """
+    a = np.diag([1.0, 1.0], 1)
+    c = np.array([[1.0, 0.0, 0.0]])
+    g = np.array([[0.0], [0.0], [1.0]])
+    # Dual control ARE: F^T X + X F - X B B^T X + Q = 0 with F = A^T, B = C^T, Q = G G^T.
+    f = a.T
+    ham = np.block([[f, -c.T @ c], [-(g @ g.T), -f.T]])
+    vals, vecs = np.linalg.eig(ham)
+    stable = vecs[:, vals.real < 0]
+    p = np.real(stable[3:] @ np.linalg.inv(stable[:3]))
+    return (p @ c.T).ravel()
+
+
+class KalmanObserver(ExtendedStateObserver):
+    """Steady-state Kalman filter on the double integrator with a random-walk perturbation state.
+
+    The model is the ESO's plant, ``q'' = v + Psi``, ``Psi' = w_psi`` (white, intensity
+    ``q_psi``), with the encoder read as ``y = q + n``. The measurement noise is the encoder's
+    quantisation: variance ``R = Delta^2/12`` per sample for a resolution ``Delta`` (rad per
+    count), i.e. the white-noise intensity ``r = R dt`` of the sampled sensor. The steady-state
+    gain depends on ``q_psi/r`` only; the fair tuning rule sets ``q_psi = r lambda_d^6``. Then the
+    continuous filter Riccati equation (Kalman-Bucy; solved in :func:`kalman_unit_gains`) gives
+    ``L = (2 w, 2 w^2, w^3)`` with ``w = (q_psi/r)^(1/6) = lambda_d``: the error poles are the
+    third-order Butterworth pattern on the circle of radius ``lambda_d`` (``-w`` and
+    ``w (-1/2 +- j sqrt(3)/2)``), which is this filter's equivalent of "all poles at
+    ``-lambda_d``" (a random walk on ``Psi`` alone cannot place a triple real pole; that needs
+    process noise ``3 w^2 r``, ``3 w^4 r`` on position and velocity too, and gives back the
+    ESO). ``Psi^/Psi = w^3/(s^3 + 2 w s^2 + 2 w^2 s + w^3)``: -3 dB exactly at ``w``.
+
+    The continuous steady-state filter is discretised exactly with the measurement interpolated
+    linearly (as the ESO), rather than run as a discrete Kalman filter, so that its analytic
+    transfer function is the one the measurements follow.
+
+    Args:
+        nominal_model: ``I(q)``, for ``v = I^-1 u``.
+        dt: Sampling period, s.
+        lambda_d: ``w``, rad/s.
+        tuning: ``"poles"`` (``w = lambda_d``) or ``"bandwidth"`` (``w = 0.510 lambda_d``, the
+            ESO's -3 dB bandwidth).
+        resolution: Encoder resolution ``Delta`` per joint, rad (one count). It sets ``R`` and
+            ``q_psi`` (reported in :attr:`covariances`), not the gain. Default: 1 rad (only
+            the ratio matters).
+    """
+
+    name = "kalman"
+
+    def __init__(
+        self,
+        nominal_model: Any,
+        dt: float,
+        lambda_d: ArrayLike,
+        tuning: str = "poles",
+        resolution: ArrayLike | None = None,
+    ) -> None:
+        self._unit = kalman_unit_gains()
+        super().__init__(nominal_model, dt, lambda_d, tuning)
+        delta = (
+            np.ones(self.n) if resolution is None else per_joint("resolution", resolution, self.n)
+        )
+        big_r = delta**2 / 12.0
+        r = big_r * self.dt
+        #: ``R`` (rad^2 per sample), ``r = R dt`` (rad^2 s) and ``q_psi = r w^6`` ((rad/s^3)^2 s).
+        self.covariances = {"R": big_r, "r": r, "q_psi": r * self.omega**6}
+
+    def gains(self, j: int) -> tuple[float, float, float]:
+        """``(L1, L2, L3) = (2 w, 2 w^2, w^3)`` (from the Riccati solution, scaled by ``w``)."""
+        w = float(self.omega[j])
+        l1, l2, l3 = self._unit
+        return float(l1) * w, float(l2) * w * w, float(l3) * w**3
+
+
+# ---------------------------------------------------------------------------- TDE
+
+
+class TimeDelayEstimator(Observer):
+    """Time-delay estimation, Youcef-Toumi & Ito 1990 (JDSMC 112(1)).
+
+    Youcef-Toumi & Ito, "A time delay controller for systems with unknown dynamics".
+
+    ``Psi^(t) = q''(t - L) - I_nom^-1 u(t - L)`` with ``L`` one control period: the perturbation
+    one sample ago. From positions only, ``q''(t - L)`` is the central second difference
+    ``(y_k - 2 y_k-1 + y_k-2)/h^2``. With ``v`` held over each period this difference is exactly
+    the triangle-weighted mean of ``q''`` over ``[t_k-2, t_k]``, whose nominal part is
+    ``(v_k-1 + v_k-2)/2`` (``v`` jumps at ``t - L``, so ``I^-1 u(t - L)`` is its mean over the
+    stencil). So ``Psi^_raw,k = (y_k - 2 y_k-1 + y_k-2)/h^2 - (v_k-1 + v_k-2)/2`` is the
+    triangle-weighted mean of ``Psi`` centred at ``t - L``, with no further approximation:
+    ``Psi^_raw/Psi = e^{-s h} [sin(w h/2)/(w h/2)]^2`` at ``s = j w``.
+
+    Low-pass (documented, as the issue asks): the raw estimate amplifies a one-count encoder
+    noise by ``sqrt(6)/h^2`` (rad/s^2 per rad), so ``Psi^`` is the raw estimate through a
+    first-order low-pass with its pole at ``-lambda_d``, ``w/(s + w)``, discretised exactly for
+    the raw value held over the period just ended: ``Psi^_k = a Psi^_k-1 + (1 - a) Psi^_raw,k``,
+    ``a = e^{-w h}``. ``lowpass=False`` gives the raw TDE.
+
+    ``qd^_k = (y_k - y_k-1)/h + (h/2)(v_k-1 + Psi^_raw,k)``: the end-of-period velocity for a
+    constant acceleration over the period. ``q^ = y``. The first update (no ``y_k-2`` yet) gives
+    ``Psi^_raw = 0``.
+
+    Args:
+        nominal_model: ``I(q)``, for ``v = I^-1 u``.
+        dt: Control period ``L = h``, s.
+        lambda_d: Low-pass pole ``w``, rad/s.
+        tuning: ``"poles"`` (``w = lambda_d``) or ``"bandwidth"`` (``w`` such that the filtered
+            ``Psi^/Psi`` is -3 dB at the ESO's bandwidth).
+        lowpass: Apply the low-pass (default True).
+    """
+
+    name = "tde"
+
+    def __init__(
+        self,
+        nominal_model: Any,
+        dt: float,
+        lambda_d: ArrayLike,
+        tuning: str = "poles",
+        lowpass: bool = True,
+    ) -> None:
+        super().__init__(nominal_model, dt, lambda_d)
+        if not isinstance(lowpass, (bool, np.bool_)):
+            raise TypeError(f"lowpass must be True or False, got {lowpass!r}")
+        self.tuning = check_tuning(tuning)
+        self.lowpass = bool(lowpass)
+        self.omega = _omega(self, tuning)
+        self._a = np.exp(-self.omega * self.dt) if self.lowpass else np.zeros(self.n)
+        self._reset(np.zeros(self.n))
+
+    def _reset(self, y: np.ndarray) -> None:
+        self._y1 = y.copy()  # y_k
+        self._y2: np.ndarray | None = None  # y_k-1
+        self._v1: np.ndarray | None = None  # v_k-1
+        self._psi = np.zeros(self.n)
+        self._raw = np.zeros(self.n)
+        self._qd = np.zeros(self.n)
+
+    def _advance(self, y0: np.ndarray, y1: np.ndarray, v: np.ndarray) -> None:
+        h = self.dt
+        if self._y2 is None or self._v1 is None:
+            raw = np.zeros(self.n)
+        else:
+            raw = (y1 - 2.0 * y0 + self._y2) / (h * h) - 0.5 * (v + self._v1)
+        self._raw = raw
+        self._psi = self._a * self._psi + (1.0 - self._a) * raw
+        self._qd = (y1 - y0) / h + 0.5 * h * (v + raw)
+        self._y2, self._y1, self._v1 = y0, y1, v
+
+    @property
+    def q_hat(self) -> np.ndarray:
+        """The measured position, rad."""
+        return self._y1.copy()
+
+    @property
+    def qd_hat(self) -> np.ndarray:
+        """End-of-period velocity from the last difference and acceleration, rad/s."""
+        return self._qd.copy()
+
+    @property
+    def perturbation_hat(self) -> np.ndarray:
+        """The (low-passed) one-sample-old perturbation, rad/s^2."""
+        return self._psi.copy()
