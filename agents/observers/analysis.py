@@ -196,8 +196,9 @@ def noise_gain(
     """RMS of ``Psi^`` (or ``qd^``) per joint for white encoder noise of one count (std).
 
     The observer is copied (the one given is not touched), started at rest at ``q = 0`` with
-    ``u = 0``. For every observer but Levant's the response is linear in the noise (the SO/SPO
-    stay in their boundary layer, the HGO inside its bounds), so the variance is the exact
+    ``u = 0`` for a few samples. For every observer but Levant's the response is linear in the
+    noise (the SO/SPO stay in their boundary layer, the HGO inside its bounds), so the variance
+    is the exact
     ``count^2 sum_k h_k^2`` of the discrete impulse response ``h``, summed over ``steps``
     samples (default: 60 time constants ``1/omega``). Levant's differentiator is driven by
     seeded Gaussian noise for ``steps`` samples (default 20000) and the last 80 % are averaged.
@@ -233,6 +234,8 @@ def noise_gain(
         total = int(math.ceil(60.0 / (float(np.min(ob.omega)) * ob.dt))) + 10
     else:
         total = int(steps)
+    for _ in range(3):  # at rest, so that start-up logic (the TDE's first samples) is past
+        ob.update(zero, zero)
     acc = np.zeros(n)
     est = ob.update(sigma, zero)
     acc += getattr(est, attr) ** 2
