@@ -524,3 +524,57 @@ def test_from_env_on_a_vector_env_says_one_agent_serves_one_env(agent_cls: type)
             agent_cls.from_env(sb3)
     finally:
         sb3.close()
+
+
+def test_tde_follows_its_analytic_frequency_response() -> None:
+    """Sinusoidal ``Psi`` on the unit plant: the TDE's sampled response is exactly
+    ``e^{-j w h} sinc^2(w h/2)`` times its discrete low-pass, with and without the low-pass."""
+    model, dt, amp = _UnitInertia(), 1.0 / 600.0, 20.0
+    for lowpass in (True, False):
+        for w in (5.0, 50.0, 400.0):
+            ob = observers.make("tde", model, dt, 50.0, lowpass=lowpass)
+            # q = -(A/w^2) sin(w t), q'' = A sin(w t) = Psi, u = 0: exact samples.
+            ob.reset(np.zeros(1))
+            n = 1800
+            t = np.arange(1, n + 1) * dt
+            out = np.array(
+                [
+                    ob.update(
+                        np.array([-amp / w**2 * math.sin(w * tk)]), np.zeros(1)
+                    ).perturbation_hat[0]
+                    for tk in t
+                ]
+            )
+            m = t >= 1.0  # 50 low-pass time constants
+            basis = np.stack([np.sin(w * t[m]), np.cos(w * t[m])], axis=1)
+            (a, b), *_ = np.linalg.lstsq(basis, out[m], rcond=None)
+            measured = complex(a, b) / amp  # a sin + b cos = Im[(a + j b) e^{j w t}]
+            predicted = analysis.frequency_response("tde", 50.0, [w], dt=dt, lowpass=lowpass)[0]
+            assert abs(measured - predicted) < 1e-9 * abs(predicted), (lowpass, w)
+
+
+def test_a_law_takes_an_observer_instance_as_well_as_a_name() -> None:
+    """``CTM(observer=make("eso", ...))`` gives the torques of ``observer="eso"``, to the bit."""
+    runs = []
+    for by_name in (True, False):
+        env = gym.make("SCARA-v0", episode_seconds=0.3)
+        try:
+            base = env.unwrapped
+            ob = "eso" if by_name else observers.make("eso", base.nominal_model, base.dt, 66.0)
+            agent = CTM.from_env(env, lambda_d=66.0, observer=ob)
+            runs.append(np.asarray(_episode(env, agent)[1]))
+        finally:
+            env.close()
+    np.testing.assert_array_equal(runs[0], runs[1])
+    env = gym.make("SCARA-v0")
+    try:
+        with pytest.raises(TypeError, match="reset.*update"):
+            CTM.from_env(env, observer=object())
+        with pytest.raises(TypeError, match="observer_kwargs is for an observer given by name"):
+            CTM.from_env(
+                env,
+                observer=observers.make("eso", env.unwrapped.nominal_model, 1e-3, 50.0),
+                observer_kwargs={"tuning": "bandwidth"},
+            )
+    finally:
+        env.close()
