@@ -91,6 +91,38 @@ def per_joint(name: str, value: Any, n: int) -> np.ndarray:
     return arr.copy()
 
 
+def solve_small(a: list[list[float]], b: list[float]) -> list[float]:
+    """``a^-1 b`` for a small dense matrix, by Gaussian elimination with partial pivoting.
+
+    Plain floats: for the 2x2 and 3x3 nominal inertias this is several times faster than
+    ``numpy.linalg.solve``.
+
+    Raises:
+        ValueError: If ``a`` is singular.
+    """
+    n = len(b)
+    m = [list(row) + [bi] for row, bi in zip(a, b)]
+    for col in range(n):
+        piv = max(range(col, n), key=lambda r: abs(m[r][col]))
+        if m[piv][col] == 0.0:
+            raise ValueError(f"the nominal inertia matrix is singular: {a}")
+        m[col], m[piv] = m[piv], m[col]
+        pivot_row = m[col]
+        for r in range(col + 1, n):
+            f = m[r][col] / pivot_row[col]
+            if f != 0.0:
+                row = m[r]
+                for c in range(col, n + 1):
+                    row[c] -= f * pivot_row[c]
+    x = [0.0] * n
+    for r in range(n - 1, -1, -1):
+        acc = m[r][n]
+        for c in range(r + 1, n):
+            acc -= m[r][c] * x[c]
+        x[r] = acc / m[r][r]
+    return x
+
+
 class Observer:
     """Base of the protocol: the nominal inverse, the sample bookkeeping and the estimate.
 
@@ -135,8 +167,8 @@ class Observer:
         if self._y_prev is None:
             raise RuntimeError(f"{self.name} observer: call reset(q0) before update()")
         u_arr = self._check_vector(u, "u")
-        v = np.linalg.solve(self.nominal_model.inertia(self._y_prev), u_arr)
-        return self.update_accel(q_meas, v)
+        v = solve_small(self.nominal_model.inertia(self._y_prev).tolist(), u_arr.tolist())
+        return self.update_accel(q_meas, np.array(v))
 
     def update_accel(self, q_meas: ArrayLike, v: ArrayLike) -> Estimate:
         """As :meth:`update`, given the nominal acceleration ``v = I_nom^-1 u`` (rad/s^2)."""
@@ -177,6 +209,9 @@ class Observer:
 
     # ------------------------------------------------------------------ helpers
     def _check_vector(self, value: ArrayLike, name: str) -> np.ndarray:
+        if type(value) is np.ndarray and value.shape == (self.n,) and value.dtype == np.float64:
+            if math.isfinite(sum(value.tolist())):  # the fast path: a valid float vector
+                return value
         arr = np.asarray(value, dtype=float)
         if arr.shape != (self.n,):
             raise ValueError(
