@@ -578,3 +578,49 @@ def test_a_law_takes_an_observer_instance_as_well_as_a_name() -> None:
             )
     finally:
         env.close()
+
+
+def test_agents_import_neither_smcspo_gym_nor_pybullet_nor_scipy() -> None:
+    """agents/ (observers and analysis included) knows nothing of the simulator (a fresh
+    interpreter, so the envs imported by this module do not count)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, agents, agents.observers.analysis; "
+        "bad = [m for m in ('smcspo_gym', 'pybullet', 'scipy') if m in sys.modules]; "
+        "print(','.join(bad))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == ""
+
+
+def test_small_solve_matches_numpy_and_refuses_a_singular_inertia() -> None:
+    from agents.observers.base import solve_small
+
+    rng = np.random.default_rng(0)
+    for n in (1, 2, 3):
+        for _ in range(50):
+            a = rng.standard_normal((n, n)) + n * np.eye(n)
+            b = rng.standard_normal(n)
+            np.testing.assert_allclose(
+                solve_small(a.tolist(), b.tolist()), np.linalg.solve(a, b), rtol=1e-12, atol=1e-12
+            )
+    with pytest.raises(ValueError, match="singular"):
+        solve_small([[1.0, 2.0], [2.0, 4.0]], [1.0, 1.0])
+
+
+def test_analysis_rejects_what_it_cannot_answer() -> None:
+    with pytest.raises(ValueError, match="no rational transfer function for 'levant'"):
+        analysis.transfer_function("levant", 50.0)
+    with pytest.raises(ValueError, match="output must be one of"):
+        analysis.transfer_function("eso", 50.0, "q_tilde")
+    with pytest.raises(ValueError, match="needs its sampling period dt"):
+        analysis.frequency_response("tde", 50.0, [1.0])
+    with pytest.raises(ValueError, match="omega"):
+        analysis.bandwidth_3db("eso", -1.0)
+    with pytest.raises(ValueError, match="not 'levant'"):
+        analysis.bandwidth_omega("levant", 50.0)
+    ob = observers.make("eso", _UnitInertia(), 1e-3, 50.0)
+    with pytest.raises(ValueError, match="count must be a positive"):
+        analysis.noise_gain(ob, 0.0)
