@@ -2,9 +2,11 @@
 
 - the keys: :class:`AgentSpec` (an agent spec string, parsed), :class:`Condition` (an env id and
   its options) and :class:`Run` (one agent on one condition);
-- the records: :class:`Trace` (one episode), :class:`Summary` (a run's metrics), :class:`Table`
-  (one env and nominal model), :class:`Claim` (one "paper vs measured" line) and
-  :class:`Evaluation`, which holds them all.
+- the records: :class:`Table` (one env and nominal model), :class:`Claim` (one "paper vs
+  measured" line) and :class:`Evaluation`, which holds them all, with the episode records
+  :class:`~smcspo_gym.episodes.Trace` (one episode) and :class:`~smcspo_gym.episodes.Summary`
+  (a run's metrics) that :mod:`smcspo_gym.episodes` defines and fills (re-exported here, with
+  :func:`~smcspo_gym.episodes.rms` and :func:`~smcspo_gym.episodes.window_mask`).
 
 :mod:`smcspo_gym.evaluation.run` fills these records; :mod:`~smcspo_gym.evaluation.claims`,
 :mod:`~smcspo_gym.evaluation.report` and :mod:`~smcspo_gym.evaluation.figures` read them.
@@ -13,7 +15,6 @@ This module imports none of them, so data flows one way.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -24,6 +25,23 @@ import numpy as np
 from agents import CTM, SMC, SMCSPO
 from smcspo_gym import ENV_IDS
 from smcspo_gym.envs.robots import ROBOTS
+from smcspo_gym.episodes import Summary, Trace, rms, window_mask
+
+__all__ = [
+    "CLASSICAL_AGENTS",
+    "REFERENCE_AGENT",
+    "AgentSpec",
+    "Claim",
+    "Condition",
+    "Evaluation",
+    "Run",
+    "RunRecords",
+    "Summary",
+    "Table",
+    "Trace",
+    "rms",
+    "window_mask",
+]
 
 #: The paper's classical agents: spec -> (controller class, ``from_env`` keywords).
 CLASSICAL_AGENTS: dict[str, tuple[type, dict[str, Any]]] = {
@@ -120,87 +138,6 @@ class Run:
         if self.nominal in (None, "paper"):
             return self.agent.label
         return f"{self.agent.label}[{self.nominal}]"
-
-
-# ---------------------------------------------------------------------------------- episodes
-@dataclass
-class Trace:
-    """One episode, sampled at the control instants ``t_k = k dt`` (arrays of shape (T, n)).
-
-    Attributes:
-        time: ``t_k`` (the env's ``info["time"]``), s.
-        q, qd: True joint angles (rad) and velocities (rad/s) at ``t_k``.
-        q_ref, qd_ref: The reference at ``t_k``.
-        torque: Torque applied over ``[t_k, t_k+1]``, N*m.
-        perturbation: True ``Psi`` of eq. (2) averaged over ``[t_k, t_k+1]``, rad/s^2.
-        qd_hat: The agent's velocity estimate at ``t_k`` (right after ``predict``), or ``None``.
-        s_hat: The agent's estimated sliding function, eq. (31), or ``None``.
-        lambda_d: The agent's pole location per joint, rad/s, or ``None``.
-        seed: The reset seed.
-        failure: ``info["failure"]`` if the episode terminated early, else ``None``.
-    """
-
-    time: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    q_ref: np.ndarray
-    qd_ref: np.ndarray
-    torque: np.ndarray
-    perturbation: np.ndarray
-    qd_hat: np.ndarray | None
-    s_hat: np.ndarray | None
-    lambda_d: np.ndarray | None
-    seed: int
-    failure: str | None = None
-
-    @property
-    def error(self) -> np.ndarray:
-        """Tracking error ``q - q_ref``, rad."""
-        return self.q - self.q_ref
-
-    @property
-    def dt(self) -> float:
-        """Control period, s."""
-        return float(self.time[1] - self.time[0]) if len(self.time) > 1 else math.nan
-
-
-# ---------------------------------------------------------------------------------- metrics
-@dataclass(frozen=True)
-class Summary:
-    """Metrics of one agent on one condition over the window, pooled over seeds (SI units).
-
-    Attributes:
-        rms_error: RMS of ``q - q_ref`` per joint, rad.
-        max_error: Maximum of ``|q - q_ref|`` per joint, rad.
-        mean_error: Mean of ``q - q_ref`` per joint (the DC offset), rad.
-        rms_torque: RMS torque per joint, N*m.
-        rms_torque_step: RMS of the torque change between control steps per joint, N*m: the
-            control activity that velocity noise causes (Section 9).
-        error_norm_rms: RMS of the tracking-error norm ``||q - q_ref||``, rad.
-        velocity_error_rms: RMS of ``x2~ = qd_hat - qd`` per joint (rad/s), for observer agents.
-        samples: Samples in the window, over all seeds.
-        failures: ``info["failure"]`` of each episode that ended early.
-    """
-
-    rms_error: np.ndarray
-    max_error: np.ndarray
-    mean_error: np.ndarray
-    rms_torque: np.ndarray
-    rms_torque_step: np.ndarray
-    error_norm_rms: float
-    velocity_error_rms: np.ndarray | None
-    samples: int
-    failures: tuple[str, ...]
-
-
-def rms(x: np.ndarray) -> np.ndarray:
-    """RMS over the samples (axis 0); ``nan`` for no samples."""
-    return np.sqrt(np.mean(np.square(x), axis=0)) if len(x) else np.full(x.shape[1:], np.nan)
-
-
-def window_mask(trace: Trace, start: float) -> np.ndarray:
-    """Samples with ``t_k >= start`` (s)."""
-    return trace.time >= start - 1e-9
 
 
 # ---------------------------------------------------------------------------------- records

@@ -9,8 +9,10 @@
   from 1 s to the end, as the paper's comparison);
 - the "paper vs measured" claims built by
   :func:`smcspo_gym.evaluation.claims.paper_claims` (Sections 6-9);
-- every episode's :class:`~smcspo_gym.evaluation.records.Trace`, recorded by
-  :func:`run_episode`, from which :mod:`smcspo_gym.evaluation.figures` draws the paper's figures.
+- every episode's :class:`~smcspo_gym.episodes.Trace`, recorded by
+  :func:`smcspo_gym.episodes.run_episode` (the one episode loop; its metrics are
+  :func:`smcspo_gym.episodes.summarise`, with the error sampled ``"before"`` each torque), from
+  which :mod:`smcspo_gym.evaluation.figures` draws the paper's figures.
 
 :mod:`smcspo_gym.evaluation.report` writes it out as ``results.json``, ``results.csv`` and Markdown.
 
@@ -25,7 +27,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +35,7 @@ import gymnasium as gym
 import numpy as np
 
 from smcspo_gym import ENV_IDS
+from smcspo_gym.episodes import run_episode, summarise
 from smcspo_gym.evaluation.claims import claim_runs, paper_claims
 from smcspo_gym.evaluation.records import (
     CLASSICAL_AGENTS,
@@ -43,8 +46,6 @@ from smcspo_gym.evaluation.records import (
     Summary,
     Table,
     Trace,
-    rms,
-    window_mask,
 )
 
 #: Prefixes of trained-policy specs, ``PREFIX:PATH``.
@@ -87,86 +88,6 @@ def _load_trained(spec: AgentSpec, env_id: str, env_kwargs: dict[str, Any]) -> t
             f"(pip install '.[rl]'): {exc}"
         ) from exc
     return load_trained(spec.path, env_id, env_kwargs)
-
-
-# ---------------------------------------------------------------------------------- episodes
-def run_episode(env: gym.Env, predictor: Any, seed: int) -> Trace:
-    """Run one episode of ``predictor`` (SB3's ``predict`` protocol) on ``env`` from ``seed``.
-
-    Every control step is recorded, also when one action spans several (a wrapper that lists
-    them in ``info["step_infos"]``, as :class:`~smcspo_gym.envs.wrappers.ResidualAction` does).
-    """
-    obs, info = env.reset(seed=seed)
-    if callable(getattr(predictor, "reset", None)):
-        predictor.reset()
-    keys = ("time", "q", "qd", "q_ref", "qd_ref")
-    states: dict[str, list[Any]] = {k: [info[k]] for k in keys}  # at t_0, t_1, ...
-    steps: dict[str, list[Any]] = {"torque": [], "perturbation": []}  # over [t_k, t_k+1]
-    qd_hat: list[np.ndarray] = []
-    s_hat: list[np.ndarray] = []
-    state, start, failure = None, True, None
-    while True:
-        action, state = predictor.predict(
-            obs, state=state, episode_start=np.array([start]), deterministic=True
-        )
-        start = False
-        estimate = getattr(predictor, "estimate", None)
-        if estimate is not None:
-            qd_hat.append(np.array(estimate.qd_hat, dtype=float))
-            s_hat.append(np.array(estimate.s_hat, dtype=float))
-        obs, _, terminated, truncated, info = env.step(action)
-        for step in info.get("step_infos", (info,)):
-            for k in keys:
-                states[k].append(step[k])
-            for k in steps:
-                steps[k].append(step[k])
-        if terminated or truncated:
-            failure = info.get("failure") if terminated else None
-            break
-    count = len(steps["torque"])
-    arrays = {k: np.array(v[:count], dtype=float) for k, v in {**states, **steps}.items()}
-    n = arrays["q"].shape[1]
-    lam = getattr(predictor, "lambda_d", None)
-    every_step = len(qd_hat) == count  # estimates line up with the control steps
-    return Trace(
-        **arrays,
-        qd_hat=np.array(qd_hat) if every_step and qd_hat else None,
-        s_hat=np.array(s_hat) if every_step and s_hat else None,
-        lambda_d=None if lam is None else np.broadcast_to(np.asarray(lam, float), (n,)).copy(),
-        seed=int(seed),
-        failure=failure,
-    )
-
-
-# ---------------------------------------------------------------------------------- metrics
-def summarise(traces: Sequence[Trace], window_start: float) -> Summary:
-    """Pool the windowed samples of several episodes into a :class:`Summary`."""
-    n = traces[0].q.shape[1]
-
-    def pool(get: Callable[[Trace], np.ndarray | None]) -> np.ndarray:
-        parts = []
-        for tr in traces:
-            value = get(tr)
-            if value is not None:
-                parts.append(value[window_mask(tr, window_start)])
-        return np.concatenate(parts) if parts else np.zeros((0, n))
-
-    err = pool(lambda tr: tr.error)
-    torque = pool(lambda tr: tr.torque)
-    steps = pool(lambda tr: np.vstack([np.zeros((1, n)), np.diff(tr.torque, axis=0)]))
-    has_estimate = all(tr.qd_hat is not None for tr in traces)
-    x2 = pool(lambda tr: tr.qd_hat - tr.qd) if has_estimate else None  # type: ignore[operator]
-    return Summary(
-        rms_error=rms(err),
-        max_error=np.max(np.abs(err), axis=0) if len(err) else np.full(n, np.nan),
-        mean_error=np.mean(err, axis=0) if len(err) else np.full(n, np.nan),
-        rms_torque=rms(torque),
-        rms_torque_step=rms(steps),
-        error_norm_rms=float(np.sqrt(np.mean(np.sum(err * err, axis=1)))) if len(err) else math.nan,
-        velocity_error_rms=None if x2 is None else rms(x2),
-        samples=len(err),
-        failures=tuple(tr.failure for tr in traces if tr.failure),
-    )
 
 
 # ---------------------------------------------------------------------------------- runs
