@@ -48,7 +48,9 @@ def _time_env(config: TrainConfig, start: np.ndarray, steps: int) -> float:
 
 def _time_sac(config: TrainConfig, start: np.ndarray, warmup: int, steps: int) -> float:
     cls = training.algo_class(config.algo)
-    hyper = training.default_hyperparameters(config.algo) | {"learning_starts": warmup}
+    hyper = training.default_hyperparameters(config.algo, timesteps=config.timesteps) | {
+        "learning_starts": warmup
+    }
     vec = training._vec_env(config, start)
     n_actions = vec.action_space.shape[0]
     model = cls(
@@ -67,9 +69,9 @@ def _time_sac(config: TrainConfig, start: np.ndarray, warmup: int, steps: int) -
 
 
 def _time_eval(config: TrainConfig, start: np.ndarray) -> float:
-    paper = rl_evaluation.evaluation_references(config, len(start), count=0)[0]
+    paper = rl_evaluation.robot_reference(config.env_id, len(start))
     t0 = time.perf_counter()
-    rl_evaluation.policy_metrics(config, paper, start, "smcspo")
+    rl_evaluation.policy_metrics(config.env_id, config.env_kwargs, paper, start, config.seed)
     return time.perf_counter() - t0
 
 

@@ -19,7 +19,6 @@ import json
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -173,11 +172,10 @@ def test_train_write_json_keeps_the_old_file_when_writing_fails(
     training.write_json(str(target), {"old": 1})
     assert json.loads(target.read_text()) == {"old": 1}
 
-    def half_dump(data: Any, handle: Any, **kwargs: Any) -> None:
-        handle.write('{"new": ')
-        raise KeyboardInterrupt  # an interrupted run, midway through the file
+    def interrupted_fsync(fd: int) -> None:
+        raise KeyboardInterrupt  # an interrupted run: the new text is written, not yet synced
 
-    monkeypatch.setattr(training.json, "dump", half_dump)
+    monkeypatch.setattr(os, "fsync", interrupted_fsync)
     with pytest.raises(KeyboardInterrupt):
         training.write_json(str(target), {"new": 2})
     assert json.loads(target.read_text()) == {"old": 1}
@@ -194,13 +192,13 @@ def test_train_save_model_keeps_the_old_model_when_saving_fails(tmp_path: Path) 
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        training._save_model(Interrupted(), str(target))
+        training.save_model(Interrupted(), str(target))
     assert target.read_bytes() == b"old model"
 
     class Fine:
         def save(self, path: str) -> None:
             Path(path).write_bytes(b"new model")
 
-    training._save_model(Fine(), str(target))
+    training.save_model(Fine(), str(target))
     assert target.read_bytes() == b"new model"
     assert os.path.exists(target)

@@ -166,7 +166,7 @@ def test_ctrl_c_saves_a_checkpoint_that_resume_continues(tmp_path, monkeypatch) 
             return True
 
     out = str(tmp_path / "run")
-    monkeypatch.setattr(training, "_callbacks", lambda config, start: Interrupt())
+    monkeypatch.setattr(training, "progress_callback", lambda config, start: Interrupt())
     result = train(_config(out, timesteps=600))
     assert result["status"] == "interrupted" and result["timesteps"] == 300
     assert latest_checkpoint(out)[2] == 300

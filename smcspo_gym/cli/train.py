@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from collections.abc import Sequence
 
 import gymnasium as gym
@@ -40,17 +41,36 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``smcspo-train``."""
-    from smcspo_gym.rl.train import TrainConfig
+    from smcspo_gym import ENV_IDS
+    from smcspo_gym.rl.config import TrainConfig, default_hyperparameters, robot_defaults
+    from smcspo_gym.rl.policies import UNTRUSTED_HINT
 
     d = TrainConfig()
+    ppo_rollout = default_hyperparameters("ppo")["n_steps"]
+    scales = "; ".join(
+        f"{env_id}: {','.join(f'{s:g}' for s in robot_defaults(env_id)['scale'])}"
+        for env_id in ENV_IDS
+    )
     p = _Parser(
         prog="smcspo-train",
         description="Train a Stable-Baselines3 policy: a torque residual on top of SMCSPO "
         "(default) or pure RL (--no-residual); writes model.zip, config.json and "
         "evaluation.json to --out.",
+        epilog=f"Model files (--pure-rl RUN, --resume checkpoints): {UNTRUSTED_HINT}.",
     )
-    p.add_argument("--env", default=d.env_id, help=f"env id (default {d.env_id})")
-    p.add_argument("--algo", default=d.algo, choices=("sac", "td3", "ppo"))
+    p.add_argument(
+        "--env",
+        default=d.env_id,
+        help=f"env id (default {d.env_id}); the residual scale and the reference ranges "
+        "default to that robot's own",
+    )
+    p.add_argument(
+        "--algo",
+        default=d.algo,
+        choices=("sac", "td3", "ppo"),
+        help=f"Stable-Baselines3 algorithm (default {d.algo}); PPO trains whole rollouts of "
+        f"{ppo_rollout} agent steps per env, and warns when --timesteps is not a multiple",
+    )
     p.add_argument(
         "--timesteps",
         type=_positive_int,
@@ -58,10 +78,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="total agent steps; a residual step is --hold-steps control steps (default "
         f"{d.timesteps}; with --resume, the run's own)",
     )
-    p.add_argument("--seed", type=int, default=d.seed)
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=d.seed,
+        help=f"seed of the model, the training envs and the evaluation episodes (default {d.seed})",
+    )
     p.add_argument("--out", default=d.out, help=f"run directory (default {d.out})")
     p.add_argument("--no-residual", action="store_true", help="pure RL: the policy is the torque")
-    p.add_argument("--n-envs", type=_positive_int, default=d.n_envs)
+    p.add_argument(
+        "--n-envs",
+        type=_positive_int,
+        default=d.n_envs,
+        help=f"training envs, stepped in one process (default {d.n_envs})",
+    )
     p.add_argument(
         "--set",
         action="append",
@@ -72,9 +102,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--scale",
         type=_numbers,
-        default=d.scale,
-        help="residual torque per unit action, N*m, one or one per joint (default "
-        f"{','.join(f'{s:g}' for s in d.scale)})",
+        default=None,
+        help="residual torque per unit action, N*m, one or one per joint (default: the "
+        f"robot's residual_scale; {scales})",
     )
     p.add_argument(
         "--hold-steps",
@@ -87,9 +117,15 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="RUN|train",
         help="pure-RL comparison in evaluation.json: a pure-RL run directory, or 'train' to "
-        "train one in OUT/pure-rl in this call (default: none)",
+        "train one in OUT/pure-rl in this call (default: none). Its model.zip is loaded "
+        "without unpickling, but use only runs you trust",
     )
-    p.add_argument("--checkpoint-freq", type=_positive_int, default=d.checkpoint_freq)
+    p.add_argument(
+        "--checkpoint-freq",
+        type=_positive_int,
+        default=d.checkpoint_freq,
+        help=f"agent steps between checkpoints in OUT/checkpoints (default {d.checkpoint_freq})",
+    )
     p.add_argument(
         "--eval-freq",
         type=int,
@@ -99,10 +135,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--resume",
         action="store_true",
-        help="continue the run in --out from its last checkpoint, with its saved settings",
+        help="continue the run in --out from its last checkpoint, with its saved settings "
+        "(its replay buffer is a pickle: resume only runs you made)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
     return p
+
+
+def _show_warning(message: Warning | str, *args: object, **kwargs: object) -> None:
+    print(f"smcspo-train: warning: {message}", file=sys.stderr)
 
 
 def _error(exc: BaseException) -> int:
@@ -134,7 +175,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 residual=not args.no_residual,
                 n_envs=args.n_envs,
                 env_kwargs=parse_set_options(args.set),
-                scale=tuple(args.scale),
+                scale=None if args.scale is None else tuple(args.scale),
                 hold_steps=args.hold_steps,
                 checkpoint_freq=args.checkpoint_freq,
                 eval_freq=args.eval_freq,
@@ -142,7 +183,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 **steps,
                 **shown,
             )
-        result = train(config)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", UserWarning)
+            warnings.showwarning = _show_warning
+            result = train(config)
     except KeyboardInterrupt:  # outside model.learn (evaluation, pure-RL comparison, start-up)
         print(f"smcspo-train: interrupted; what was saved is in {args.out}", file=sys.stderr)
         return 130

@@ -1,44 +1,46 @@
-"""Evaluation of trained policies against SMCSPO on the paper's and held-out references.
+"""Evaluation of trained policies against SMCSPO on the robot's own and held-out references.
 
 Used by :mod:`smcspo_gym.rl.train` at the end of every run (``evaluation.json``) and for its
-learning curve. The references (:func:`evaluation_references`):
+learning curve (:mod:`smcspo_gym.rl.callbacks`). It takes what it needs explicitly (env id,
+options, seed, references, models) and runs every episode through the one episode loop and
+metrics of :mod:`smcspo_gym.episodes`, as ``smcspo-eval`` does.
 
-- ``paper``: eq. (57), ``A = 0.34`` rad on all three joints, ``T = 4`` s, no payload;
-- ``held-out-1`` .. ``held-out-5``: the same shape with per-joint amplitudes, one period and a
-  payload drawn from the training ranges by a generator seeded with :data:`EVAL_SEED`, which no
-  training run uses (training draws come from the envs' ``np_random``, seeded by the run's seed).
+The references (:func:`evaluation_references`):
 
-Metrics, over every control step of one deterministic episode per reference:
-``rms_error = sqrt(mean_t sum_j (q_j - q_ref_j)^2)`` (rad, true ``q``) and
-``rms_torque = sqrt(mean_t sum_j u_j^2)`` (N*m, the torque applied).
+- ``paper``: the robot's own default reference (``RobotSpec.reference``): eq. (57) with
+  ``A = 0.34`` rad and ``T = 4`` s on the PUMA 560, eq. (52) on the SCARA; no payload;
+- ``held-out-1`` .. ``held-out-5``: the eq. (57) shape ``q0 + A_j (1 - cos(2 pi t / T))`` from
+  the start pose of the robot's reference, with per-joint amplitudes, one period and a payload
+  drawn from the run's training ranges (which are the robot's own, see
+  :mod:`smcspo_gym.rl.config`) by a generator seeded with :data:`EVAL_SEED`, which no training
+  run uses (training draws come from the envs' ``np_random``, seeded by the run's seed).
+
+Metrics, over every control step of one deterministic episode per reference
+(:func:`smcspo_gym.episodes.summarise` with ``samples="after"``: the error is sampled at the
+state each torque led to, window from 0 s): ``rms_error = sqrt(mean_t sum_j (q_j - q_ref_j)^2)``
+(rad, true ``q``) and ``rms_torque = sqrt(mean_t sum_j u_j^2)`` (N*m, the torque applied), with
+their per-joint RMS. A metric that is not finite (an episode whose state became non-finite) is
+written as ``null``.
 """
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import importlib.util
-import json
 import math
-import os
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from smcspo_gym.envs import trajectories
+from smcspo_gym.episodes import run_episode, summarise
+from smcspo_gym.rl.config import robot_spec
 from smcspo_gym.rl.policies import wrap_env
-
-if TYPE_CHECKING:
-    from smcspo_gym.rl.train import TrainConfig
 
 #: Seed of the held-out evaluation references' generator; no training run draws from it.
 EVAL_SEED = 20_240_917
-EVALUATION_NAME = "evaluation.json"
-CURVE_NAME = "curve.csv"
-EPISODES_NAME = "episodes.csv"
 
 
 def start_pose(env_id: str, env_kwargs: dict[str, Any]) -> np.ndarray:
@@ -56,109 +58,125 @@ class Reference:
 
     Attributes:
         name: ``"paper"`` or ``"held-out-<i>"``.
-        amplitude: Per-joint amplitude, rad.
-        period: Period, s.
+        amplitude: Per-joint amplitude, rad (of the robot's reference, if it is a harmonic).
+        period: Period, s (likewise).
         payload_kg: Payload, kg.
+        shape: ``"eq. (57)"`` (``q0 + A (1 - cos(2 pi t / T))`` from the start pose) or
+            ``"robot default"`` (the env's own reference, e.g. eq. (52) on the SCARA).
     """
 
     name: str
-    amplitude: tuple[float, ...]
-    period: float
+    amplitude: tuple[float, ...] | None
+    period: float | None
     payload_kg: float
+    shape: str = "eq. (57)"
 
-    def trajectory(self, start: np.ndarray) -> trajectories.Harmonic:
-        """The eq. (57)-shaped reference from ``start``."""
+    def trajectory(self, start: np.ndarray) -> trajectories.Harmonic | None:
+        """The reference from ``start``; ``None`` for the env's own default reference."""
+        if self.shape == "robot default":
+            return None
+        assert self.amplitude is not None and self.period is not None
         a = np.asarray(self.amplitude)
         return trajectories.Harmonic(start + a, a, 2.0 * math.pi / self.period, -math.pi / 2)
 
 
-def evaluation_references(config: TrainConfig, n_joints: int, count: int = 5) -> list[Reference]:
-    """The paper's reference and ``count`` held-out ones (see the module docstring)."""
-    refs = [Reference("paper", (0.34,) * n_joints, 4.0, 0.0)]
+def robot_reference(env_id: str, n_joints: int) -> Reference:
+    """The ``paper`` reference: the env's own default reference, described by its numbers."""
+    ref = robot_spec(env_id).reference()
+    amplitude: tuple[float, ...] | None = None
+    period: float | None = None
+    if isinstance(ref, trajectories.Harmonic):
+        amplitude = tuple(
+            float(a) for a in np.broadcast_to(np.asarray(ref.amplitude, float), (n_joints,))
+        )
+        period = 2.0 * math.pi / float(np.max(np.asarray(ref.omega, float)))
+    return Reference("paper", amplitude, period, 0.0, shape="robot default")
+
+
+def evaluation_references(
+    paper: Reference,
+    n_joints: int,
+    amplitude_range: tuple[float, float],
+    period_range: tuple[float, float],
+    payload_range: tuple[float, float],
+    count: int = 5,
+) -> list[Reference]:
+    """``paper`` and ``count`` held-out references (see the module docstring)."""
+    refs = [paper]
     rng = np.random.default_rng(EVAL_SEED)
     for i in range(count):
-        amplitude = tuple(float(a) for a in rng.uniform(*config.amplitude_range, size=n_joints))
-        period = float(rng.uniform(*config.period_range))
-        payload = float(rng.uniform(*config.payload_range))
+        amplitude = tuple(float(a) for a in rng.uniform(*amplitude_range, size=n_joints))
+        period = float(rng.uniform(*period_range))
+        payload = float(rng.uniform(*payload_range))
         refs.append(Reference(f"held-out-{i + 1}", amplitude, period, payload))
     return refs
 
 
-def _eval_env(config: TrainConfig, ref: Reference, start: np.ndarray) -> gym.Env:
-    kwargs = config.env_kwargs | {"trajectory": ref.trajectory(start), "payload_kg": ref.payload_kg}
-    return gym.make(config.env_id, **kwargs)
-
-
-def _metrics(infos: list[dict[str, Any]], episode_steps: int) -> dict[str, Any]:
-    err = np.array([i["q"] - i["q_ref"] for i in infos])
-    torque = np.array([i["torque"] for i in infos])
-    failure = next((i["failure"] for i in infos if "failure" in i), None)
-    return {
-        "rms_error": float(np.sqrt(np.mean(np.sum(err**2, axis=1)))),
-        "rms_error_per_joint": np.sqrt(np.mean(err**2, axis=0)).tolist(),
-        "max_abs_error": float(np.max(np.abs(err))),
-        "rms_torque": float(np.sqrt(np.mean(np.sum(torque**2, axis=1)))),
-        "rms_torque_per_joint": np.sqrt(np.mean(torque**2, axis=0)).tolist(),
-        "steps": len(infos),
-        "completed": len(infos) == episode_steps and failure is None,
-        "failure": failure,
-    }
-
-
-def rollout(env: gym.Env, predict: Callable[[np.ndarray], np.ndarray], seed: int) -> list[dict]:
-    """Run one episode with ``predict(obs) -> action``; the infos of every control step."""
-    obs, _ = env.reset(seed=seed)
-    infos: list[dict[str, Any]] = []
-    done = False
-    while not done:
-        obs, _, terminated, truncated, info = env.step(predict(obs))
-        infos.extend(info.get("step_infos", [info]))
-        done = terminated or truncated
-    return infos
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
 
 
 def policy_metrics(
-    config: TrainConfig,
+    env_id: str,
+    env_kwargs: dict[str, Any],
     ref: Reference,
     start: np.ndarray,
-    agent: str,
+    seed: int,
     model: Any = None,
     residual: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Metrics of one deterministic episode of an agent on one reference.
 
     Args:
-        config: The run's config (env id, env options, seed).
+        env_id: The env.
+        env_kwargs: Its options (``--set``).
         ref: The reference.
         start: The start pose of the references.
-        agent: ``"smcspo"`` for SMCSPO alone; any other name runs ``model``.
-        model: An SB3 model (or any ``PolicyPredictor``).
+        seed: The episode's reset seed.
+        model: An SB3 model (or any ``PolicyPredictor``); ``None`` for SMCSPO alone.
         residual: The ResidualAction settings ``model`` needs, or None for pure RL.
     """
-    env = _eval_env(config, ref, start)
-    steps = env.unwrapped.max_episode_steps
+    kwargs = dict(env_kwargs) | {"payload_kg": ref.payload_kg}
+    trajectory = ref.trajectory(start)
+    if trajectory is not None:
+        kwargs["trajectory"] = trajectory
+    env = gym.make(env_id, **kwargs)
+    episode_steps = env.unwrapped.max_episode_steps
     try:
-        if agent == "smcspo":
+        if model is None:
             from agents import SMCSPO
 
-            base = SMCSPO.from_env(env)
-            base.reset()
-            infos = rollout(env, lambda o: base.predict(o)[0], config.seed)
+            predictor: Any = SMCSPO.from_env(env)
         else:
             env = wrap_env(env, residual)
-            infos = rollout(env, lambda o: model.predict(o, deterministic=True)[0], config.seed)
+            predictor = model
+        trace = run_episode(env, predictor, seed)
     finally:
         env.close()
-    return _metrics(infos, steps)
+    s = summarise([trace], 0.0, samples="after")
+    return {
+        "rms_error": _finite(s.error_norm_rms),
+        "rms_error_per_joint": [_finite(v) for v in s.rms_error.tolist()],
+        "max_abs_error": _finite(float(np.max(s.max_error))),
+        "rms_torque": _finite(s.torque_norm_rms),
+        "rms_torque_per_joint": [_finite(v) for v in s.rms_torque.tolist()],
+        "steps": trace.steps,
+        "completed": trace.steps == episode_steps and trace.failure is None,
+        "failure": trace.failure,
+    }
 
 
 def _pooled(per_ref: list[dict[str, Any]]) -> dict[str, Any]:
-    """RMS over all control steps of several references."""
+    """RMS over all control steps of several references, from each one's RMS and step count.
+
+    ``sqrt(sum_r n_r rms_r^2 / sum_r n_r)``: the RMS of :func:`smcspo_gym.episodes.norm_rms`
+    over the pooled samples.
+    """
     steps = np.array([m["steps"] for m in per_ref], dtype=float)
-    pooled = {}
+    pooled: dict[str, Any] = {}
     for key in ("rms_error", "rms_torque"):
-        values = np.array([m[key] for m in per_ref])
-        pooled[key] = float(np.sqrt(np.sum(values**2 * steps) / np.sum(steps)))
+        values = np.array([math.nan if m[key] is None else m[key] for m in per_ref])
+        pooled[key] = _finite(float(np.sqrt(np.sum(values**2 * steps) / np.sum(steps))))
     pooled["completed"] = all(m["completed"] for m in per_ref)
     return pooled
 
@@ -167,6 +185,8 @@ def _comparison(results: dict[str, dict[str, Any]], policy: str) -> dict[str, An
     if results.get(policy) is None:
         return None
     base, pol = results["smcspo"], results[policy]
+    if None in (base["rms_error"], base["rms_torque"], pol["rms_error"], pol["rms_torque"]):
+        return {"error_reduction": None, "torque_increase": None}
     return {
         "error_reduction": 1.0 - pol["rms_error"] / base["rms_error"],
         "torque_increase": pol["rms_torque"] / base["rms_torque"] - 1.0,
@@ -174,43 +194,47 @@ def _comparison(results: dict[str, dict[str, Any]], policy: str) -> dict[str, An
 
 
 def evaluate_run(
-    config: TrainConfig,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    seed: int,
+    references: Sequence[Reference],
     model: Any,
     residual: dict[str, Any] | None,
     pure_rl_model: Any | None = None,
 ) -> dict[str, Any]:
-    """Compare the policy, SMCSPO alone and pure RL on the paper's and five held-out references.
+    """Compare the policy, SMCSPO alone and pure RL on the references.
 
-    Each agent runs one deterministic episode (seeded with ``config.seed``) per reference.
-    ``rms_error`` is ``sqrt(mean_t sum_j (q_j - q_ref_j)^2)`` in rad (true q), ``rms_torque``
-    is ``sqrt(mean_t sum_j u_j^2)`` in N*m (torque applied), over every control step. A held-out
-    set's figures pool its five episodes. ``error_reduction = 1 - rms_error / SMCSPO's`` and
+    Each agent runs one deterministic episode (seeded with ``seed``) per reference. The first
+    reference makes the ``paper`` set, the others the ``held_out`` set, whose figures pool their
+    episodes. ``error_reduction = 1 - rms_error / SMCSPO's`` and
     ``torque_increase = rms_torque / SMCSPO's - 1``.
 
     Args:
-        config: The run's config.
-        model: The trained policy (residual or pure RL, as ``config.residual`` says).
+        env_id: The env.
+        env_kwargs: Its options.
+        seed: The episodes' reset seed.
+        references: :func:`evaluation_references`.
+        model: The trained policy: residual if ``residual`` is given, else pure RL.
         residual: The run's ResidualAction settings (None for pure RL).
         pure_rl_model: A pure-RL policy to compare a residual one with, or None.
 
     Returns:
         The evaluation, JSON-ready.
     """
-    start = start_pose(config.env_id, config.env_kwargs)
-    refs = evaluation_references(config, len(start))
-    own = "residual" if config.residual else "pure_rl"
+    start = start_pose(env_id, env_kwargs)
+    own = "residual" if residual is not None else "pure_rl"
     agents: dict[str, tuple[Any, dict[str, Any] | None]] = {own: (model, residual)}
-    if config.residual and pure_rl_model is not None:
+    if residual is not None and pure_rl_model is not None:
         agents["pure_rl"] = (pure_rl_model, None)
     per_ref: dict[str, dict[str, Any]] = {}
-    for ref in refs:
-        row = {"smcspo": policy_metrics(config, ref, start, "smcspo")}
-        for name, (m, residual) in agents.items():
-            row[name] = policy_metrics(config, ref, start, name, m, residual)
+    for ref in references:
+        row = {"smcspo": policy_metrics(env_id, env_kwargs, ref, start, seed)}
+        for name, (m, settings) in agents.items():
+            row[name] = policy_metrics(env_id, env_kwargs, ref, start, seed, m, settings)
         per_ref[ref.name] = row
     names = ["smcspo", "residual", "pure_rl"]
     sets: dict[str, dict[str, Any]] = {}
-    for set_name, members in (("paper", refs[:1]), ("held_out", refs[1:])):
+    for set_name, members in (("paper", references[:1]), ("held_out", references[1:])):
         summary: dict[str, Any] = {}
         for name in names:
             rows = [per_ref[r.name].get(name) for r in members]
@@ -219,15 +243,16 @@ def evaluate_run(
         summary["pure_rl_vs_smcspo"] = _comparison(summary, "pure_rl")
         sets[set_name] = summary
     return {
-        "env_id": config.env_id,
-        "env_kwargs": dict(config.env_kwargs),
-        "seed": config.seed,
-        "references": [dataclasses.asdict(r) for r in refs],
+        "env_id": env_id,
+        "env_kwargs": dict(env_kwargs),
+        "seed": seed,
+        "references": [dataclasses.asdict(r) for r in references],
         "sets": sets,
         "per_reference": per_ref,
         "notes": (
             "rms_error in rad (norm over joints), rms_torque in N*m; one deterministic episode "
-            f"per reference; held-out references drawn with seed {EVAL_SEED}"
+            f"per reference; held-out references drawn with seed {EVAL_SEED}; the paper "
+            "reference is the robot's own default reference"
         ),
     }
 
@@ -244,104 +269,14 @@ def summary_table(evaluation: dict[str, Any]) -> str:
             m = summary.get(name)
             if m is None:
                 continue
+            flag = "" if m["completed"] else "  (episode ended early)"
+            if None in (m["rms_error"], m["rms_torque"], base["rms_error"], base["rms_torque"]):
+                lines.append(f"{set_name:<10}{name:<10}{'not finite':>18}{flag}")
+                continue
             de = m["rms_error"] / base["rms_error"] - 1.0
             du = m["rms_torque"] / base["rms_torque"] - 1.0
-            flag = "" if m["completed"] else "  (episode ended early)"
             lines.append(
                 f"{set_name:<10}{name:<10}{1e3 * m['rms_error']:>18.3f}{m['rms_torque']:>18.2f}"
                 f"{100 * de:>16.1f}%{100 * du:>17.1f}%{flag}"
             )
     return "\n".join(lines)
-
-
-def plot_training_curve(out: str) -> str | None:
-    """Plot one run's learning curve to ``out/training_curve.png``; see plot_training_curves."""
-    return plot_training_curves([out], os.path.join(out, "training_curve.png"))
-
-
-def plot_training_curves(runs: Sequence[str], path: str) -> str | None:
-    """Plot the learning curves of one or more runs (e.g. seeds) to a PNG.
-
-    Left: the deterministic policy's RMS tracking error on the paper's reference every
-    ``eval_freq`` steps (``curve.csv``), the final model's (a star, from ``evaluation.json``),
-    SMCSPO alone and the -30 % goal. Right: the mean reward per agent step of the training
-    episodes (``episodes.csv``), a 10-episode running mean.
-
-    Returns:
-        ``path``, or None when matplotlib is missing or no run has a ``curve.csv``.
-    """
-    runs = [r for r in runs if os.path.exists(os.path.join(r, CURVE_NAME))]
-    if importlib.util.find_spec("matplotlib") is None or not runs:
-        return None
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
-    base = None
-    for i, run in enumerate(runs):
-        color = f"C{i}"
-        label = _run_label(run) if len(runs) > 1 else "policy"
-        curve = read_csv(os.path.join(run, CURVE_NAME))
-        steps = [float(r["timesteps"]) for r in curve]
-        errors = [1e3 * float(r["rms_error"]) for r in curve]
-        axes[0].plot(steps, errors, "o-", color=color, label=label)
-        evaluation = os.path.join(run, EVALUATION_NAME)
-        if os.path.exists(evaluation):
-            with open(evaluation, encoding="utf-8") as f:
-                data = json.load(f)
-            paper = data["sets"]["paper"]
-            own = paper.get("residual") or paper.get("pure_rl")
-            base = paper["smcspo"]["rms_error"]
-            axes[0].plot(
-                data["training"]["timesteps"], 1e3 * own["rms_error"], "*", color=color, ms=12
-            )
-        episodes = read_csv(os.path.join(run, EPISODES_NAME))
-        if episodes:
-            x = np.array([float(r["timesteps"]) for r in episodes])
-            y = np.array([float(r["return"]) / float(r["length"]) for r in episodes])
-            axes[1].plot(x, y, ".", color=color, alpha=0.25)
-            k = min(10, len(y))
-            axes[1].plot(
-                x[k - 1 :],
-                np.convolve(y, np.ones(k) / k, mode="valid"),
-                "-",
-                color=color,
-                label=label,
-            )
-    if base is not None:
-        axes[0].axhline(1e3 * base, color="k", ls="--", label="SMCSPO alone")
-        axes[0].axhline(0.7e3 * base, color="g", ls=":", label="-30 % goal")
-    axes[0].set(
-        xlabel="agent steps",
-        ylabel="RMS tracking error (mrad)",
-        title="Paper reference (eq. 57); * = final model",
-    )
-    axes[0].legend(loc="lower left", fontsize="small")
-    axes[1].set(
-        xlabel="agent steps",
-        ylabel="mean reward per agent step",
-        title="Training episodes (randomised references)",
-    )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def _run_label(run: str) -> str:
-    try:
-        with open(os.path.join(run, "config.json"), encoding="utf-8") as f:
-            config = json.load(f)
-        return f"{config['algo']} seed {config['seed']}"
-    except (OSError, ValueError, KeyError):
-        return os.path.basename(os.path.normpath(run))
-
-
-def read_csv(path: str) -> list[dict[str, str]]:
-    """The rows of a CSV file, or none if it does not exist."""
-    if not os.path.exists(path):
-        return []
-    with open(path, newline="", encoding="utf-8") as f:
-        return list(csv.DictReader(f))

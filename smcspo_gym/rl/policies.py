@@ -5,20 +5,51 @@ holding the env id and options, the algorithm and, for a residual policy, the
 :class:`~smcspo_gym.envs.wrappers.ResidualAction` settings. :func:`load_trained` reads both and
 returns the env the policy must act in together with the model, so that
 ``smcspo-eval --agents residual:PATH`` or ``rl:PATH`` can run it like any other agent.
+
+**Model files are code, in part.** SB3's ``model.zip`` stores some of the model's attributes
+(its spaces, its learning-rate schedule, its policy class, ...) as cloudpickle, and unpickling
+a file made by someone else can run any code they put there. :func:`load_model` therefore
+never lets SB3 unpickle them: it reads the list of the file's pickled entries from its
+``data`` JSON and hands SB3 a replacement for every one of them (``custom_objects``), built
+from our own ``config.json`` and the env it names; a pickled entry it has no replacement for
+is refused. The weights (``policy.pth`` and the optimisers) are loaded by SB3 with
+``torch.load(..., weights_only=True)``, which unpickles only tensors and plain containers.
+What remains: the replay buffer of a checkpoint (``replay_buffer_*.pkl``, read by ``--resume``)
+is a plain pickle; resume only runs you made.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import zipfile
 from typing import Any
 
 import gymnasium as gym
 
-CONFIG_NAME = "config.json"
-MODEL_NAME = "model.zip"
+from smcspo_gym.rl.run_dir import CONFIG_NAME, MODEL_NAME, read_config, resolve_model_path
+
+__all__ = [
+    "ALGOS",
+    "CONFIG_NAME",
+    "MODEL_NAME",
+    "RL_HINT",
+    "algo_class",
+    "load_model",
+    "load_trained",
+    "read_config",
+    "replacements",
+    "resolve_model_path",
+    "wrap_env",
+]
+
 ALGOS = ("sac", "td3", "ppo")
 RL_HINT = 'stable-baselines3 is needed for trained policies: pip install ".[rl]"'
+#: What the help texts say where a model path is taken.
+UNTRUSTED_HINT = (
+    "model files are partly pickled: smcspo-gym loads them without unpickling (see the README), "
+    "but only use model files you trust"
+)
 
 
 def algo_class(algo: str) -> type:
@@ -65,44 +96,10 @@ def wrap_env(env: gym.Env, residual: dict[str, Any] | None) -> gym.Env:
     )
 
 
-def resolve_model_path(path: str | os.PathLike[str]) -> tuple[str, str]:
-    """``(model.zip path, config.json path)`` for a model file or its run directory.
-
-    Raises:
-        FileNotFoundError: If the model or its ``config.json`` does not exist.
-    """
-    path = os.fspath(path)
-    model_path = os.path.join(path, MODEL_NAME) if os.path.isdir(path) else path
-    if not os.path.isfile(model_path):
-        raise FileNotFoundError(f"no trained model at {model_path}")
-    config_path = os.path.join(os.path.dirname(os.path.abspath(model_path)), CONFIG_NAME)
-    if not os.path.isfile(config_path):
-        raise FileNotFoundError(
-            f"{model_path} has no {CONFIG_NAME} beside it: it says which env and wrapper the "
-            "policy needs (smcspo-train writes it)"
-        )
-    return model_path, config_path
-
-
-def read_config(config_path: str) -> dict[str, Any]:
-    """Read a run's ``config.json``.
-
-    Raises:
-        ValueError: If it is not readable JSON with ``algo`` and ``residual`` entries.
-    """
-    try:
-        with open(config_path, encoding="utf-8") as f:
-            config = json.load(f)
-        config["algo"], config["residual"]  # noqa: B018 - presence check
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as exc:
-        raise ValueError(f"{config_path} is not a valid run config: {exc}") from None
-    return config
-
-
 def load_trained(
     path: str | os.PathLike[str], env_id: str, env_kwargs: dict[str, Any] | None = None
 ) -> tuple[gym.Env, Any]:
-    """Rebuild the env a saved policy needs and load the policy.
+    """Rebuild the env a saved policy needs and load the policy (without unpickling it).
 
     Args:
         path: ``model.zip`` written by ``smcspo-train``, or its run directory.
@@ -117,14 +114,16 @@ def load_trained(
 
     Raises:
         FileNotFoundError: If the model or its ``config.json`` is missing.
-        ValueError: If either is corrupt or unreadable, or the env's spaces do not match the
-            model's.
+        ValueError: If either is corrupt or unreadable, the model file holds a pickled entry
+            that cannot be replaced (see the module docstring), or the env's spaces do not
+            match the model's.
         ImportError: If stable-baselines3 is not installed.
     """
     model_path, config_path = resolve_model_path(path)
     config = read_config(config_path)
     cls = algo_class(config["algo"])
-    model = load_model(cls, model_path, device="cpu")
+    spaces = _trained_spaces(config, env_id, env_kwargs or {})
+    model = load_model(cls, model_path, config=config, spaces=spaces, device="cpu")
     env = gym.make(env_id, **(env_kwargs or {}))
     try:
         _check_space(env, model, "action_space", model_path, config, env_id)
@@ -136,15 +135,118 @@ def load_trained(
     return env, model
 
 
-def load_model(cls: Any, model_path: str, **kwargs: Any) -> Any:
-    """``cls.load(model_path, **kwargs)``, with any failure to read it as one ValueError.
+def _trained_spaces(
+    config: dict[str, Any], env_id: str, env_kwargs: dict[str, Any]
+) -> tuple[gym.Space, gym.Space]:
+    """``(observation_space, action_space)`` of the env a run trained on, from its config.json.
 
-    A file cut short can fail deep inside SB3 or torch with almost any exception (a zip record
-    that ends inside ``policy.pth``'s own archive raises ``AssertionError``), so all of them are
-    reported as the one fact that matters: the model file cannot be read.
+    The env is the one ``config.json`` names (``env_id``, ``env_kwargs``, the residual wrapper);
+    a config without ``env_id`` (not written by smcspo-train) falls back to the env to act in.
+    """
+    trained_id = config.get("env_id") or env_id
+    kwargs = config.get("env_kwargs") if "env_id" in config else env_kwargs
+    env = wrap_env(gym.make(trained_id, **(kwargs or {})), config["residual"])
+    try:
+        return env.observation_space, env.action_space
+    finally:
+        env.close()
+
+
+def replacements(
+    cls: type, config: dict[str, Any], spaces: tuple[gym.Space, gym.Space]
+) -> dict[str, Any]:
+    """SB3's ``custom_objects`` for every attribute a model file may hold pickled.
+
+    Each is rebuilt from the run's ``config.json`` (its hyperparameters) and the env's spaces,
+    or is state SB3 rebuilds itself when it next trains (the last observation, the episode-info
+    buffers). The learning-rate schedule and PPO's clip range are rebuilt by SB3's
+    ``_setup_model`` from the (JSON) ``learning_rate`` and from ``clip_range`` here.
+    """
+    import numpy as np
+    from stable_baselines3.common.buffers import ReplayBuffer, RolloutBuffer
+
+    hyper = dict(config.get("hyperparameters") or {})
+    observation_space, action_space = spaces
+    noise = None
+    sigma = hyper.get("action_noise_sigma")
+    if sigma is not None:
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        n = int(np.prod(action_space.shape))
+        noise = NormalActionNoise(np.zeros(n), float(sigma) * np.ones(n))
+    return {
+        "policy_class": cls.policy_aliases["MlpPolicy"],  # type: ignore[attr-defined]
+        "observation_space": observation_space,
+        "action_space": action_space,
+        "lr_schedule": None,  # rebuilt from learning_rate by _setup_model
+        "replay_buffer_class": ReplayBuffer,
+        "rollout_buffer_class": RolloutBuffer,
+        "train_freq": int(hyper.get("train_freq", 1)),  # converted by _setup_model
+        "action_noise": noise,
+        "clip_range": float(hyper.get("clip_range", 0.2)),
+        "clip_range_vf": hyper.get("clip_range_vf"),
+        "_last_obs": None,  # SB3 resets the env when it next trains
+        "_last_episode_starts": None,
+        "_last_original_obs": None,
+        "ep_info_buffer": None,
+        "ep_success_buffer": None,
+    }
+
+
+def pickled_entries(model_path: str) -> list[str]:
+    """The attributes a SB3 model file holds as cloudpickle (its ``data`` JSON's serialized ones).
+
+    Raises:
+        ValueError: If the file is not a zip with a readable ``data`` entry.
     """
     try:
-        return cls.load(model_path, **kwargs)
+        with zipfile.ZipFile(model_path) as archive:
+            data = json.loads(archive.read("data"))
+    except (OSError, zipfile.BadZipFile, KeyError, UnicodeDecodeError, ValueError) as exc:
+        raise ValueError(
+            f"cannot read the model {model_path}: {type(exc).__name__}: {exc}"
+        ) from None
+    if not isinstance(data, dict):
+        raise ValueError(f"cannot read the model {model_path}: its data entry is not an object")
+    return [k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v]
+
+
+def load_model(
+    cls: Any,
+    model_path: str,
+    *,
+    config: dict[str, Any],
+    spaces: tuple[gym.Space, gym.Space],
+    **kwargs: Any,
+) -> Any:
+    """``cls.load(model_path, **kwargs)`` with nothing of the file unpickled.
+
+    Every pickled entry of the file's ``data`` is replaced (:func:`replacements`); the weights
+    are read by SB3 with ``torch.load(weights_only=True)``. Any failure to read the file is one
+    ValueError: a file cut short can fail deep inside SB3 or torch with almost any exception (a
+    zip record that ends inside ``policy.pth``'s own archive raises ``AssertionError``).
+
+    Args:
+        cls: The SB3 algorithm class.
+        model_path: The ``model.zip``.
+        config: The run's ``config.json``.
+        spaces: ``(observation_space, action_space)`` the model was trained with.
+        **kwargs: For ``cls.load`` (``env``, ``device``, ...).
+
+    Raises:
+        ValueError: If the file cannot be read, or holds a pickled entry with no replacement.
+    """
+    known = replacements(cls, config, spaces)
+    pickled = pickled_entries(model_path)
+    unknown = [k for k in pickled if k not in known]
+    if unknown:
+        raise ValueError(
+            f"refusing to load {model_path}: it holds pickled entries smcspo-gym does not "
+            f"replace ({', '.join(unknown)}), and unpickling them could run code"
+        )
+    try:
+        custom = {k: known[k] for k in pickled}  # the file's JSON entries stay as they are
+        return cls.load(model_path, custom_objects=custom, **kwargs)
     except (KeyboardInterrupt, MemoryError):
         raise
     except Exception as exc:  # noqa: BLE001 - see the docstring

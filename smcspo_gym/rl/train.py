@@ -8,13 +8,18 @@ One call of :func:`train` (the ``smcspo-train`` command):
 2. trains SAC, TD3 or PPO with a progress bar, TensorBoard logs when tensorboard is installed,
    a checkpoint every ``checkpoint_freq`` steps (model and, off-policy, replay buffer), and a
    learning curve: every ``eval_freq`` steps the deterministic policy's RMS tracking error on the
-   paper's reference is appended to ``curve.csv``;
+   robot's own reference is appended to ``curve.csv`` (:mod:`smcspo_gym.rl.callbacks`);
 3. writes ``model.zip``, ``config.json`` (everything needed to rebuild the env and the policy,
    see :func:`smcspo_gym.rl.policies.load_trained`) and ``evaluation.json``
    (:func:`smcspo_gym.rl.evaluate.evaluate_run`): RMS tracking error and RMS torque of the
    policy, SMCSPO alone, and pure RL of the same algorithm (``pure_rl``: a run pointed to, or
-   one trained in the same call), on the paper's reference and five held-out references;
-4. plots ``training_curve.png`` when matplotlib is installed.
+   one trained in the same call), on the robot's own reference and five held-out references;
+4. plots ``training_curve.png`` when matplotlib is installed (:mod:`smcspo_gym.rl.plots`).
+
+Every file goes through :mod:`smcspo_gym.io` (atomic, one mode); the names are in
+:mod:`smcspo_gym.rl.run_dir`. Everything that can be checked (the config, the env options, the
+model) is checked before the run folder is made, and a run folder this call made is removed
+again if it is still empty when the call fails.
 
 ``resume=True`` continues from the last checkpoint with the step count carried on (and, for SAC
 and TD3, the replay buffer). Ctrl-C saves a checkpoint before returning, so the run can be
@@ -22,50 +27,51 @@ resumed.
 
 Steps: ``timesteps`` counts the agent's steps. A residual agent's step is ``hold_steps``
 control steps of the env (600 Hz on PUMA560-v0), a pure-RL agent's step is one control step.
+PPO collects ``n_steps * n_envs`` steps before each update, so it trains a whole number of
+those: fewer ``timesteps`` than that train one full rollout, with a warning.
 
-Randomisation of training episodes (documented defaults, see :class:`TrainConfig`):
+Randomisation of training episodes (defaults in :mod:`smcspo_gym.rl.config`, per robot):
 per episode, the eq. (57) shape ``q_j = q0_j + A_j (1 - cos(2 pi t / T))`` with ``A_j`` drawn per
-joint from ``amplitude_range = (0.15, 0.37)`` rad (0.37 keeps PUMA joint 3, whose limit is
-0.785 rad, inside its range) and one period ``T`` from ``period_range = (2.5, 6.0)`` s; a wrist
-payload drawn from ``payload_range = (0, 2)`` kg. The evaluation references are described in
-:mod:`smcspo_gym.rl.evaluate`.
+joint from ``amplitude_range`` (PUMA: ``(0.15, 0.37)`` rad) and one period ``T`` from
+``period_range`` (``(2.5, 6.0)`` s); a wrist payload drawn from ``payload_range = (0, 2)`` kg.
+The evaluation references are described in :mod:`smcspo_gym.rl.evaluate`.
 """
 
 from __future__ import annotations
 
-import csv
+import contextlib
 import dataclasses
-import glob
 import importlib.util
-import json
 import math
 import os
-import re
-import sys
-import tempfile
 import time
-from dataclasses import dataclass, field
+import warnings
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from smcspo_gym.envs import trajectories
+from smcspo_gym.io import write_json
+from smcspo_gym.rl.callbacks import progress_callback
+from smcspo_gym.rl.checkpoints import latest_checkpoint, save_checkpoint, save_model
+from smcspo_gym.rl.config import (
+    TrainConfig,
+    default_hyperparameters,
+    residual_settings,
+    run_config,
+    saved_config,
+)
 from smcspo_gym.rl.evaluate import (
-    CURVE_NAME,
-    EPISODES_NAME,
-    EVALUATION_NAME,
     evaluate_run,
     evaluation_references,
-    plot_training_curve,
     policy_metrics,
-    read_csv,
+    robot_reference,
     start_pose,
 )
+from smcspo_gym.rl.plots import plot_training_curve
 from smcspo_gym.rl.policies import (
     ALGOS,
-    CONFIG_NAME,
-    MODEL_NAME,
     algo_class,
     load_model,
     load_trained,
@@ -73,109 +79,58 @@ from smcspo_gym.rl.policies import (
     resolve_model_path,
     wrap_env,
 )
+from smcspo_gym.rl.run_dir import (
+    CHECKPOINT_DIR,
+    CONFIG_NAME,
+    CURVE_NAME,
+    EPISODES_NAME,
+    EVALUATION_NAME,
+    MODEL_NAME,
+    PURE_RL_DIR,
+    TENSORBOARD_DIR,
+    read_csv,
+    truncate_rows,
+)
 
-CHECKPOINT_DIR = "checkpoints"
-PURE_RL_DIR = "pure-rl"
-
-
-@dataclass
-class TrainConfig:
-    """Everything a training run depends on. The defaults are the documented default config.
-
-    Attributes:
-        env_id: Registered env id.
-        algo: ``"sac"``, ``"td3"`` or ``"ppo"``.
-        timesteps: Agent steps to train for (see the module docstring).
-        seed: Seed of the model and the training envs.
-        out: Run directory.
-        residual: Residual policy on SMCSPO (True) or pure RL (False).
-        n_envs: Training envs (in one process: the machine budget is one core).
-        env_kwargs: Env options for training and evaluation (``--set``).
-        train_env_kwargs: Env options for training only, under ``env_kwargs``: the reward scale.
-        scale: Residual torque per unit action, N*m, per joint (comparable to the Corke Coulomb
-            levels 24.7/-27.2, 13.6/-7.7, 7.1/-5.6 N*m).
-        hold_steps: Control steps each residual action is held for (10: 60 Hz on PUMA).
-        amplitude_range: Training reference amplitude range, rad.
-        period_range: Training reference period range, s.
-        payload_range: Training payload range, kg.
-        hyperparameters: SB3 keyword arguments, over :func:`default_hyperparameters`.
-        checkpoint_freq: Agent steps between checkpoints.
-        eval_freq: Agent steps between learning-curve points (0: none).
-        pure_rl: Pure-RL comparison of a residual run: ``None`` (none), ``"train"`` (train one in
-            ``out/pure-rl`` in the same call, same algorithm and timesteps), or the path of a
-            pure-RL run to evaluate.
-        resume: Continue from the last checkpoint in ``out``.
-        progress_bar: Show SB3's progress bar.
-        verbose: Print progress lines.
-    """
-
-    env_id: str = "PUMA560-v0"
-    algo: str = "sac"
-    timesteps: int = 30_000
-    seed: int = 0
-    out: str = "runs/sac-residual"
-    residual: bool = True
-    n_envs: int = 1
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
-    train_env_kwargs: dict[str, Any] = field(default_factory=lambda: {"reward_error_scale": 0.03})
-    scale: tuple[float, ...] = (30.0, 15.0, 8.0)
-    hold_steps: int = 10
-    amplitude_range: tuple[float, float] = (0.15, 0.37)
-    period_range: tuple[float, float] = (2.5, 6.0)
-    payload_range: tuple[float, float] = (0.0, 2.0)
-    hyperparameters: dict[str, Any] = field(default_factory=dict)
-    checkpoint_freq: int = 10_000
-    eval_freq: int = 5_000
-    pure_rl: str | None = None
-    resume: bool = False
-    progress_bar: bool = True
-    verbose: bool = True
-
-    def __post_init__(self) -> None:
-        if self.algo not in ALGOS:
-            raise ValueError(f"algo must be one of {', '.join(ALGOS)}, got {self.algo!r}")
-        for name in ("timesteps", "n_envs", "hold_steps", "checkpoint_freq"):
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
-        if self.eval_freq < 0:
-            raise ValueError(f"eval_freq must be >= 0, got {self.eval_freq}")
-        for name in ("amplitude_range", "period_range", "payload_range"):
-            low, high = getattr(self, name)
-            if not (math.isfinite(low) and math.isfinite(high) and 0 <= low <= high):
-                raise ValueError(f"{name} must be (low, high) with 0 <= low <= high")
-        if self.period_range[0] <= 0:
-            raise ValueError("period_range must be positive")
-
-
-def default_hyperparameters(algo: str, n_envs: int = 1) -> dict[str, Any]:
-    """The default SB3 keyword arguments of ``algo`` for this task.
-
-    Modest networks (two layers of 64), a short horizon (``gamma = 0.96``, about 25 agent
-    steps, 0.4 s at 60 Hz: the stick/slip transient after a velocity reversal lasts about 0.5 s)
-    and, for SAC, a low initial entropy coefficient so the first episodes' exploration does not
-    swamp the tracking signal.
-    """
-    common: dict[str, Any] = {"learning_rate": 5e-4, "gamma": 0.96, "net_arch": [64, 64]}
-    off_policy: dict[str, Any] = common | {
-        "buffer_size": 200_000,
-        "learning_starts": 2_000,
-        "batch_size": 128,
-        "tau": 0.01,
-        "train_freq": 1,
-        "gradient_steps": 1,
-    }
-    if algo == "sac":
-        return off_policy | {"ent_coef": "auto_0.1"}
-    if algo == "td3":
-        return off_policy | {"action_noise_sigma": 0.1}
-    return common | {
-        "learning_rate": 3e-4,
-        "n_steps": max(64, 2048 // n_envs),
-        "batch_size": 128,
-        "n_epochs": 10,
-        "gae_lambda": 0.95,
-        "log_std_init": -1.0,
-    }
+# What moved out of this module in the split stays reachable here (smcspo_gym.training is an
+# alias of this module).
+__all__ = [
+    "ALGOS",
+    "CHECKPOINT_DIR",
+    "CONFIG_NAME",
+    "CURVE_NAME",
+    "EPISODES_NAME",
+    "EVALUATION_NAME",
+    "MODEL_NAME",
+    "PURE_RL_DIR",
+    "RandomPayload",
+    "TrainConfig",
+    "algo_class",
+    "default_hyperparameters",
+    "evaluate_run",
+    "evaluation_references",
+    "latest_checkpoint",
+    "load_model",
+    "load_trained",
+    "make_training_env",
+    "plot_training_curve",
+    "policy_metrics",
+    "read_config",
+    "read_csv",
+    "residual_settings",
+    "resolve_model_path",
+    "robot_reference",
+    "run_config",
+    "save_checkpoint",
+    "save_model",
+    "saved_config",
+    "start_pose",
+    "train",
+    "training_trajectory",
+    "wrap_env",
+    "write_json",
+    "zero_initial_action",
+]
 
 
 def _sb3_kwargs(algo: str, hyper: dict[str, Any], n_actions: int) -> dict[str, Any]:
@@ -195,6 +150,7 @@ def _sb3_kwargs(algo: str, hyper: dict[str, Any], n_actions: int) -> dict[str, A
 # ---------------------------------------------------------------------------- references, payload
 def training_trajectory(config: TrainConfig, start: np.ndarray) -> trajectories.RandomHarmonic:
     """The randomised eq. (57)-shaped training reference (redrawn at every env reset)."""
+    assert config.amplitude_range is not None and config.period_range is not None
     return trajectories.RandomHarmonic(
         base=tuple(start), amplitude_range=config.amplitude_range, period_range=config.period_range
     )
@@ -230,21 +186,6 @@ class RandomPayload(gym.Wrapper):
 
 
 # ---------------------------------------------------------------------------- envs
-def residual_settings(config: TrainConfig) -> dict[str, Any] | None:
-    """The ``residual`` entry of ``config.json`` (None for pure RL)."""
-    if not config.residual:
-        return None
-    from smcspo_gym.envs.wrappers import ESTIMATE_SCALES
-
-    return {
-        "scale": list(config.scale),
-        "hold_steps": config.hold_steps,
-        "estimate_scales": list(ESTIMATE_SCALES),
-        "base": "SMCSPO",
-        "base_kwargs": {},
-    }
-
-
 def make_training_env(config: TrainConfig, start: np.ndarray) -> gym.Env:
     """One training env: randomised reference and payload, wrapped as the run needs."""
     from stable_baselines3.common.monitor import Monitor
@@ -255,223 +196,10 @@ def make_training_env(config: TrainConfig, start: np.ndarray) -> gym.Env:
     return Monitor(wrap_env(env, residual_settings(config)))
 
 
-# ---------------------------------------------------------------------------- files
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    return repr(value)
+def _vec_env(config: TrainConfig, start: np.ndarray) -> Any:
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
-
-def write_json(path: str, data: Any) -> None:
-    """Write JSON atomically: to a temporary file in the same folder, then ``os.replace``."""
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump(_jsonable(data), f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
-def _save_model(model: Any, path: str) -> None:
-    """``model.save`` atomically (SB3 writes a zip; a crash must not leave half of one)."""
-    tmp = path + ".tmp.zip"
-    model.save(tmp)
-    os.replace(tmp, path)
-
-
-def run_config(config: TrainConfig, hyper: dict[str, Any]) -> dict[str, Any]:
-    """The ``config.json`` of a run: all that :func:`~smcspo_gym.rl.policies.load_trained` needs."""
-    import stable_baselines3
-    import torch
-
-    from smcspo_gym import __version__
-
-    data = dataclasses.asdict(config)
-    data.pop("resume")
-    data.pop("progress_bar")
-    data.pop("verbose")
-    return data | {
-        "format": 1,
-        "hyperparameters": hyper,
-        "residual": residual_settings(config),
-        "residual_policy": config.residual,
-        "versions": {
-            "smcspo_gym": __version__,
-            "stable_baselines3": stable_baselines3.__version__,
-            "torch": torch.__version__,
-            "python": sys.version.split()[0],
-        },
-    }
-
-
-def saved_config(out: str, **overrides: Any) -> TrainConfig:
-    """The :class:`TrainConfig` a run in ``out`` was started with (its ``config.json``).
-
-    Args:
-        out: The run directory.
-        **overrides: Fields to replace, e.g. ``timesteps`` or ``resume``.
-
-    Raises:
-        ValueError: If ``out`` has no readable ``config.json``.
-    """
-    from smcspo_gym.rl.policies import read_config
-
-    path = os.path.join(out, CONFIG_NAME)
-    if not os.path.isfile(path):
-        raise ValueError(f"no {CONFIG_NAME} in {out}: nothing to resume")
-    data = read_config(path)
-    names = {f.name for f in dataclasses.fields(TrainConfig)}
-    kwargs = {k: v for k, v in data.items() if k in names}
-    kwargs["residual"] = bool(data.get("residual_policy", data["residual"] is not None))
-    for name in ("scale", "amplitude_range", "period_range", "payload_range"):
-        if name in kwargs:
-            kwargs[name] = tuple(kwargs[name])
-    try:
-        return TrainConfig(**(kwargs | {"out": out} | overrides))
-    except TypeError as exc:
-        raise ValueError(f"{path} is not a valid run config: {exc}") from None
-
-
-def _append_csv(path: str, row: dict[str, Any]) -> None:
-    new = not os.path.exists(path)
-    with open(path, "a", newline="", encoding="utf-8") as f:
-        writer = csv.DictWriter(f, fieldnames=list(row))
-        if new:
-            writer.writeheader()
-        writer.writerow(row)
-
-
-def latest_checkpoint(out: str) -> tuple[str, str | None, int] | None:
-    """``(model path, replay buffer path or None, timesteps)`` of the last checkpoint, or None."""
-    best: tuple[str, str | None, int] | None = None
-    for path in glob.glob(os.path.join(out, CHECKPOINT_DIR, "model_*_steps.zip")):
-        match = re.search(r"model_(\d+)_steps\.zip$", path)
-        if match is None:
-            continue
-        steps = int(match.group(1))
-        if best is None or steps > best[2]:
-            buffer = os.path.join(out, CHECKPOINT_DIR, f"replay_buffer_{steps}_steps.pkl")
-            best = (path, buffer if os.path.exists(buffer) else None, steps)
-    return best
-
-
-def save_checkpoint(model: Any, out: str, keep: int = 2) -> str:
-    """Save the model (and replay buffer, off-policy) under ``out/checkpoints``.
-
-    The last ``keep`` models are kept, and the replay buffer of the newest only (a SAC buffer
-    of the default size takes about 70 MB).
-
-    Returns:
-        The model's checkpoint path.
-    """
-    folder = os.path.join(out, CHECKPOINT_DIR)
-    os.makedirs(folder, exist_ok=True)
-    steps = int(model.num_timesteps)
-    if getattr(model, "replay_buffer", None) is not None:
-        buffer = os.path.join(folder, f"replay_buffer_{steps}_steps.pkl")
-        tmp = buffer[: -len(".pkl")] + ".tmp.pkl"
-        model.save_replay_buffer(tmp)
-        os.replace(tmp, buffer)
-    path = os.path.join(folder, f"model_{steps}_steps.zip")
-    _save_model(model, path)  # last: a checkpoint counts once its model exists
-    found = sorted(
-        (int(m.group(1)), p)
-        for p in glob.glob(os.path.join(folder, "model_*_steps.zip"))
-        if (m := re.search(r"model_(\d+)_steps\.zip$", p))
-    )
-    for i, (old_steps, old) in enumerate(found):
-        if i < len(found) - keep:
-            os.remove(old)
-        buffer = os.path.join(folder, f"replay_buffer_{old_steps}_steps.pkl")
-        if old_steps != steps and os.path.exists(buffer):
-            os.remove(buffer)
-    return path
-
-
-# ---------------------------------------------------------------------------- callbacks
-def _callbacks(config: TrainConfig, start: np.ndarray) -> Any:
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class Progress(BaseCallback):
-        """Checkpoints, the episode log and the learning curve."""
-
-        def __init__(self) -> None:
-            super().__init__()
-            # wall_s in curve.csv counts on from the last row of an earlier (resumed) session
-            rows = read_csv(os.path.join(config.out, CURVE_NAME))
-            self.t0 = time.perf_counter() - (float(rows[-1]["wall_s"]) if rows else 0.0)
-            self.paper = evaluation_references(config, len(start), count=0)[0]
-            self.next_ckpt = 0
-            self.next_eval = 0
-
-        def _on_training_start(self) -> None:
-            n = self.model.num_timesteps
-            self.next_ckpt = (n // config.checkpoint_freq + 1) * config.checkpoint_freq
-            self.next_eval = (
-                (n // config.eval_freq + 1) * config.eval_freq if config.eval_freq else 0
-            )
-            if config.eval_freq and not os.path.exists(os.path.join(config.out, CURVE_NAME)):
-                self._evaluate()
-
-        def _evaluate(self) -> None:
-            policy = policy_metrics(
-                config, self.paper, start, "policy", self.model, residual_settings(config)
-            )
-            _append_csv(
-                os.path.join(config.out, CURVE_NAME),
-                {
-                    "timesteps": self.model.num_timesteps,
-                    "wall_s": round(time.perf_counter() - self.t0, 2),
-                    "rms_error": policy["rms_error"],
-                    "rms_torque": policy["rms_torque"],
-                    "completed": policy["completed"],
-                },
-            )
-            if config.verbose:
-                print(
-                    f"[{self.model.num_timesteps} steps] paper reference: RMS error "
-                    f"{policy['rms_error']:.3e} rad, RMS torque {policy['rms_torque']:.2f} N*m",
-                    flush=True,
-                )
-
-        def _on_step(self) -> bool:
-            for info in self.locals.get("infos", []):
-                if "episode" in info:
-                    _append_csv(
-                        os.path.join(config.out, EPISODES_NAME),
-                        {
-                            "timesteps": self.model.num_timesteps,
-                            "return": info["episode"]["r"],
-                            "length": info["episode"]["l"],
-                        },
-                    )
-            return True
-
-        def _on_rollout_end(self) -> None:
-            # Here, not in _on_step: SB3 stores a step's transition after _on_step, so a
-            # checkpoint taken there would miss the last transition of its replay buffer.
-            n = self.model.num_timesteps
-            if n >= self.next_ckpt:
-                save_checkpoint(self.model, config.out)
-                self.next_ckpt = (n // config.checkpoint_freq + 1) * config.checkpoint_freq
-            if config.eval_freq and n >= self.next_eval:
-                self._evaluate()
-                self.next_eval = (n // config.eval_freq + 1) * config.eval_freq
-
-    return Progress()
+    return DummyVecEnv([lambda: make_training_env(config, start)] * config.n_envs)
 
 
 # ---------------------------------------------------------------------------- training
@@ -502,10 +230,24 @@ def zero_initial_action(model: Any) -> None:
             layer.bias.zero_()
 
 
-def _vec_env(config: TrainConfig, start: np.ndarray) -> Any:
-    from stable_baselines3.common.vec_env import DummyVecEnv
+def ppo_rollout_warning(config: TrainConfig, hyper: dict[str, Any], done: int = 0) -> str | None:
+    """The warning for a PPO run shorter than (or not a multiple of) one rollout, or None.
 
-    return DummyVecEnv([lambda: make_training_env(config, start)] * config.n_envs)
+    PPO collects ``n_steps * n_envs`` agent steps between updates and SB3 stops only after a
+    whole rollout, so it trains ``ceil(remaining / rollout)`` rollouts.
+    """
+    if config.algo != "ppo":
+        return None
+    rollout = int(hyper["n_steps"]) * config.n_envs
+    remaining = config.timesteps - done
+    if remaining <= 0 or remaining % rollout == 0:
+        return None
+    trained = math.ceil(remaining / rollout) * rollout
+    return (
+        f"PPO collects n_steps x n_envs = {rollout} agent steps per update, so "
+        f"{remaining} timesteps train {trained} steps; pass --timesteps as a multiple of "
+        f"{rollout}, or a smaller n_steps"
+    )
 
 
 def train(config: TrainConfig) -> dict[str, Any]:
@@ -516,10 +258,21 @@ def train(config: TrainConfig) -> dict[str, Any]:
         "evaluation": ... (when done)}``.
 
     Raises:
-        ValueError: For a bad config, ``resume`` without a checkpoint, or a fresh run into a
-            directory holding checkpoints.
+        ValueError: For a bad config or env option, ``resume`` without a checkpoint, or a fresh
+            run into a directory holding checkpoints.
         ImportError: If stable-baselines3 is not installed.
     """
+    made = not os.path.exists(config.out)
+    try:
+        return _train(config)
+    except BaseException:
+        if made:
+            with contextlib.suppress(OSError):
+                os.rmdir(config.out)  # only if still empty: nothing written is lost
+        raise
+
+
+def _train(config: TrainConfig) -> dict[str, Any]:
     cls = algo_class(config.algo)
     if config.residual and config.pure_rl not in (None, "train"):
         # Check the comparison model now, not after the whole training run.
@@ -532,67 +285,79 @@ def train(config: TrainConfig) -> dict[str, Any]:
             f"{config.out} holds checkpoints of an earlier run: continue it with --resume, or "
             "choose another --out"
         )
-    os.makedirs(config.out, exist_ok=True)
-    start = start_pose(config.env_id, config.env_kwargs)
-    hyper = default_hyperparameters(config.algo, config.n_envs) | config.hyperparameters
+    found = latest_checkpoint(config.out) if config.resume else None
+    if config.resume and found is None:
+        raise ValueError(f"--resume: no checkpoint in {os.path.join(config.out, CHECKPOINT_DIR)}")
+    start = start_pose(config.env_id, config.env_kwargs)  # checks the env options
+    hyper = default_hyperparameters(config.algo, config.n_envs, config.timesteps)
+    hyper |= config.hyperparameters
     env = _vec_env(config, start)
     tensorboard = (
-        os.path.join(config.out, "tensorboard") if importlib.util.find_spec("tensorboard") else None
+        os.path.join(config.out, TENSORBOARD_DIR)
+        if importlib.util.find_spec("tensorboard")
+        else None
     )
     t0 = time.perf_counter()
-    if config.resume:
-        found = latest_checkpoint(config.out)
-        if found is None:
-            raise ValueError(
-                f"--resume: no checkpoint in {os.path.join(config.out, CHECKPOINT_DIR)}"
-            )
-        model_path, buffer_path, steps = found
-        for name in (CURVE_NAME, EPISODES_NAME):  # forget what came after the checkpoint
-            _truncate_csv(os.path.join(config.out, name), steps)
-        model = load_model(cls, model_path, env=env, device="cpu", tensorboard_log=tensorboard)
-        if buffer_path is not None:
-            model.load_replay_buffer(buffer_path)
-        env.seed(config.seed + model.num_timesteps)
-        if config.verbose:
-            print(f"resuming from {model_path} at {model.num_timesteps} steps", flush=True)
-    else:
-        for stale in (CURVE_NAME, EPISODES_NAME):
-            if os.path.exists(os.path.join(config.out, stale)):
-                os.remove(os.path.join(config.out, stale))
-        n_actions = int(np.prod(env.action_space.shape))
-        model = cls(
-            "MlpPolicy",
-            env,
-            seed=config.seed,
-            device="cpu",
-            verbose=0,
-            tensorboard_log=tensorboard,
-            **_sb3_kwargs(config.algo, hyper, n_actions),
-        )
-        if config.residual:
-            zero_initial_action(model)
-    write_json(os.path.join(config.out, CONFIG_NAME), run_config(config, hyper))
-    remaining = config.timesteps - model.num_timesteps
-    progress_bar = config.progress_bar and all(
-        importlib.util.find_spec(m) for m in ("tqdm", "rich")
-    )
-    if config.progress_bar and not progress_bar and config.verbose:
-        print('no progress bar: it needs tqdm and rich (pip install ".[rl]")', flush=True)
-    status = "done"
     try:
-        if remaining > 0:
-            model.learn(
-                total_timesteps=remaining,
-                callback=_callbacks(config, start),
-                reset_num_timesteps=False,
-                progress_bar=progress_bar,
-                tb_log_name=config.algo,
+        if found is not None:
+            model_path, buffer_path, steps = found
+            model = load_model(
+                cls,
+                model_path,
+                config={"hyperparameters": hyper},
+                spaces=(env.observation_space, env.action_space),
+                env=env,
+                device="cpu",
+                tensorboard_log=tensorboard,
             )
-    except KeyboardInterrupt:
-        path = save_checkpoint(model, config.out)
-        status = "interrupted"
-        if config.verbose:
-            print(f"\ninterrupted: saved {path}; continue with --resume", flush=True)
+            for name in (CURVE_NAME, EPISODES_NAME):  # forget what came after the checkpoint
+                truncate_rows(os.path.join(config.out, name), steps)
+            if buffer_path is not None:
+                model.load_replay_buffer(buffer_path)
+            env.seed(config.seed + model.num_timesteps)
+            if config.verbose:
+                print(f"resuming from {model_path} at {model.num_timesteps} steps", flush=True)
+        else:
+            n_actions = int(np.prod(env.action_space.shape))
+            model = cls(
+                "MlpPolicy",
+                env,
+                seed=config.seed,
+                device="cpu",
+                verbose=0,
+                tensorboard_log=tensorboard,
+                **_sb3_kwargs(config.algo, hyper, n_actions),
+            )
+            if config.residual:
+                zero_initial_action(model)
+            for stale in (CURVE_NAME, EPISODES_NAME):
+                if os.path.exists(os.path.join(config.out, stale)):
+                    os.remove(os.path.join(config.out, stale))
+        message = ppo_rollout_warning(config, hyper, int(model.num_timesteps))
+        if message is not None:
+            warnings.warn(message, UserWarning, stacklevel=2)
+        write_json(os.path.join(config.out, CONFIG_NAME), run_config(config, hyper))
+        remaining = config.timesteps - model.num_timesteps
+        progress_bar = config.progress_bar and all(
+            importlib.util.find_spec(m) for m in ("tqdm", "rich")
+        )
+        if config.progress_bar and not progress_bar and config.verbose:
+            print('no progress bar: it needs tqdm and rich (pip install ".[rl]")', flush=True)
+        status = "done"
+        try:
+            if remaining > 0:
+                model.learn(
+                    total_timesteps=remaining,
+                    callback=progress_callback(config, start),
+                    reset_num_timesteps=False,
+                    progress_bar=progress_bar,
+                    tb_log_name=config.algo,
+                )
+        except KeyboardInterrupt:
+            path = save_checkpoint(model, config.out)
+            status = "interrupted"
+            if config.verbose:
+                print(f"\ninterrupted: saved {path}; continue with --resume", flush=True)
     finally:
         env.close()
     wall = time.perf_counter() - t0
@@ -604,10 +369,25 @@ def train(config: TrainConfig) -> dict[str, Any]:
     }
     if status == "interrupted":
         return result
-    _save_model(model, os.path.join(config.out, MODEL_NAME))
+    save_model(model, os.path.join(config.out, MODEL_NAME))
     save_checkpoint(model, config.out)  # so that --resume with more timesteps starts from here
     pure = _pure_rl_model(config)
-    result["evaluation"] = evaluation = evaluate_run(config, model, residual_settings(config), pure)
+    references = evaluation_references(
+        robot_reference(config.env_id, len(start)),
+        len(start),
+        config.amplitude_range,  # type: ignore[arg-type]
+        config.period_range,  # type: ignore[arg-type]
+        config.payload_range,
+    )
+    result["evaluation"] = evaluation = evaluate_run(
+        config.env_id,
+        config.env_kwargs,
+        config.seed,
+        references,
+        model,
+        residual_settings(config),
+        pure,
+    )
     # wall_s: of this call (a resumed run counts only its own session)
     evaluation["training"] = {
         "timesteps": result["timesteps"],
@@ -639,17 +419,3 @@ def _pure_rl_model(config: TrainConfig) -> Any | None:
     env, model = load_trained(path, config.env_id, config.env_kwargs)
     env.close()
     return model
-
-
-def _truncate_csv(path: str, timesteps: int) -> None:
-    rows = [r for r in read_csv(path) if int(r["timesteps"]) <= timesteps]
-    if not rows:
-        if os.path.exists(path):
-            os.remove(path)
-        return
-    tmp = path + ".tmp"
-    with open(tmp, "w", newline="", encoding="utf-8") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    os.replace(tmp, path)
