@@ -6,7 +6,7 @@
 
 import argparse
 
-from smcspo_gym.rl.evaluate import plot_training_curves
+from smcspo_gym.rl.plots import plot_training_curves
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

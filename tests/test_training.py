@@ -260,8 +260,8 @@ def test_pure_rl_run_and_comparison(tmp_path) -> None:
 )
 def test_td3_and_ppo_train_save_and_load(tmp_path, algo: str, hyper: dict) -> None:
     out = str(tmp_path / algo)
-    result = train(_config(out, algo=algo, timesteps=200, hyperparameters=hyper))
-    assert result["status"] == "done" and result["timesteps"] >= 200
+    result = train(_config(out, algo=algo, timesteps=256, hyperparameters=hyper))
+    assert result["status"] == "done" and result["timesteps"] == 256
     env, model = load_trained(out, "PUMA560-v0", dict(SHORT))
     assert type(model).__name__ == algo.upper()
     obs, _ = env.reset(seed=0)
@@ -349,3 +349,179 @@ def test_a_fresh_run_refuses_a_directory_with_checkpoints(tmp_path, capsys) -> N
     train(_config(out, timesteps=100))
     assert main(["--out", out, "--quiet", "--timesteps", "100"]) == 2
     assert "--resume" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- robot defaults
+def test_scara_trains_end_to_end_with_its_own_defaults(tmp_path) -> None:
+    import math
+
+    from smcspo_gym.episodes import run_episode, summarise
+    from smcspo_gym.rl.config import AMPLITUDE_RANGE
+
+    out = str(tmp_path / "scara")
+    argv = ["--env", "SCARA-v0", "--timesteps", "300", "--out", out, "--quiet"]
+    argv += ["--hold-steps", "2", "--set", "episode_seconds=0.25", "--eval-freq", "150"]
+    assert main(argv) == 0
+    with open(os.path.join(out, "config.json")) as f:
+        config = json.load(f)
+    assert config["residual"]["scale"] == [10.0, 10.0]  # the SCARA's residual_scale
+    with open(os.path.join(out, "evaluation.json")) as f:
+        evaluation = json.load(f)
+    paper = evaluation["references"][0]
+    assert paper["shape"] == "robot default"
+    assert paper["amplitude"] == [math.pi / 18] * 2 and paper["period"] == 4.0
+    # held-out amplitudes: the PUMA's (0.15, 0.37) rad scaled by pi/18 / 0.34
+    k = (math.pi / 18) / 0.34
+    low, high = AMPLITUDE_RANGE[0] * k, AMPLITUDE_RANGE[1] * k
+    assert config["amplitude_range"] == [low, high]
+    for ref in evaluation["references"][1:]:
+        assert all(low <= a <= high for a in ref["amplitude"])
+    assert evaluation["sets"]["held_out"]["smcspo"]["completed"]
+    # SMCSPO's "paper" figure is SCARA's own eq. (52) episode, not eq. (57) with A = 0.34
+    env = gym.make("SCARA-v0", episode_seconds=0.25)
+    trace = run_episode(env, __import__("agents").SMCSPO.from_env(env), 0)
+    env.close()
+    own = summarise([trace], 0.0, samples="after").error_norm_rms
+    assert evaluation["sets"]["paper"]["smcspo"]["rms_error"] == own
+    env, model = load_trained(out, "SCARA-v0", {"episode_seconds": 0.25})
+    assert env.action_space.shape == (2,)
+    env.close()
+
+
+def test_puma_defaults_keep_the_documented_ranges_exactly() -> None:
+    config = TrainConfig()
+    assert config.scale == (30.0, 15.0, 8.0)
+    assert config.amplitude_range == (0.15, 0.37) and config.period_range == (2.5, 6.0)
+    assert TrainConfig(scale=(5.0,)).scale == (5.0,)  # --scale stays an override
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--env", "Nope-v0"],
+        ["--env", "SCARA-v0", "--scale", "1,2,3"],
+        ["--set", "control_hz=-5"],
+        ["--pure-rl", "no-such-run"],
+        ["--resume"],
+    ],
+)
+def test_a_failed_run_leaves_no_out_folder(tmp_path, capsys, argv) -> None:
+    out = tmp_path / "run"
+    assert main([*argv, "--out", str(out), "--timesteps", "10", "--quiet"]) == 2
+    assert capsys.readouterr().err.startswith("smcspo-train: error:")
+    assert not out.exists()
+
+
+def test_a_failed_run_keeps_a_folder_the_user_made(tmp_path) -> None:
+    out = tmp_path / "mine"
+    out.mkdir()
+    assert main(["--set", "control_hz=-5", "--out", str(out), "--quiet"]) == 2
+    assert out.is_dir()
+
+
+# ---------------------------------------------------------------------------- output and help
+def test_every_file_of_a_run_gets_the_one_mode(tmp_path) -> None:
+    from smcspo_gym.io import file_mode
+
+    out = str(tmp_path / "run")
+    train(_config(out, timesteps=300, eval_freq=150))
+    modes = {}
+    for folder, _, files in os.walk(out):
+        for name in files:
+            path = os.path.join(folder, name)
+            modes[os.path.relpath(path, out)] = os.stat(path).st_mode & 0o777
+    expected = {"config.json", "evaluation.json", "model.zip", "curve.csv", "episodes.csv"}
+    assert expected <= set(modes)
+    assert {m for m in modes.values()} == {file_mode()}, modes
+
+
+def test_every_flag_has_help_text() -> None:
+    from smcspo_gym.cli.train import build_parser
+
+    parser = build_parser()
+    missing = [a.dest for a in parser._actions if not a.help]
+    assert missing == []
+    text = parser.format_help()
+    assert "pickle" in text  # the untrusted-model-file notice
+
+
+def test_the_replay_buffer_checkpoint_is_sized_to_the_run(tmp_path) -> None:
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    from smcspo_gym.rl.config import BUFFER_SIZE, default_hyperparameters
+
+    assert default_hyperparameters("sac", timesteps=300)["buffer_size"] == 300
+    assert default_hyperparameters("td3", timesteps=10**7)["buffer_size"] == BUFFER_SIZE
+    out = str(tmp_path / "run")
+    config = _config(out, timesteps=300, hyperparameters={})  # the default buffer
+    train(config)
+    path = latest_checkpoint(out)[1]
+    buffer = load_from_pkl(path)
+    assert buffer.buffer_size == 300 and buffer.size() == 300
+    # 300 transitions of 21 + 21 float32 observations and 3 actions: tens of kB, not the 72 MB
+    # a 200 000-transition buffer took
+    assert os.path.getsize(path) < 500_000
+
+
+def test_ppo_shorter_than_one_rollout_warns_with_the_steps_it_trains(tmp_path) -> None:
+    from smcspo_gym.rl.config import default_hyperparameters
+    from smcspo_gym.rl.train import ppo_rollout_warning
+
+    config = TrainConfig(algo="ppo", timesteps=300)
+    message = ppo_rollout_warning(config, default_hyperparameters("ppo"))
+    assert message is not None and "300 timesteps train 2048 steps" in message
+    assert ppo_rollout_warning(TrainConfig(algo="ppo", timesteps=4096), {"n_steps": 2048}) is None
+    assert ppo_rollout_warning(TrainConfig(algo="sac", timesteps=300), {}) is None
+    out = str(tmp_path / "ppo")
+    with pytest.warns(UserWarning, match="100 timesteps train 128 steps"):
+        result = train(
+            _config(
+                out, algo="ppo", timesteps=100, hyperparameters={"n_steps": 64, "batch_size": 64}
+            )
+        )
+    assert result["timesteps"] == 128
+
+
+def test_the_old_module_paths_keep_their_public_names() -> None:
+    import importlib
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        old_train = importlib.import_module("smcspo_gym.training")
+        old_eval = importlib.import_module("smcspo_gym.rl_evaluation")
+    for name in (
+        "TrainConfig",
+        "train",
+        "saved_config",
+        "run_config",
+        "latest_checkpoint",
+        "save_checkpoint",
+        "default_hyperparameters",
+        "residual_settings",
+        "RandomPayload",
+        "training_trajectory",
+        "make_training_env",
+        "zero_initial_action",
+        "write_json",
+        "CHECKPOINT_DIR",
+        "PURE_RL_DIR",
+        "load_trained",
+    ):
+        assert hasattr(old_train, name), name
+    for name in (
+        "EVAL_SEED",
+        "EVALUATION_NAME",
+        "CURVE_NAME",
+        "EPISODES_NAME",
+        "Reference",
+        "start_pose",
+        "evaluation_references",
+        "policy_metrics",
+        "evaluate_run",
+        "summary_table",
+        "plot_training_curve",
+        "plot_training_curves",
+        "read_csv",
+    ):
+        assert hasattr(old_eval, name), name

@@ -68,7 +68,8 @@ def build_parser() -> argparse.ArgumentParser:
         default=list(DEFAULT_AGENTS),
         metavar="AGENT",
         help="smcspo, smcspo-so, smc, ctm, residual:PATH, rl:PATH "
-        f"(default: {' '.join(DEFAULT_AGENTS)})",
+        f"(default: {' '.join(DEFAULT_AGENTS)}); a PATH's model.zip is partly pickled: it is "
+        "loaded without unpickling (see the README), but use only model files you trust",
     )
     p.add_argument(
         "--episodes",

@@ -37,7 +37,28 @@ import numpy as np
 from smcspo_gym.envs import trajectories
 from smcspo_gym.episodes import run_episode, summarise
 from smcspo_gym.rl.config import robot_spec
+from smcspo_gym.rl.plots import plot_training_curve, plot_training_curves
 from smcspo_gym.rl.policies import wrap_env
+from smcspo_gym.rl.run_dir import CURVE_NAME, EPISODES_NAME, EVALUATION_NAME, read_csv
+
+# The names the old path smcspo_gym.rl_evaluation (an alias of this module) had.
+__all__ = [
+    "CURVE_NAME",
+    "EPISODES_NAME",
+    "EVALUATION_NAME",
+    "EVAL_SEED",
+    "Reference",
+    "evaluate_run",
+    "evaluation_references",
+    "plot_training_curve",
+    "plot_training_curves",
+    "policy_metrics",
+    "read_csv",
+    "robot_reference",
+    "start_pose",
+    "summary_table",
+    "wrap_env",
+]
 
 #: Seed of the held-out evaluation references' generator; no training run draws from it.
 EVAL_SEED = 20_240_917
