@@ -215,8 +215,8 @@ def load_model(
     cls: Any,
     model_path: str,
     *,
-    config: dict[str, Any],
-    spaces: tuple[gym.Space, gym.Space],
+    config: dict[str, Any] | None = None,
+    spaces: tuple[gym.Space, gym.Space] | None = None,
     **kwargs: Any,
 ) -> Any:
     """``cls.load(model_path, **kwargs)`` with nothing of the file unpickled.
@@ -229,13 +229,25 @@ def load_model(
     Args:
         cls: The SB3 algorithm class.
         model_path: The ``model.zip``.
-        config: The run's ``config.json``.
-        spaces: ``(observation_space, action_space)`` the model was trained with.
+        config: The run's ``config.json``; default: the one beside ``model_path``.
+        spaces: ``(observation_space, action_space)`` the model was trained with; default: those
+            of the env ``config`` names.
         **kwargs: For ``cls.load`` (``env``, ``device``, ...).
 
     Raises:
-        ValueError: If the file cannot be read, or holds a pickled entry with no replacement.
+        ValueError: If the file cannot be read, holds a pickled entry with no replacement, or
+            (without ``config``) has no readable ``config.json`` beside it.
     """
+    if config is None:
+        config = read_config(
+            os.path.join(os.path.dirname(os.path.abspath(model_path)), CONFIG_NAME)
+        )
+    if spaces is None:
+        if not config.get("env_id"):
+            raise ValueError(
+                f"{model_path}: its config.json names no env_id to take the spaces from"
+            )
+        spaces = _trained_spaces(config, config["env_id"], config.get("env_kwargs") or {})
     known = replacements(cls, config, spaces)
     pickled = pickled_entries(model_path)
     unknown = [k for k in pickled if k not in known]
