@@ -355,6 +355,7 @@ def test_a_fresh_run_refuses_a_directory_with_checkpoints(tmp_path, capsys) -> N
 def test_scara_trains_end_to_end_with_its_own_defaults(tmp_path) -> None:
     import math
 
+    from agents import SMCSPO
     from smcspo_gym.episodes import run_episode, summarise
     from smcspo_gym.rl.config import AMPLITUDE_RANGE
 
@@ -379,7 +380,7 @@ def test_scara_trains_end_to_end_with_its_own_defaults(tmp_path) -> None:
     assert evaluation["sets"]["held_out"]["smcspo"]["completed"]
     # SMCSPO's "paper" figure is SCARA's own eq. (52) episode, not eq. (57) with A = 0.34
     env = gym.make("SCARA-v0", episode_seconds=0.25)
-    trace = run_episode(env, __import__("agents").SMCSPO.from_env(env), 0)
+    trace = run_episode(env, SMCSPO.from_env(env), 0)
     env.close()
     own = summarise([trace], 0.0, samples="after").error_norm_rms
     assert evaluation["sets"]["paper"]["smcspo"]["rms_error"] == own
