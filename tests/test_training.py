@@ -526,3 +526,44 @@ def test_the_old_module_paths_keep_their_public_names() -> None:
         "read_csv",
     ):
         assert hasattr(old_eval, name), name
+
+
+def test_resume_with_more_timesteps_grows_the_run_sized_buffer_keeping_its_transitions(
+    tmp_path,
+) -> None:
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    out = str(tmp_path / "run")
+    train(_config(out, timesteps=300, hyperparameters={"learning_starts": 100}))
+    first = load_from_pkl(latest_checkpoint(out)[1])
+    assert first.buffer_size == 300 and first.full
+    assert main(["--out", out, "--resume", "--timesteps", "500", "--quiet"]) == 0
+    grown = load_from_pkl(latest_checkpoint(out)[1])
+    assert grown.buffer_size == 500 and grown.size() == 500
+    # the first session's 300 transitions, oldest first, then the new 200
+    np.testing.assert_array_equal(grown.actions[:300], first.actions)
+    np.testing.assert_array_equal(grown.observations[:300], first.observations)
+    assert not np.array_equal(grown.actions[300:], np.zeros_like(grown.actions[300:]))
+
+
+def test_a_wrapped_replay_buffer_grows_oldest_first() -> None:
+    from types import SimpleNamespace
+
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    from smcspo_gym.rl.checkpoints import grow_replay_buffer
+
+    box = gym.spaces.Box(-10.0, 10.0, (1,), np.float32)
+    buffer = ReplayBuffer(4, box, box, device="cpu")
+    for i in range(6):  # 4 slots: transitions 2..5 remain, the next write goes to slot 2
+        a = np.array([[float(i)]], dtype=np.float32)
+        buffer.add(a, a, a, np.array([0.0]), np.array([False]), [{}])
+    assert buffer.full and buffer.pos == 2
+    model = SimpleNamespace(replay_buffer=buffer, buffer_size=4)
+    assert grow_replay_buffer(model, 8)
+    grown = model.replay_buffer
+    assert grown.buffer_size == 8 and model.buffer_size == 8
+    assert grown.pos == 4 and not grown.full and grown.size() == 4
+    np.testing.assert_array_equal(grown.actions[:4, 0, 0], [2.0, 3.0, 4.0, 5.0])
+    np.testing.assert_array_equal(grown.next_observations[:4, 0, 0], [2.0, 3.0, 4.0, 5.0])
+    assert not grow_replay_buffer(model, 8)  # already that large

@@ -12,6 +12,8 @@ import os
 import re
 from typing import Any
 
+import numpy as np
+
 from smcspo_gym import io
 from smcspo_gym.rl.run_dir import CHECKPOINT_DIR, checkpoint_model_name, replay_buffer_name
 
@@ -69,3 +71,33 @@ def save_checkpoint(model: Any, out: str, keep: int = 2) -> str:
         if old_steps != steps and os.path.exists(buffer):
             os.remove(buffer)
     return path
+
+
+def grow_replay_buffer(model: Any, size: int) -> bool:
+    """Give ``model`` a replay buffer of ``size`` transitions holding the ones it has, oldest first.
+
+    For ``--resume`` with more timesteps than the first session, whose buffer was sized to its
+    own timesteps. A buffer that is already as large (or an on-policy model) is left as it is.
+
+    Returns:
+        Whether the buffer grew.
+    """
+    old = getattr(model, "replay_buffer", None)
+    if old is None or old.buffer_size * old.n_envs >= size or old.optimize_memory_usage:
+        return False
+    new = type(old)(
+        size,
+        old.observation_space,
+        old.action_space,
+        device=old.device,
+        n_envs=old.n_envs,
+        handle_timeout_termination=old.handle_timeout_termination,
+    )
+    count = old.buffer_size if old.full else old.pos
+    order = (np.arange(count) + (old.pos if old.full else 0)) % old.buffer_size
+    for name in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):
+        getattr(new, name)[:count] = getattr(old, name)[order]
+    new.pos, new.full = count % new.buffer_size, count == new.buffer_size
+    model.replay_buffer = new
+    model.buffer_size = size
+    return True

@@ -178,7 +178,9 @@ def default_hyperparameters(
     and, for SAC, a low initial entropy coefficient so the first episodes' exploration does not
     swamp the tracking signal. The replay buffer (SAC, TD3) holds ``min(200 000, timesteps)``
     transitions: a run never fills more than ``timesteps``, and SB3 allocates all of it at once
-    (and writes all of it into every replay-buffer checkpoint).
+    (and writes all of it into every replay-buffer checkpoint). ``--resume`` with more
+    timesteps grows a smaller buffer to this size, keeping its transitions
+    (:func:`smcspo_gym.rl.checkpoints.grow_replay_buffer`).
     """
     common: dict[str, Any] = {"learning_rate": 5e-4, "gamma": 0.96, "net_arch": [64, 64]}
     buffer = BUFFER_SIZE if timesteps is None else max(1, min(BUFFER_SIZE, int(timesteps)))

@@ -54,7 +54,12 @@ import numpy as np
 from smcspo_gym.envs import trajectories
 from smcspo_gym.io import write_json
 from smcspo_gym.rl.callbacks import progress_callback
-from smcspo_gym.rl.checkpoints import latest_checkpoint, save_checkpoint, save_model
+from smcspo_gym.rl.checkpoints import (
+    grow_replay_buffer,
+    latest_checkpoint,
+    save_checkpoint,
+    save_model,
+)
 from smcspo_gym.rl.config import (
     TrainConfig,
     default_hyperparameters,
@@ -230,6 +235,12 @@ def zero_initial_action(model: Any) -> None:
             layer.bias.zero_()
 
 
+def default_buffer_size(config: TrainConfig) -> int:
+    """The default replay buffer of a run of ``config.timesteps`` (0 for PPO, which has none)."""
+    hyper = default_hyperparameters(config.algo, config.n_envs, config.timesteps)
+    return int(hyper.get("buffer_size", 0))
+
+
 def ppo_rollout_warning(config: TrainConfig, hyper: dict[str, Any], done: int = 0) -> str | None:
     """The warning for a PPO run shorter than (or not a multiple of) one rollout, or None.
 
@@ -314,6 +325,8 @@ def _train(config: TrainConfig) -> dict[str, Any]:
                 truncate_rows(os.path.join(config.out, name), steps)
             if buffer_path is not None:
                 model.load_replay_buffer(buffer_path)
+                # a first session's buffer was sized to its own timesteps
+                grow_replay_buffer(model, default_buffer_size(config))
             env.seed(config.seed + model.num_timesteps)
             if config.verbose:
                 print(f"resuming from {model_path} at {model.num_timesteps} steps", flush=True)
