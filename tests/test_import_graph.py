@@ -142,3 +142,12 @@ def test_episodes_imports_no_other_layer_above_the_envs() -> None:
     allowed = ("smcspo_gym.io", "smcspo_gym.envs", "smcspo_gym.sim")
     targets = import_graph()["smcspo_gym.episodes"]
     assert all(_in(t, allowed) for t in targets), targets
+
+
+def test_each_rl_module_imports_only_those_before_it_in_the_documented_order() -> None:
+    order = ["run_dir", "policies", "config", "plots", "evaluate", "checkpoints", "callbacks"]
+    order = [f"smcspo_gym.rl.{m}" for m in [*order, "train"]]
+    graph = import_graph()
+    for i, module in enumerate(order):
+        later = {t for t in graph[module] if t.startswith("smcspo_gym.rl.")} - set(order[:i])
+        assert later == set(), (module, later)

@@ -1,4 +1,4 @@
-"""Issue 7, files: the eval and train CLIs on damaged model files, and atomic result writes.
+"""Files: the eval and train CLIs on damaged model files, and atomic result writes.
 
 ``tests/test_eval_cli.py`` already covers smcspo-eval's missing model, a model that is not a
 zip at all, and its atomic ``results.json``; ``tests/test_training.py`` covers
