@@ -12,7 +12,6 @@ from __future__ import annotations
 import base64
 import io
 import json
-import os
 import pickle
 import zipfile
 from pathlib import Path
@@ -137,7 +136,6 @@ def test_malicious_weights_are_refused_unrun(saved: Path, tmp_path: Path) -> Non
     buffer = io.BytesIO()
     torch.save({"weights": _Marker(marker)}, buffer)
     run = _rewrite(saved, tmp_path / "run", {"policy.pth": buffer.getvalue()})
-    with pytest.raises(ValueError, match="cannot read the model"):
+    with pytest.raises(ValueError, match="not plain tensors"):
         load_trained(run, "PUMA560-v0", SHORT)
     assert not marker.exists()
-    assert not os.path.exists(marker)

@@ -12,8 +12,9 @@ a file made by someone else can run any code they put there. :func:`load_model` 
 never lets SB3 unpickle them: it reads the list of the file's pickled entries from its
 ``data`` JSON and hands SB3 a replacement for every one of them (``custom_objects``), built
 from our own ``config.json`` and the env it names; a pickled entry it has no replacement for
-is refused. The weights (``policy.pth`` and the optimisers) are loaded by SB3 with
-``torch.load(..., weights_only=True)``, which unpickles only tensors and plain containers.
+is refused. The weights (``policy.pth`` and the optimisers) are first read with
+``torch.load(..., weights_only=True)``, which unpickles only tensors and plain containers, and
+refused if they hold anything else; SB3 then loads them the same way.
 What remains: the replay buffer of a checkpoint (``replay_buffer_*.pkl``, read by ``--resume``)
 is a plain pickle; resume only runs you made.
 """
@@ -211,6 +212,35 @@ def pickled_entries(model_path: str) -> list[str]:
     return [k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v]
 
 
+def _check_weights_only(model_path: str) -> None:
+    """Refuse a model whose torch files (``*.pth``) hold anything but tensors and containers.
+
+    Each is read with ``torch.load(weights_only=True)`` before SB3 reads it, so the guarantee
+    does not depend on the SB3 version (SB3 2.9 passes ``weights_only=True`` itself).
+
+    Raises:
+        ValueError: If one cannot be read that way.
+    """
+    import io as _io
+
+    import torch
+
+    try:
+        with zipfile.ZipFile(model_path) as archive:
+            for name in archive.namelist():
+                if name.endswith(".pth"):
+                    torch.load(
+                        _io.BytesIO(archive.read(name)), map_location="cpu", weights_only=True
+                    )
+    except (KeyboardInterrupt, MemoryError):
+        raise
+    except Exception as exc:  # noqa: BLE001 - any failure: the file is not plain weights
+        raise ValueError(
+            f"cannot read the model {model_path}: its weights are not plain tensors "
+            f"(read with weights_only=True): {type(exc).__name__}: {exc}"
+        ) from None
+
+
 def load_model(
     cls: Any,
     model_path: str,
@@ -256,6 +286,7 @@ def load_model(
             f"refusing to load {model_path}: it holds pickled entries smcspo-gym does not "
             f"replace ({', '.join(unknown)}), and unpickling them could run code"
         )
+    _check_weights_only(model_path)
     try:
         custom = {k: known[k] for k in pickled}  # the file's JSON entries stay as they are
         return cls.load(model_path, custom_objects=custom, **kwargs)
