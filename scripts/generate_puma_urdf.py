@@ -1,7 +1,7 @@
 """Write ``assets/puma560.urdf`` from roboticstoolbox-python's Corke/Armstrong-Helouvry PUMA 560.
 
 This is a development tool, not a runtime dependency: the generated URDF is committed, and
-``tests/test_puma_model.py`` checks it against the toolbox. Run it again only to regenerate::
+``tests/sim/test_puma_model.py`` checks it against the toolbox. Run it again only to regenerate::
 
     python scripts/generate_puma_urdf.py
 

@@ -1,4 +1,4 @@
-"""Long run of issue 7: 10**6 PUMA steps with SMCSPO keep the observer bounded and memory flat.
+"""Long run: 10**6 PUMA steps with SMCSPO keep the observer bounded and memory flat.
 
 Runs PUMA560-v0 (default options) under SMCSPO for ``--steps`` control steps, in episodes of
 ``--episode-steps`` (default: one continuous episode, the hardest case for a slow drift), and
@@ -11,7 +11,7 @@ records, per window of one reference period (4 s = 2400 steps), the maxima of
 - ``|Psi_hat - Psi|`` (against the env's true perturbation) and ``|s_hat|``.
 
 It prints those figures, the resident memory after the warm-up and at the end, and a verdict;
-the exit status is 0 if every check of :func:`problems` passes. ``tests/test_long_run.py``
+the exit status is 0 if every check of :func:`problems` passes. ``tests/env/test_long_run.py``
 runs the same code at 10**5 steps.
 
 Usage:

@@ -1,4 +1,4 @@
-"""The speed benchmark of issue 6: env steps and controller cost against a raw PyBullet loop.
+"""The speed benchmark: env steps and controller cost against a raw PyBullet loop.
 
 One :func:`run` measures, on one machine and in one process (plus its vector-env workers):
 

@@ -1,6 +1,6 @@
 """Perturbation observers behind one protocol, and the paper's SO and SPO.
 
-The protocol (issue 13)::
+The protocol::
 
     from agents import observers
     observers.NAMES                                          # the observers below

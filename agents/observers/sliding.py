@@ -11,7 +11,7 @@ Discretisation
 Between two samples the control is held (zero-order hold) and the position moves smoothly.
 Inside the boundary layer the observer is linear, so it can be integrated exactly over a sample
 period. Three choices are offered (``discretisation=``), compared in
-``tests/test_observers.py::test_discretisation_choices``:
+``tests/controllers/test_observers.py::test_discretisation_choices``:
 
 - ``"foh"`` (default): exact integration with the measurement interpolated linearly between the
   previous and the current sample (first-order hold). It is causal because the observer is

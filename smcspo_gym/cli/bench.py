@@ -30,8 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="smcspo-bench",
         description=(
-            "Benchmark env steps and controller cost against a raw PyBullet loop; print one "
-            "table (issue 6)."
+            "Benchmark env steps and controller cost against a raw PyBullet loop; print one table."
         ),
     )
     parser.add_argument(

@@ -86,7 +86,7 @@ class PumaSlenderRod:
     signs; each of those is inconsistent with the other printed terms, so the derivation is
     followed (ERRATA.md: where a term cannot be read, use the slender-rod model of the same
     geometry). The sign of the ``ld`` terms is set by which side of the joint-1 axis the arm
-    plane lies; it is chosen to match the toolbox's PUMA. ``tests/test_nominal.py`` checks that
+    plane lies; it is chosen to match the toolbox's PUMA. ``tests/env/test_nominal.py`` checks that
     sign against the toolbox, and the whole matrix against these formulas written out anew and
     against the mass matrix of the rods' geometry summed from their Jacobians.
 

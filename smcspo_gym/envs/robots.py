@@ -5,10 +5,10 @@ that differs per arm and is not rigid-body data: the drive data (gear ratio G, r
 viscous B and Coulomb Tc friction), the torque limits of the action space, the paper's sensing
 and timing defaults, the default reference, the controllers' nominal models, the camera and the
 residual-RL defaults. No module branches on a robot's name: a new arm is a new
-:class:`RobotSpec` (``tests/test_envs.py`` builds a one-joint arm from data alone).
+:class:`RobotSpec` (``tests/env/test_envs.py`` builds a one-joint arm from data alone).
 
 PUMA 560 drive data are the Corke & Armstrong-Helouvry values as catalogued on the motor side by
-roboticstoolbox-python (``Puma560.py``); ``tests/test_puma_model.py`` checks them against the
+roboticstoolbox-python (``Puma560.py``); ``tests/sim/test_puma_model.py`` checks them against the
 toolbox. They are converted to the link side here, once:
 
 - reflected rotor inertia ``Jm * G**2``;

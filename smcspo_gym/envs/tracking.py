@@ -59,7 +59,7 @@ class ArmTrackingEnv(gym.Env):
       joint angles from ``q = 0`` (see :func:`smcspo_gym.envs.trajectories.paper_puma`).
 
     Each control step holds the torque for ``physics_hz / control_hz`` physics steps. The default
-    physics rates were chosen from measured accuracy (``tests/test_physics_accuracy.py``):
+    physics rates were chosen from measured accuracy (``tests/sim/test_physics_accuracy.py``):
     against a DOP853 integration of the same model over a 1 s open-loop run at constant torque,
     the largest position error is 2.2e-4 rad for the PUMA at 6 kHz (0.05 % of the 0.43 rad
     travelled) and 5.5e-5 rad for the SCARA at 10 kHz; the error is first order in the step

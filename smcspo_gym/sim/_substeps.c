@@ -4,7 +4,7 @@
  * This is a faster copy of Simulator._step_python and Simulator.joint_torque, the reference
  * implementation in Python (sim.py documents the physics). It makes the same PyBullet calls
  * with the same arguments and does the same floating-point operations in the same order, so
- * that both give bit-identical trajectories (tests/test_native_substeps.py checks this). What
+ * that both give bit-identical trajectories (tests/sim/test_native_substeps.py checks this). What
  * it saves is the interpreter: the plain-float arithmetic of the friction and armature terms
  * and the argument building of the PyBullet calls. Build flags: -ffp-contract=off, so that no
  * compiler fuses a multiply and an add into an FMA, which would change the last bit.

@@ -2,7 +2,8 @@
 
 PyBullet has no joint friction and no rotor inertia (REFERENCE.md, section 2); this module adds
 them, exactly. It is the contract that ``_substeps.c`` mirrors operation for operation: a change
-here must be made there too, and ``tests/test_sim.py`` asserts that the two agree bit for bit.
+here must be made there too, and ``tests/sim/test_native_substeps.py`` asserts that the two
+agree bit for bit.
 
 - **Viscous friction** ``-B qd``, link side, applied at every physics step so that it acts
   through ``M + A`` like every other torque.

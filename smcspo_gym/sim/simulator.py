@@ -8,7 +8,8 @@ The physics steps of :meth:`Simulator.step` run in C when the optional extension
 ``smcspo_gym.sim._substeps`` (``_substeps.c``) was built at install. It makes the same PyBullet
 calls and the same floating-point operations in the same order as :meth:`Simulator._step_python`
 and :func:`smcspo_gym.sim.drive.joint_torque`, the reference implementation, so both give
-bit-identical states (``tests/test_sim.py``). A change to the physics must be made in both.
+bit-identical states (``tests/sim/test_native_substeps.py``). A change to the physics must be
+made in both.
 """
 
 from __future__ import annotations

@@ -38,7 +38,7 @@ FIGURES = (
     "fig12_smc.png",
     "fig13_smcspo.png",
 )
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def run_cli(args: list[str]) -> tuple[int, str, str]:

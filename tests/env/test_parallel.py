@@ -1,4 +1,4 @@
-"""Issue 7, parallel: the env pickles, and vector envs in worker processes equal the serial run.
+"""Parallel use: the env pickles, and vector envs in worker processes equal the serial run.
 
 The runs use short episodes so that every vector env resets its workers on its own during the
 run, and a tachometer (``velocity_sensor=True``), whose ripple phases are drawn from the env's

@@ -1,9 +1,9 @@
-"""The observer protocol of agents.observers (issue 13) and the control laws on any observer.
+"""The observer protocol of agents.observers and the control laws on any observer.
 
 The linear observers are checked against their own analytic transfer functions
-(:mod:`agents.observers.analysis`) in the way ``tests/test_observers.py`` checks the SPO against
-eq. (45): one SMCSPO closed-loop run on SCARA-v0 is recorded (the measured positions, the applied
-torques and the true ``Psi`` of ``info["perturbation"]``), each observer is driven by that
+(:mod:`agents.observers.analysis`) in the way ``tests/controllers/test_observers.py`` checks the
+SPO against eq. (45): one SMCSPO closed-loop run on SCARA-v0 is recorded (the measured
+positions, the applied torques and the true ``Psi`` of ``info["perturbation"]``), each observer is driven by that
 ``(q_meas, u)`` stream, and its ``Psi~`` and ``x2~`` are compared with the analytic transfer
 function fed with the recorded ``Psi`` (a zero-order hold, as ``info`` averages over the step).
 """
@@ -25,7 +25,7 @@ from agents import CTM, SMC, SMCSPO, observers
 from agents.observers import analysis
 from agents.observers.linear import kalman_unit_gains
 
-SETTLE = 0.2  # s: the transient excluded, as in tests/test_observers.py
+SETTLE = 0.2  # s: the transient excluded, as in tests/controllers/test_observers.py
 TF_TOLERANCE = 0.02  # the issue's 2 % relative RMS
 
 

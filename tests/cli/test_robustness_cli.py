@@ -1,7 +1,7 @@
 """Files: the eval and train CLIs on damaged model files, and atomic result writes.
 
-``tests/test_eval_cli.py`` already covers smcspo-eval's missing model, a model that is not a
-zip at all, and its atomic ``results.json``; ``tests/test_training.py`` covers
+``tests/cli/test_eval_cli.py`` already covers smcspo-eval's missing model, a model that is not a
+zip at all, and its atomic ``results.json``; ``tests/rl/test_training.py`` covers
 ``load_trained`` on missing and unreadable files. This file adds what those leave out:
 
 - a model file cut short (an interrupted copy or download) beside a valid ``config.json``;

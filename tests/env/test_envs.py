@@ -61,12 +61,12 @@ def _pd_torque(env: gym.Env, info: dict[str, Any]) -> np.ndarray:
 def test_check_env_passes_headless_with_its_default_arguments(
     make_env: MakeEnv, env_id: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Gymnasium's checker on ``env.unwrapped``, render and close checks included (issue 12.2).
+    """Gymnasium's checker on ``env.unwrapped``, render and close checks included.
 
     The checker makes the env again in every mode of ``metadata["render_modes"]``. Without a
     display an instance lists only ``"rgb_array"`` (``"human"`` could not be made here), so the
     checker renders that one; the class still declares both. With a display, see
-    tests/test_render_human.py.
+    tests/env/test_render_human.py.
     """
     monkeypatch.delenv("DISPLAY", raising=False)
     env = make_env(env_id)
@@ -764,7 +764,7 @@ def test_reward_error_scale_and_torque_weight(make_env: MakeEnv, env_id: str) ->
 
 
 # ----------------------------------------------------------------------------- episode length
-# Issue 12.3: gym.make's max_episode_steps and the env's episode_seconds give one TimeLimit.
+# gym.make's max_episode_steps and the env's episode_seconds give one TimeLimit.
 def _time_limits(env: gym.Env) -> list[int]:
     """The limits of every TimeLimit in the wrapper stack, outermost first."""
     limits = []
@@ -863,7 +863,7 @@ def test_a_pickled_env_keeps_the_episode_length_that_gym_make_gave(make_env: Mak
 def test_render_after_close_raises_the_closed_env_error(
     make_env: MakeEnv, render_mode: str | None
 ) -> None:
-    """Issue 12.6: not PyBullet's "Not connected to physics server"."""
+    """Not PyBullet's "Not connected to physics server"."""
     env = make_env("PUMA560-v0", render_mode=render_mode)
     env.reset(seed=0)
     env.close()
@@ -873,7 +873,7 @@ def test_render_after_close_raises_the_closed_env_error(
 
 
 # ----------------------------------------------------------------------------- video speed
-# Issue 12.7: render() gives one frame per control step, so render_fps is the control rate.
+# render() gives one frame per control step, so render_fps is the control rate.
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_render_fps_is_the_control_rate_of_each_instance(make_env: MakeEnv, env_id: str) -> None:
     class_metadata = dict(ArmTrackingEnv.metadata)
@@ -927,7 +927,7 @@ def test_a_video_recorded_by_record_video_lasts_as_long_as_the_episode(
 
 
 # ----------------------------------------------------------------------------- pickling
-# Issue 12.8: a copy is the env as made, in a new world that was never reset (the README says why).
+# A copy is the env as made, in a new world that was never reset (the README says why).
 def test_a_copy_made_mid_episode_is_a_new_env_that_must_be_reset(make_env: MakeEnv) -> None:
     env = make_env("PUMA560-v0", velocity_sensor=True, episode_seconds=0.5)
     env.reset(seed=5)

@@ -1,4 +1,4 @@
-"""The benchmark of issue 6 at a tiny size, so that it cannot rot.
+"""The speed benchmark at a tiny size, so that it cannot rot.
 
 These tests check the structure of the table and the JSON and that every figure is a positive
 finite number; they never assert a speed (timings on a shared machine are noise).
@@ -26,7 +26,7 @@ from smcspo_gym.cli import bench as cli
 from smcspo_gym.envs.robots import ROBOTS
 from smcspo_gym.sim.simulator import native_available
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 KEYS = [
     "raw_pybullet",
     "env_step_default",

@@ -136,7 +136,7 @@ class PointPendulum:
 def pendulum_spec() -> RobotSpec:
     return RobotSpec(
         name="pendulum",
-        urdf=str(Path(__file__).parent / "data" / "pendulum.urdf"),
+        urdf=str(Path(__file__).parents[1] / "data" / "pendulum.urdf"),
         joint_names=("hinge",),
         payload_link="tip",
         restore_inertia={},

@@ -1,4 +1,4 @@
-"""Issue 7, long run: SMCSPO keeps the observer bounded and memory flat over a long PUMA run.
+"""Long run: SMCSPO keeps the observer bounded and memory flat over a long PUMA run.
 
 The issue's 10**6 steps take ~20 min at today's ~1.3 ms per closed-loop PUMA step, more than
 CI's 15-minute budget for the whole suite; ``scripts/long_run.py`` runs them and prints the
@@ -18,7 +18,7 @@ from types import ModuleType
 import numpy as np
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "long_run.py"
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "long_run.py"
 STEPS = 100_000
 EPISODE_STEPS = 12_000
 WINDOW_STEPS = 2_400  # one period of the paper's PUMA reference (4 s at 600 Hz)

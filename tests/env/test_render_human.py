@@ -25,7 +25,7 @@ assert env.render() is None
 env.close()
 print("GUI-OK", info["time"])
 # With a display, an instance offers "human" too, and Gymnasium's checker with its default
-# arguments makes and renders an env in each mode: here it opens the GUI (issue 12.2).
+# arguments makes and renders an env in each mode: here it opens the GUI.
 import warnings
 from gymnasium.utils.env_checker import check_env
 env = gym.make("SCARA-v0")

@@ -1,4 +1,4 @@
-"""Issue 7, resources: no leaked PyBullet connections or memory; one connection per env; isolation.
+"""Resources: no leaked PyBullet connections or memory; one connection per env; isolation.
 
 PyBullet keeps its clients in a fixed table of ``MAX_PHYSICS_CLIENTS = 1024`` slots
 (``pybullet.c``); ``getConnectionInfo(i)`` reports whether slot ``i`` is connected, so counting

@@ -1,4 +1,4 @@
-"""Issue 7, envs and agents: bad input fails loudly with a clear error, never silently.
+"""Envs and agents: bad input fails loudly with a clear error, never silently.
 
 - Actions: non-finite -> ValueError naming the joint; wrong shape or dtype -> ValueError with the
   expected shape; out of range -> clipped and reported in ``info["torque"]``; property tests.
