@@ -102,7 +102,8 @@ def lambda_from_delay(tau_hw: float) -> float:
 #:   The robust gain bounds the Section 8 perturbation (viscous friction and Coriolis terms
 #:   through ``I^-1``). Along the paper's motion its peak is 15.7 rad/s^2 on joint 1 and
 #:   49.0 rad/s^2 on joint 2 (measured on SCARA-v0 by
-#:   ``tests/controllers/test_agents_paper.py``, which asserts the bound holds); the bounds 50 and 150 rad/s^2 are about three times that.
+#:   ``tests/controllers/test_agents_paper.py``, which asserts the bound holds); the bounds 50
+#:   and 150 rad/s^2 are about three times that.
 PAPER_GAINS: dict[str, dict[str, object]] = {
     "PUMA560": {"lambda_d": 50.0, "robust_gain": (500.0, 1000.0, 2000.0)},
     "SCARA": {"lambda_d": lambda_from_delay(1e-3), "robust_gain": (50.0, 150.0)},
