@@ -5,7 +5,8 @@ The linear observers are checked against their own analytic transfer functions
 SPO against eq. (45): one SMCSPO closed-loop run on SCARA-v0 is recorded (the measured
 positions, the applied torques and the true ``Psi`` of ``info["perturbation"]``), each observer
 is driven by that ``(q_meas, u)`` stream, and its ``Psi~`` and ``x2~`` are compared with the
-analytic transfer function fed with the recorded ``Psi`` (a zero-order hold, as ``info`` averages over the step).
+analytic transfer function fed with the recorded ``Psi`` (a zero-order hold, as ``info``
+averages over the step).
 """
 
 from __future__ import annotations
