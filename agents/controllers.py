@@ -20,7 +20,7 @@ from typing import Any, Protocol, Self
 import numpy as np
 
 from agents import observers as _observers
-from agents.design import PAPER_GAINS, Gains, design
+from agents.design import PAPER_GAINS, Gains, design, per_joint_gain
 from agents.observers import Estimate, Observer, SlidingObserver, SlidingPerturbationObserver
 
 
@@ -53,7 +53,8 @@ def _paper_defaults(model: Any, lambda_d: Any, robust_gain: Any) -> tuple[Any, A
         raise ValueError(
             f"no paper defaults for robot {robot!r}: pass lambda_d and robust_gain explicitly"
         )
-    return lambda_d, robust_gain
+    n = int(model.n_joints)
+    return per_joint_gain("lambda_d", lambda_d, n), per_joint_gain("robust_gain", robust_gain, n)
 
 
 def _check_single_env(env: Any, agent: str) -> None:

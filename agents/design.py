@@ -48,6 +48,38 @@ class Gains:
         return len(self.k2)
 
 
+def per_joint_gain(name: str, value: ArrayLike, n: int | None = None) -> np.ndarray:
+    """A gain as a float array: one positive finite number, or one per joint.
+
+    Args:
+        name: The gain's name, for the error messages.
+        value: A number, or a sequence of numbers.
+        n: The number of joints; with it, the result has ``n`` entries (one number is
+            broadcast), and any other count is refused.
+
+    Raises:
+        TypeError: For a string, a bool or anything that is not numbers.
+        ValueError: For the wrong count, or a value that is not positive and finite.
+    """
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise TypeError(
+            f"{name} must be a number or numbers, got {value!r} ({type(value).__name__})"
+        )
+    try:
+        array = np.asarray(value)
+    except (TypeError, ValueError):
+        array = np.asarray(None)
+    if array.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be a number or numbers, got {value!r}")
+    array = np.atleast_1d(array.astype(float))
+    count = "one number" if n is None else f"one number or {n} (one per joint)"
+    if array.ndim != 1 or (n is not None and array.size not in (1, n)):
+        raise ValueError(f"{name} must be {count}, got {array.size} values: {value!r}")
+    if not np.all(np.isfinite(array)) or np.any(array <= 0):
+        raise ValueError(f"{name} must be positive and finite, got {value!r}")
+    return array if n is None else np.broadcast_to(array, (n,)).copy()
+
+
 def design(lambda_d: ArrayLike, robust_gain: ArrayLike) -> Gains:
     """Gains of eqs. (39) and (43) from the pole location and the robust gain.
 
@@ -60,15 +92,17 @@ def design(lambda_d: ArrayLike, robust_gain: ArrayLike) -> Gains:
         The gains, broadcast to a common number of joints.
 
     Raises:
-        ValueError: If a value is not positive and finite.
+        TypeError: If a value is not numbers (a string, say).
+        ValueError: If a value is not positive and finite, or the two have different counts.
     """
-    lam, k2 = np.broadcast_arrays(
-        np.atleast_1d(np.asarray(lambda_d, dtype=float)),
-        np.atleast_1d(np.asarray(robust_gain, dtype=float)),
-    )
-    for name, value in (("lambda_d", lam), ("robust_gain", k2)):
-        if not np.all(np.isfinite(value)) or np.any(value <= 0):
-            raise ValueError(f"{name} must be positive and finite, got {value}")
+    lam = per_joint_gain("lambda_d", lambda_d)
+    k2 = per_joint_gain("robust_gain", robust_gain)
+    if lam.size != k2.size and 1 not in (lam.size, k2.size):
+        raise ValueError(
+            f"lambda_d has {lam.size} values and robust_gain {k2.size}: give one number or one "
+            "per joint for each"
+        )
+    lam, k2 = np.broadcast_arrays(lam, k2)
     k1 = k2 / lam  # k2/k1 = lambda_d
     eps_o = k1 / (3.0 * lam)  # k1/eps_o = 3 lambda_d
     alpha3 = np.sqrt(lam / 3.0)

@@ -509,3 +509,41 @@ def test_velocity_controllers_on_position_only_say_what_to_change(env_id: str, c
             agent.predict(obs)
     finally:
         position_only.close()
+
+
+# ------------------------------------------------------------------------ agents' gains
+@pytest.mark.parametrize("agent", ["SMCSPO", "SMC", "CTM"])
+@pytest.mark.parametrize(
+    ("kwargs", "error", "match"),
+    [
+        ({"lambda_d": "50"}, TypeError, r"lambda_d must be a number or numbers, got '50'"),
+        ({"lambda_d": True}, TypeError, "lambda_d must be a number"),
+        ({"lambda_d": [50.0, 50.0]}, ValueError, r"lambda_d must be one number or 3 \(one per"),
+        ({"lambda_d": -1.0}, ValueError, "lambda_d must be positive and finite"),
+    ],
+    ids=["string", "bool", "wrong-length", "negative"],
+)
+def test_a_bad_gain_is_refused_naming_it(
+    agent: str, kwargs: dict[str, Any], error: type, match: str
+) -> None:
+    import agents
+
+    env = gym.make("PUMA560-v0", velocity_sensor=True)
+    try:
+        with pytest.raises(error, match=match):
+            getattr(agents, agent).from_env(env, **kwargs)
+    finally:
+        env.close()
+
+
+def test_a_wrong_length_robust_gain_is_named() -> None:
+    from agents import SMCSPO
+
+    env = gym.make("PUMA560-v0")
+    try:
+        with pytest.raises(ValueError, match=r"robust_gain must be one number or 3 \(one per"):
+            SMCSPO.from_env(env, robust_gain=[1.0, 2.0])
+        with pytest.raises(TypeError, match="robust_gain must be a number"):
+            SMCSPO.from_env(env, robust_gain="500")
+    finally:
+        env.close()
