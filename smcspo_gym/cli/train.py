@@ -138,6 +138,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="continue the run in --out from its last checkpoint, with its saved settings "
         "(its replay buffer is a pickle: resume only runs you made)",
     )
+    p.add_argument(
+        "--tensorboard",
+        metavar="DIR",
+        default=None,
+        help="folder of SB3's own TensorBoard logs (default OUT/tensorboard); view them with "
+        "tensorboard --logdir DIR",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
     return p
 
@@ -163,7 +170,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         from smcspo_gym.rl.train import TrainConfig, saved_config, train
 
         steps = {} if args.timesteps is None else {"timesteps": args.timesteps}
-        shown = {"progress_bar": not args.quiet, "verbose": not args.quiet}
+        shown = {
+            "progress_bar": not args.quiet,
+            "verbose": not args.quiet,
+            "tensorboard": args.tensorboard,
+        }
         if args.resume:  # the run's own settings; only --timesteps (if given) and --quiet apply
             config = saved_config(args.out, resume=True, **steps, **shown)
         else:

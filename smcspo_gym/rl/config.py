@@ -109,6 +109,8 @@ class TrainConfig:
         resume: Continue from the last checkpoint in ``out``.
         progress_bar: Show SB3's progress bar.
         verbose: Print progress lines.
+        tensorboard: Folder of SB3's own TensorBoard logs (``tensorboard_log``); ``None``:
+            ``out/tensorboard`` when the tensorboard package is installed, else none.
 
     Raises:
         ValueError: For an unknown env or algorithm, a bad count or range, or a ``scale`` that
@@ -136,6 +138,7 @@ class TrainConfig:
     resume: bool = False
     progress_bar: bool = True
     verbose: bool = True
+    tensorboard: str | None = None
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -232,6 +235,7 @@ def run_config(config: TrainConfig, hyper: dict[str, Any]) -> dict[str, Any]:
     data.pop("resume")
     data.pop("progress_bar")
     data.pop("verbose")
+    data.pop("tensorboard")  # where logs go, not how the policy was trained
     return data | {
         "format": 1,
         "hyperparameters": hyper,

@@ -261,6 +261,26 @@ def ppo_rollout_warning(config: TrainConfig, hyper: dict[str, Any], done: int = 
     )
 
 
+def tensorboard_folder(config: TrainConfig) -> str | None:
+    """Where SB3 writes its TensorBoard logs: ``config.tensorboard``, else ``out/tensorboard``.
+
+    Without ``config.tensorboard`` the logs are written only when the tensorboard package is
+    installed (it is in the ``[rl]`` extra).
+
+    Raises:
+        ImportError: If ``config.tensorboard`` is set and tensorboard is not installed.
+    """
+    installed = importlib.util.find_spec("tensorboard") is not None
+    if config.tensorboard is not None:
+        if not installed:
+            raise ImportError(
+                "--tensorboard needs the tensorboard package: pip install tensorboard (it is in "
+                "smcspo-gym's [rl] extra)"
+            )
+        return config.tensorboard
+    return os.path.join(config.out, TENSORBOARD_DIR) if installed else None
+
+
 def train(config: TrainConfig) -> dict[str, Any]:
     """Train, save and evaluate one run; see the module docstring.
 
@@ -303,11 +323,7 @@ def _train(config: TrainConfig) -> dict[str, Any]:
     hyper = default_hyperparameters(config.algo, config.n_envs, config.timesteps)
     hyper |= config.hyperparameters
     env = _vec_env(config, start)
-    tensorboard = (
-        os.path.join(config.out, TENSORBOARD_DIR)
-        if importlib.util.find_spec("tensorboard")
-        else None
-    )
+    tensorboard = tensorboard_folder(config)
     t0 = time.perf_counter()
     try:
         if found is not None:

@@ -567,3 +567,28 @@ def test_a_wrapped_replay_buffer_grows_oldest_first() -> None:
     np.testing.assert_array_equal(grown.actions[:4, 0, 0], [2.0, 3.0, 4.0, 5.0])
     np.testing.assert_array_equal(grown.next_observations[:4, 0, 0], [2.0, 3.0, 4.0, 5.0])
     assert not grow_replay_buffer(model, 8)  # already that large
+
+
+def test_tensorboard_flag_writes_sb3s_own_event_files_to_the_folder_given(tmp_path) -> None:
+    pytest.importorskip("tensorboard")
+    out, logs = tmp_path / "run", tmp_path / "tb"
+    argv = ["--env", "SCARA-v0", "--timesteps", "200", "--out", str(out), "--quiet"]
+    argv += ["--hold-steps", "2", "--set", "episode_seconds=0.1", "--eval-freq", "0"]
+    assert main([*argv, "--tensorboard", str(logs)]) == 0
+    events = list(logs.rglob("events.out.tfevents.*"))
+    assert events and all(e.stat().st_size > 0 for e in events)
+    assert not (out / "tensorboard").exists()
+    with open(out / "config.json") as f:
+        assert "tensorboard" not in json.load(f)  # where logs go is not a training setting
+
+
+def test_tensorboard_folder_needs_the_package(monkeypatch: pytest.MonkeyPatch) -> None:
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "tensorboard" else real(name)
+    )
+    with pytest.raises(ImportError, match="pip install tensorboard"):
+        training.tensorboard_folder(TrainConfig(tensorboard="logs"))
+    assert training.tensorboard_folder(TrainConfig(out="run")) is None
