@@ -32,6 +32,8 @@ from smcspo_gym.envs.robots import RobotSpec
 MAX_SUBSTEPS = 10_000
 #: Render modes the env offers.
 RENDER_MODES = ("human", "rgb_array")
+#: Shapes of the reward's tracking term (see ``ArmTrackingEnv``).
+REWARD_SHAPES = ("log", "quadratic")
 
 
 class OptionTypeError(TypeError, ValueError):
@@ -130,6 +132,13 @@ OPTIONS: dict[str, Option] = {
         ),
         Option("tachometer_ripple", "float", "robot", "", "relative tachometer ripple (0.05)"),
         Option("reward_error_scale", "float", "0.01", "rad", "tracking-error scale of the reward"),
+        Option(
+            "reward_shape",
+            "'log' | 'quadratic'",
+            "log",
+            "",
+            "log: -log(1 + sum((e/scale)^2)), O(1) to O(10) per step; quadratic: -sum((e/scale)^2)",
+        ),
         Option("reward_torque_weight", "float", "1e-3", "", "weight of the reward's torque term"),
     )
 }
@@ -165,6 +174,14 @@ def _flag(name: str, value: Any) -> bool:
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
     raise OptionTypeError(f"{name} must be True or False, got {value!r} ({type(value).__name__})")
+
+
+def _choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
+    if not isinstance(value, str):
+        raise OptionTypeError(f"{name} must be one of {list(choices)}, got {value!r}")
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {list(choices)}, got {value!r}")
+    return value
 
 
 def per_joint(name: str, value: Any, n: int, *, minimum: float = -math.inf) -> tuple[float, ...]:
@@ -230,6 +247,7 @@ class EnvOptions:
     tachometer_ripple: float
     reward_error_scale: float
     reward_torque_weight: float
+    reward_shape: str
 
     @classmethod
     def create(cls, spec: RobotSpec, **kwargs: Any) -> EnvOptions:
@@ -310,6 +328,7 @@ class EnvOptions:
             reward_torque_weight=_non_negative(
                 "reward_torque_weight", given("reward_torque_weight", 1e-3)
             ),
+            reward_shape=_choice("reward_shape", given("reward_shape", "log"), REWARD_SHAPES),
         )
 
     def as_kwargs(self) -> dict[str, Any]:

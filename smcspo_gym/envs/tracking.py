@@ -78,9 +78,17 @@ class ArmTrackingEnv(gym.Env):
     appended: ``(5n,)``. Positions in rad, velocities in rad/s, accelerations in rad/s^2.
 
     ## Rewards
-    ``reward = reward_tracking + reward_torque`` with
-    ``reward_tracking = -sum((q - q_ref)^2) / reward_error_scale^2`` (true, not measured, q) and
-    ``reward_torque = -reward_torque_weight * sum((torque / limit)^2)``. Both terms are in ``info``.
+    ``reward = reward_tracking + reward_torque``, both terms in ``info``, with
+    ``x = sum((q - q_ref)^2) / reward_error_scale^2`` (true, not measured, ``q``) and
+
+    - ``reward_tracking = -log(1 + x)`` (``reward_shape="log"``, the default): about ``-x`` for
+      small errors, so it still ranks fine tracking, but only logarithmic in large ones, so an
+      untrained policy gets rewards of order -10 per step (not -10^4) and off-the-shelf RL
+      libraries need no reward normalisation. At the default scale of 10 mrad, SMCSPO's tracking
+      on the paper's PUMA motion (about 7 mrad) earns about -0.4 per step;
+    - ``reward_tracking = -x`` (``reward_shape="quadratic"``, the default of smcspo-gym 0.1,
+      which ``smcspo-train`` keeps for its runs and records in their config.json);
+    - ``reward_torque = -reward_torque_weight * sum((torque / limit)^2)``.
 
     ## Info
     Every step: ``time`` (s, after the step), ``q``, ``qd`` (the true state), ``q_ref``,
@@ -128,6 +136,7 @@ class ArmTrackingEnv(gym.Env):
         tachometer_ripple: Relative tachometer ripple (default 0.05, the paper's 5 %).
         reward_error_scale: Tracking-error scale of the reward, rad (default 0.01).
         reward_torque_weight: Weight of the torque term of the reward (default 1e-3).
+        reward_shape: ``"log"`` (default) or ``"quadratic"``; see Rewards.
 
     ## Version History
     - v0: first release.
@@ -168,6 +177,7 @@ class ArmTrackingEnv(gym.Env):
         self.initial_offset = np.array(opts.initial_offset)
         self.reward_error_scale = opts.reward_error_scale
         self.reward_torque_weight = opts.reward_torque_weight
+        self._log_reward = opts.reward_shape == "log"
         self.render_mode = opts.render_mode
         self.trajectory = spec.reference() if opts.trajectory is None else opts.trajectory
         self._reset_trajectory(self.trajectory, np.random.default_rng(0))
@@ -496,6 +506,8 @@ class ArmTrackingEnv(gym.Env):
             self._needs_reset = True
         scale = self.reward_error_scale
         reward_tracking = -sum([((a - r) / scale) ** 2 for a, r in zip(self._q, ref)])
+        if self._log_reward:
+            reward_tracking = -math.log1p(-reward_tracking)
         reward_torque = -self.reward_torque_weight * sum(
             [(u / lim) ** 2 for u, lim in zip(torque, self._limit_list)]
         )

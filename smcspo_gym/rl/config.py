@@ -125,7 +125,9 @@ class TrainConfig:
     residual: bool = True
     n_envs: int = 1
     env_kwargs: dict[str, Any] = field(default_factory=dict)
-    train_env_kwargs: dict[str, Any] = field(default_factory=lambda: {"reward_error_scale": 0.03})
+    train_env_kwargs: dict[str, Any] = field(
+        default_factory=lambda: {"reward_error_scale": 0.03, "reward_shape": "quadratic"}
+    )
     scale: tuple[float, ...] | None = None
     hold_steps: int = 10
     amplitude_range: tuple[float, float] | None = None
@@ -267,6 +269,9 @@ def saved_config(out: str, **overrides: Any) -> TrainConfig:
     names = {f.name for f in dataclasses.fields(TrainConfig)}
     kwargs = {k: v for k, v in data.items() if k in names}
     kwargs["residual"] = bool(data.get("residual_policy", data["residual"] is not None))
+    train_env = dict(kwargs.get("train_env_kwargs") or {})
+    # Runs saved before the env's reward had a shape were trained on the quadratic one.
+    kwargs["train_env_kwargs"] = {"reward_shape": "quadratic"} | train_env
     for name in ("scale", "amplitude_range", "period_range", "payload_range"):
         if kwargs.get(name) is not None:
             kwargs[name] = tuple(kwargs[name])

@@ -743,17 +743,26 @@ def test_initial_offset_option(make_env: MakeEnv, env_id: str) -> None:
 
 # ----------------------------------------------------------------------------- options: reward
 @pytest.mark.parametrize("env_id", ENV_IDS)
-def test_reward_error_scale_and_torque_weight(make_env: MakeEnv, env_id: str) -> None:
+@pytest.mark.parametrize("shape", ["log", "quadratic", None])
+def test_reward_error_scale_torque_weight_and_shape(
+    make_env: MakeEnv, env_id: str, shape: str | None
+) -> None:
     limit = np.array(SPECS[env_id].torque_limit)
     for scale, weight in ((0.01, 1e-3), (0.05, 0.0), (0.002, 0.5)):
+        kwargs = {} if shape is None else {"reward_shape": shape}
         env = make_env(
-            env_id, initial_offset=0.01, reward_error_scale=scale, reward_torque_weight=weight
+            env_id,
+            initial_offset=0.01,
+            reward_error_scale=scale,
+            reward_torque_weight=weight,
+            **kwargs,
         )
         _, info = env.reset(seed=0)
         for _ in range(5):
             _, reward, _, _, info = env.step(_pd_torque(env, info))
             e = info["q"] - info["q_ref"]
-            tracking = -float(np.sum(e**2)) / scale**2
+            x = float(np.sum(e**2)) / scale**2
+            tracking = -x if shape == "quadratic" else -math.log(1.0 + x)  # log: the default
             effort = -weight * float(np.sum((info["torque"] / limit) ** 2))
             assert info["reward_tracking"] == pytest.approx(tracking, rel=1e-12, abs=0)
             assert info["reward_torque"] == pytest.approx(effort, rel=1e-12, abs=0)
@@ -761,6 +770,37 @@ def test_reward_error_scale_and_torque_weight(make_env: MakeEnv, env_id: str) ->
     for bad in (0.0, -0.01):
         with pytest.raises(ValueError):
             make_env(env_id, reward_error_scale=bad)
+    with pytest.raises(ValueError, match="reward_shape must be one of"):
+        make_env(env_id, reward_shape="cubic")
+
+
+def test_the_default_reward_of_an_untrained_policy_is_of_order_ten_per_step() -> None:
+    """What off-the-shelf RL sees: a random policy's reward, and SMCSPO's, on PUMA560-v0."""
+    from agents import SMCSPO
+
+    env = gym.make("PUMA560-v0")
+    try:
+        env.action_space.seed(0)
+        obs, _ = env.reset(seed=0)
+        rewards = []
+        for _ in range(300):
+            obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+            rewards.append(reward)
+            if terminated or truncated:
+                break
+        assert -20.0 < float(np.mean(rewards)) < -1.0
+        agent = SMCSPO.from_env(env)
+        obs, _ = env.reset(seed=0)
+        agent.reset()
+        rewards = []
+        for _ in range(env.unwrapped.max_episode_steps):
+            obs, reward, terminated, truncated, _ = env.step(agent.predict(obs)[0])
+            rewards.append(reward)
+            if terminated or truncated:
+                break
+        assert -1.5 < float(np.mean(rewards[600:])) < -0.01
+    finally:
+        env.close()
 
 
 # ----------------------------------------------------------------------------- episode length
