@@ -7,7 +7,7 @@ not a tolerance), over every combination of the drive terms and the branches of 
 solve (slip, the projected Gauss-Seidel stick/slip solve, the exact at-rest hold).
 
 The grid of drive terms is read from ``Simulator``'s signature (gravity, viscous and Coulomb
-friction, armature, payload), so a new term joins it or fails the coverage test; each term is
+friction, armature, payload, actuator lag, mass scale), so a new term joins it or fails the coverage test; each term is
 checked to change the motion, and each case to move the arm, so no case compares two still arms.
 The fallback test spies on both loops to show which one ran.
 """
@@ -129,6 +129,8 @@ DRIVE_OFF: dict[str, Any] = {
     "coulomb": None,
     "armature": None,
     "payload_kg": 0.0,
+    "actuator_time_constant": 0.0,
+    "mass_scale": 1.0,
 }
 #: Each term switched on, per robot: the spec's own data, or a value of ours where the spec has
 #: none (the SCARA of the paper has no Coulomb friction and no rotor inertia).
@@ -139,6 +141,8 @@ DRIVE_ON: dict[str, dict[str, Any]] = {
         "coulomb": ROBOTS["PUMA560"].coulomb,
         "armature": ROBOTS["PUMA560"].reflected_inertia,
         "payload_kg": 1.5,
+        "actuator_time_constant": 1e-3,  # the paper's PUMA, about 1 ms
+        "mass_scale": 1.3,
     },
     "SCARA": {
         "gravity": True,  # a horizontal arm: gravity does no work, but the loops must agree
@@ -146,6 +150,8 @@ DRIVE_ON: dict[str, dict[str, Any]] = {
         "coulomb": np.array([[2.0, -1.5], [1.0, -1.2]]),
         "armature": np.array([0.05, 0.02]),
         "payload_kg": 1.5,
+        "actuator_time_constant": 2e-3,
+        "mass_scale": 0.7,
     },
 }
 PHYSICS_HZ = {"PUMA560": 6000, "SCARA": 10000}

@@ -131,6 +131,37 @@ OPTIONS: dict[str, Option] = {
         Option("tachometer_ripple", "float", "robot", "", "relative tachometer ripple (0.05)"),
         Option("reward_error_scale", "float", "0.01", "rad", "tracking-error scale of the reward"),
         Option("reward_torque_weight", "float", "1e-3", "", "weight of the reward's torque term"),
+        # Plant and sensor conditions (issue 14). None may change at reset: each is part of the
+        # plant or the sensors an episode is run on, fixed for the env's life.
+        Option(
+            "actuator_time_constant",
+            "float",
+            "0.0",
+            "s",
+            "first-order lag of the motor torque behind the command, in the physics substeps "
+            "(0: none; the paper's PUMA about 1e-3)",
+        ),
+        Option(
+            "measurement_delay",
+            "int",
+            "0",
+            "control periods",
+            "the sensor readings are this many samples old (the initial reading until then)",
+        ),
+        Option(
+            "encoder_noise",
+            "float",
+            "0.0",
+            "counts",
+            "std of Gaussian encoder noise, added before the rounding (needs encoder_counts)",
+        ),
+        Option(
+            "mass_scale",
+            "float",
+            "1.0",
+            "",
+            "factor on every link's mass and inertia of the plant, not of the nominal model",
+        ),
     )
 }
 
@@ -159,6 +190,17 @@ def _non_negative(name: str, value: Any) -> float:
     if not math.isfinite(x) or x < 0.0:
         raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
     return x
+
+
+def _whole(name: str, value: Any) -> int:
+    """``value`` as an int ``>= 0``; a float, a string or a bool is refused, naming the option."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+        raise OptionTypeError(
+            f"{name} must be a whole number (an int >= 0), got {value!r} ({type(value).__name__})"
+        )
+    if value < 0:
+        raise ValueError(f"{name} must be an int >= 0, got {value!r}")
+    return int(value)
 
 
 def _flag(name: str, value: Any) -> bool:
@@ -230,6 +272,10 @@ class EnvOptions:
     tachometer_ripple: float
     reward_error_scale: float
     reward_torque_weight: float
+    actuator_time_constant: float = 0.0
+    measurement_delay: int = 0
+    encoder_noise: float = 0.0
+    mass_scale: float = 1.0
 
     @classmethod
     def create(cls, spec: RobotSpec, **kwargs: Any) -> EnvOptions:
@@ -279,6 +325,13 @@ class EnvOptions:
                     f"encoder_counts must be at least 1 count per motor revolution (or None "
                     f"for ideal positions), got {encoder!r}"
                 )
+        noise = _non_negative("encoder_noise", given("encoder_noise", 0.0))
+        if noise > 0.0 and encoder is None:
+            raise ValueError(
+                f"encoder_noise ({noise:g}) is a standard deviation in encoder counts and needs "
+                "an encoder: set encoder_counts (this arm's default is ideal positions, "
+                "encoder_counts=None)"
+            )
         render_mode = get("render_mode")
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(
@@ -310,6 +363,12 @@ class EnvOptions:
             reward_torque_weight=_non_negative(
                 "reward_torque_weight", given("reward_torque_weight", 1e-3)
             ),
+            actuator_time_constant=_non_negative(
+                "actuator_time_constant", given("actuator_time_constant", 0.0)
+            ),
+            measurement_delay=_whole("measurement_delay", given("measurement_delay", 0)),
+            encoder_noise=noise,
+            mass_scale=_positive("mass_scale", given("mass_scale", 1.0)),
         )
 
     def as_kwargs(self) -> dict[str, Any]:

@@ -12,7 +12,8 @@ class Encoder:
     """Position quantisation of an encoder with ``counts`` per motor revolution.
 
     The joint-side resolution is ``2 pi / (counts |G|)``; the reading is the nearest count
-    (zero-mean error within half a count). ``counts=None`` gives the ideal position.
+    (zero-mean error within half a count). ``counts=None`` gives the ideal position. Noise, if
+    given to :meth:`read_values`, is added in counts before the rounding.
 
     Args:
         counts: Counts per motor revolution, or ``None``.
@@ -33,12 +34,22 @@ class Encoder:
         """The measured joint angles, rad."""
         return np.array(self.read_values(q.tolist()))
 
-    def read_values(self, q: Sequence[float]) -> list[float]:
-        """:meth:`read` in plain floats."""
+    def read_values(
+        self, q: Sequence[float], noise: Sequence[float] | None = None
+    ) -> list[float]:
+        """:meth:`read` in plain floats; ``noise`` (counts, per joint) is added before rounding.
+
+        Raises:
+            ValueError: For noise on an ideal-position encoder (``counts=None``).
+        """
         if self.resolution is None:
+            if noise is not None:
+                raise ValueError("encoder noise is in counts: an ideal encoder has none")
             return list(q)
         # Python's round is round-half-even, as numpy's: the same counts, in plain floats.
-        return [round(x / r) * r for x, r in zip(q, self._resolution_list)]
+        if noise is None:
+            return [round(x / r) * r for x, r in zip(q, self._resolution_list)]
+        return [round(x / r + e) * r for x, r, e in zip(q, self._resolution_list, noise)]
 
 
 class Tachometer:

@@ -6,6 +6,7 @@ reference trajectory), not in subclasses. See :class:`ArmTrackingEnv` for the do
 
 from __future__ import annotations
 
+import collections
 import copy
 import dataclasses
 import math
@@ -70,12 +71,17 @@ class ArmTrackingEnv(gym.Env):
     ``Box(-limit, limit, (n,), float64)``: joint torques in N*m. Limits are PUMA
     ``(100, 200, 100)`` (the paper's motion needs about 60 N*m peak on joint 2, gravity included)
     and SCARA ``(50, 50)``. Torques outside the limits are clipped; ``info["torque"]`` is the
-    torque applied. A non-finite action, or one of the wrong shape, raises ``ValueError``.
+    clipped command. With ``actuator_time_constant`` the motor torque lags behind it inside the
+    physics substeps (``env.unwrapped.sim.actuator_torque`` holds the lagged torque of the last
+    physics step); without, the two are the same. A non-finite action, or one of the wrong
+    shape, raises ``ValueError``.
 
     ## Observation Space
     ``Box(-inf, inf, (4n,), float64)``: ``[q_measured, q_ref, qd_ref, qdd_ref]``, each of length n
     (n = 2 for SCARA, 3 for PUMA). With ``velocity_sensor=True``, ``qd_measured`` (tachometer) is
     appended: ``(5n,)``. Positions in rad, velocities in rad/s, accelerations in rad/s^2.
+    With ``measurement_delay = d``, the measured parts (encoder, and tachometer if present) are
+    the readings of ``d`` control steps before; the reference parts are not delayed.
 
     ## Rewards
     ``reward = reward_tracking + reward_torque`` with
@@ -128,6 +134,19 @@ class ArmTrackingEnv(gym.Env):
         tachometer_ripple: Relative tachometer ripple (default 0.05, the paper's 5 %).
         reward_error_scale: Tracking-error scale of the reward, rad (default 0.01).
         reward_torque_weight: Weight of the torque term of the reward (default 1e-3).
+        actuator_time_constant: Time constant of a first-order lag of the motor torque behind
+            the command, s (default 0: none), integrated exactly in every physics substep (see
+            :mod:`smcspo_gym.sim.drive`); the lag state starts at 0 at every reset.
+        measurement_delay: The sensor readings in the observation are this many control steps
+            old (an int, default 0); until that many steps exist, the reading at reset is held.
+        encoder_noise: Standard deviation of Gaussian encoder noise, counts (default 0), added
+            to the position in counts before the rounding; drawn from the env's ``np_random``,
+            so seeded by ``reset(seed=)``. Needs an encoder (``encoder_counts`` not ``None``).
+        mass_scale: Factor on the mass and the inertia of every link of the simulated arm
+            (default 1); the nominal model and the rotor inertia (drive data) are unchanged.
+            The payload, a separate mass, is not scaled. This is parameter mismatch.
+
+    None of the last four may change at ``reset(options=...)``.
 
     ## Version History
     - v0: first release.
@@ -162,6 +181,10 @@ class ArmTrackingEnv(gym.Env):
         self.coulomb = opts.coulomb_levels(spec)
         self.payload_kg = opts.payload_kg
         self.encoder = Encoder(opts.encoder_counts, np.array(spec.gear_ratio))
+        self.encoder_noise = opts.encoder_noise
+        self.measurement_delay = opts.measurement_delay
+        #: The last ``measurement_delay + 1`` sensor readings (``None`` without a delay).
+        self._readings: collections.deque[tuple[list[float], list[float]]] | None = None
         self.velocity_sensor = opts.velocity_sensor
         gears = np.array(spec.gear_ratio)
         self.tachometer = Tachometer(opts.tachometer_ripple, gears, spec.tachometer_segments)
@@ -192,6 +215,8 @@ class ArmTrackingEnv(gym.Env):
             coulomb=self.coulomb,
             armature=spec.reflected_inertia if opts.armature else None,
             payload_kg=self.payload_kg,
+            actuator_time_constant=opts.actuator_time_constant,
+            mass_scale=opts.mass_scale,
             gui=self.render_mode == "human",
         )
         self._obs = np.zeros(obs_dim)
@@ -310,11 +335,26 @@ class ArmTrackingEnv(gym.Env):
         return np.concatenate(ref).tolist()
 
     def _observe(self, ref: list[float], q: list[float], qd: list[float]) -> list[float]:
-        """The observation at the true state ``(q, qd)``, as plain floats."""
-        obs = self.encoder.read_values(q) + ref
-        if self.velocity_sensor:
-            obs += self.tachometer.read(np.array(q), np.array(qd)).tolist()
-        return obs
+        """The observation at the true state ``(q, qd)``, as plain floats.
+
+        Takes one sensor reading (with its noise draw); with a measurement delay, the reading
+        ``measurement_delay`` calls old is observed instead (the first one until then).
+        """
+        if self.encoder_noise:
+            noise = self.np_random.normal(0.0, self.encoder_noise, self._n).tolist()
+            position = self.encoder.read_values(q, noise)
+        else:
+            position = self.encoder.read_values(q)
+        if self._readings is None:
+            if self.velocity_sensor:
+                return position + ref + self.tachometer.read(np.array(q), np.array(qd)).tolist()
+            return position + ref
+        velocity = (
+            self.tachometer.read(np.array(q), np.array(qd)).tolist() if self.velocity_sensor else []
+        )
+        self._readings.append((position, velocity))
+        position, velocity = self._readings[0]
+        return position + ref + velocity
 
     def _perturbation(
         self, qd: list[float], torque: list[float], inv: list[list[float]]
@@ -469,6 +509,8 @@ class ArmTrackingEnv(gym.Env):
             raise ValueError(f"the initial state is invalid: {failure}")
         self._q, self._qd = q, qd
         self._inv_nominal = self._nominal_inverse(q)
+        if self.measurement_delay:
+            self._readings = collections.deque(maxlen=self.measurement_delay + 1)
         self._obs = self._observe(ref, q, qd)
         self._needs_reset = False
         return np.array(self._obs), self._info(q + qd + ref, _STATE_KEYS)

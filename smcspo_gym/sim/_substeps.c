@@ -245,26 +245,30 @@ static void solve_box(const double *w, const double *v_free, const double *lo, c
 
 PyDoc_STRVAR(run_doc,
 "run(calls, body, joints, cid, torque_mode, zeros, tau, n_substeps, q, qd, viscous, armature,\n"
-"    coulomb_hi, coulomb_lo, dt, friction) -> (q, qd)\n"
+"    coulomb_hi, coulomb_lo, dt, friction, lag_gain, lag_mean, lag) -> (q, qd)\n"
 "\n"
 "Hold the motor torque tau for n_substeps physics steps from the joint state (q, qd).\n"
 "\n"
 "calls: (getJointStates, setJointMotorControlArray, stepSimulation, calculateMassMatrix,\n"
 "calculateInverseDynamics). viscous, armature, coulomb_hi, coulomb_lo: lists of n floats or\n"
 "None (coulomb_hi and coulomb_lo together). friction: the list of n friction torques of the\n"
-"last physics step (the solver's warm start), updated in place. Returns the joint state after\n"
+"last physics step (the solver's warm start), updated in place. lag_gain, lag_mean: the\n"
+"actuator lag's gains per physics step (drive.lag_gains), 0.0 for no lag; lag: the list of n\n"
+"lag states, updated in place (lag += lag_gain (tau - lag) per physics step, whose motor\n"
+"torque is lag + lag_mean (tau - lag)); untouched without lag. Returns the joint state after\n"
 "the last step as two lists. When no torque term depends on the state (no viscous, armature\n"
 "or Coulomb term), the joints are read once, after the last step, not at every step.");
 
 static PyObject *run(PyObject *self, PyObject *args) {
     PyObject *calls, *body, *joints, *cid, *mode, *zeros, *tau_obj, *q_obj, *qd_obj;
-    PyObject *visc_obj, *arm_obj, *hi_obj, *lo_obj, *friction;
+    PyObject *visc_obj, *arm_obj, *hi_obj, *lo_obj, *friction, *lag_obj;
     int n_substeps;
-    double dt;
-    if (!PyArg_ParseTuple(args, "O!OO!OOO!OiOOOOOOdO!:run", &PyTuple_Type, &calls, &body,
+    double dt, lag_gain, lag_mean;
+    if (!PyArg_ParseTuple(args, "O!OO!OOO!OiOOOOOOdO!ddO!:run", &PyTuple_Type, &calls, &body,
                           &PyList_Type, &joints, &cid, &mode, &PyList_Type, &zeros, &tau_obj,
                           &n_substeps, &q_obj, &qd_obj, &visc_obj, &arm_obj, &hi_obj, &lo_obj,
-                          &dt, &PyList_Type, &friction))
+                          &dt, &PyList_Type, &friction, &lag_gain, &lag_mean, &PyList_Type,
+                          &lag_obj))
         return NULL;
     int n = (int)PyList_GET_SIZE(joints);
     if (n < 1 || n > MAX_JOINTS) {
@@ -272,16 +276,19 @@ static PyObject *run(PyObject *self, PyObject *args) {
         return NULL;
     }
     if (PyTuple_GET_SIZE(calls) != 5 || PyList_GET_SIZE(friction) != n ||
-        PyList_GET_SIZE(zeros) != n) {
-        PyErr_SetString(PyExc_ValueError, "run: calls must hold 5 functions, friction and "
+        PyList_GET_SIZE(zeros) != n || PyList_GET_SIZE(lag_obj) != n) {
+        PyErr_SetString(PyExc_ValueError, "run: calls must hold 5 functions, friction, lag and "
                                           "zeros one value per joint");
         return NULL;
     }
     double tau[MAX_JOINTS], q[MAX_JOINTS], qd[MAX_JOINTS], visc[MAX_JOINTS], arm[MAX_JOINTS];
-    double hi[MAX_JOINTS], lo[MAX_JOINTS], fr[MAX_JOINTS];
+    double hi[MAX_JOINTS], lo[MAX_JOINTS], fr[MAX_JOINTS], lag[MAX_JOINTS];
     int has_visc, has_arm, has_hi, has_lo;
+    /* The actuator lag: off at a gain of exactly 0 (no arithmetic, so no change in any bit). */
+    const int has_lag = lag_gain != 0.0;
     if (read_doubles(tau_obj, tau, n, "tau") || read_doubles(q_obj, q, n, "q") ||
         read_doubles(qd_obj, qd, n, "qd") || read_doubles(friction, fr, n, "friction") ||
+        read_doubles(lag_obj, lag, n, "lag") ||
         read_optional(visc_obj, visc, n, "viscous", &has_visc) ||
         read_optional(arm_obj, arm, n, "armature", &has_arm) ||
         read_optional(hi_obj, hi, n, "coulomb_hi", &has_hi) ||
@@ -317,12 +324,21 @@ static PyObject *run(PyObject *self, PyObject *args) {
     q_list = list_of_doubles(q, n);
     qd_list = list_of_doubles(qd, n);
     if (q_list == NULL || qd_list == NULL) goto done;
-    /* Without viscous, armature and Coulomb terms the torque is tau whatever the state. */
+    /* Without viscous, armature and Coulomb terms the torque is the motor torque whatever the
+     * state (the lag does not read the state either). */
     const int state_free = !has_visc && !has_arm && !has_hi;
 
     for (int step = 0; step < n_substeps; step++) {
         double net[MAX_JOINTS], applied[MAX_JOINTS], h[MAX_JOINTS];
-        for (int j = 0; j < n; j++) net[j] = has_visc ? tau[j] - visc[j] * qd[j] : tau[j];
+        double lagged[MAX_JOINTS];
+        const double *motor = tau;
+        if (has_lag) {
+            /* drive.lag_step: the step's mean motor torque, then the lag's exact update. */
+            for (int j = 0; j < n; j++) lagged[j] = lag[j] + lag_mean * (tau[j] - lag[j]);
+            for (int j = 0; j < n; j++) lag[j] = lag[j] + lag_gain * (tau[j] - lag[j]);
+            motor = lagged;
+        }
+        for (int j = 0; j < n; j++) net[j] = has_visc ? motor[j] - visc[j] * qd[j] : motor[j];
         if (!has_arm && !has_hi) {
             memcpy(applied, net, sizeof(net));
         } else {
@@ -380,7 +396,7 @@ static PyObject *run(PyObject *self, PyObject *args) {
                     applied[j] = has_arm ? net[j] - arm[j] * qdd[j] : net[j];
             }
         }
-        if (!state_free && set_doubles(forces, applied, n)) goto done;
+        if ((!state_free || has_lag) && set_doubles(forces, applied, n)) goto done;
         PyObject *out = PyObject_Call(c.set_motors, c.motor_args, motor_kwargs);
         if (out == NULL) goto done;
         Py_DECREF(out);
@@ -398,6 +414,7 @@ static PyObject *run(PyObject *self, PyObject *args) {
         if (f == NULL) goto done;
         PyList_SetItem(friction, j, f); /* steals f */
     }
+    if (has_lag && set_doubles(lag_obj, lag, n)) goto done;
     result = PyTuple_Pack(2, q_list, qd_list);
 done:
     Py_XDECREF(c.states_args);

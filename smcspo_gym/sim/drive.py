@@ -18,6 +18,15 @@ here must be made there too, and ``tests/test_sim.py`` asserts that the two agre
   positive definite; :func:`solve_box_friction` solves it by projected Gauss-Seidel. A joint at
   rest stays exactly at rest while the torque on it is below the breakaway level.
 - **Payload**: a point mass at the arm's payload link, applied by the engine adapter at reset.
+- **Actuator lag** (optional): a first-order lag of time constant ``T`` between the commanded
+  torque ``tau`` and the motor torque ``tau_a``, ``T tau_a' = tau - tau_a``, integrated exactly
+  over each physics step ``h`` for the command held over the control step: the state follows
+  ``tau_a += g (tau - tau_a)`` with ``g = 1 - exp(-h/T)``, and the motor torque of the step, to
+  which the terms above are added, is the exact mean of ``tau_a`` over it,
+  ``tau_a + c (tau - tau_a)`` with ``c = 1 - (T/h) g`` (from the state at the step's start), so
+  that the torque impulse of every physics step is exact (:func:`lag_gains`, :func:`lag_step`).
+  ``T = 0`` means no lag: the motor torque is ``tau``, and the lag arithmetic is skipped (not
+  merely made exact), so results without a lag are unchanged to the bit.
 
 Torques, friction and the armature correction are recomputed at every physics step (not held
 over PyBullet's ``numSubSteps``), which is more accurate for the same step size.
@@ -128,6 +137,41 @@ class Drive:
             "coulomb": self.coulomb_hi is not None,
             "armature": self.armature is not None,
         }
+
+
+def check_time_constant(value: object) -> float:
+    """An actuator time constant as a float ``>= 0`` (s), or a ``ValueError`` naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"actuator_time_constant must be a number of seconds, got {value!r}")
+    t = float(value)
+    if not (math.isfinite(t) and t >= 0.0):
+        raise ValueError(f"actuator_time_constant must be a finite number >= 0 s, got {value!r}")
+    return t
+
+
+def lag_gains(time_constant: float, dt: float) -> tuple[float, float]:
+    """The actuator lag's gains per physics step ``dt``: ``(g, c)``, or ``(0, 0)`` for ``T = 0``.
+
+    ``g = 1 - exp(-dt/T)`` advances the state of ``T tau_a' = tau - tau_a`` exactly over ``dt``
+    for a ``tau`` held constant; ``c = 1 - (T/dt) g`` gives the exact mean of ``tau_a`` over the
+    step. Computed once, in Python, for both substep loops.
+    """
+    if time_constant == 0.0:
+        return 0.0, 0.0
+    g = -math.expm1(-dt / time_constant)
+    return g, 1.0 - (time_constant / dt) * g
+
+
+def lag_step(
+    lag: list[float], tau: list[float], g: float, c: float
+) -> tuple[list[float], list[float]]:
+    """One physics step of the actuator lag: the new state and the motor torque of the step.
+
+    Per joint, the state ``tau_a + g (tau - tau_a)`` and the torque ``tau_a + c (tau - tau_a)``
+    (:func:`lag_gains`). ``_substeps.c`` repeats this operation for operation.
+    """
+    motor = [a + c * (t - a) for a, t in zip(lag, tau)]
+    return [a + g * (t - a) for a, t in zip(lag, tau)], motor
 
 
 def solve_box_friction(

@@ -14,6 +14,7 @@ bit-identical states (``tests/test_sim.py``). A change to the physics must be ma
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 import warnings
@@ -120,6 +121,15 @@ class Simulator:
         coulomb: Link-side Coulomb levels, shape (n, 2): ``(Tc+ >= 0, Tc- <= 0)``, or ``None``.
         armature: Link-side reflected rotor inertia, kg*m^2, shape (n,), or ``None``.
         payload_kg: Point mass at the spec's payload link, kg.
+        actuator_time_constant: Time constant ``T`` of a first-order lag between the commanded
+            and the applied motor torque, s (0: none). See :mod:`~smcspo_gym.sim.drive`: over
+            each physics step ``h`` the lag state follows
+            ``tau_a += (1 - exp(-h/T)) (tau - tau_a)``, and the motor torque of the step is the
+            exact mean of ``tau_a`` over it. The state starts at 0 at every reset.
+        mass_scale: Factor on the mass and the inertia diagonal of every link of the rigid body
+            (the plant, not any nominal model), applied at reset after ``restore_inertia`` and
+            before the payload (the payload mass is not scaled, nor is the rotor inertia
+            ``armature``, which is drive data). 1: the URDF's values, untouched.
         gui: Connect with PyBullet's GUI instead of headless DIRECT mode.
         native: Run :meth:`step`'s physics loop in the compiled extension (bit-identical, a few
             times faster): ``None`` (default) when it is built and the arm has at most three
@@ -137,6 +147,8 @@ class Simulator:
         coulomb: np.ndarray | None,
         armature: np.ndarray | None,
         payload_kg: float,
+        actuator_time_constant: float = 0.0,
+        mass_scale: float = 1.0,
         gui: bool = False,
         native: bool | None = None,
     ) -> None:
@@ -148,6 +160,16 @@ class Simulator:
         self.drive = Drive.of(
             self.n, viscous=viscous, coulomb=coulomb, armature=armature, payload_kg=payload_kg
         )
+        #: The actuator lag's time constant, s (0: none), and its gains per physics step.
+        self.actuator_time_constant = drive_model.check_time_constant(actuator_time_constant)
+        self._lag_gain, self._lag_mean = drive_model.lag_gains(
+            self.actuator_time_constant, self.physics_dt
+        )
+        scale = float(mass_scale)
+        if not (math.isfinite(scale) and scale > 0.0):
+            raise ValueError(f"mass_scale must be a positive finite number, got {mass_scale!r}")
+        #: Factor on every link's mass and inertia (1: the URDF's).
+        self.mass_scale = scale
         # Plain lists for the compiled loop, which reads them with the list API.
         d = self.drive
         self._viscous = None if d.viscous is None else list(d.viscous)
@@ -192,6 +214,7 @@ class Simulator:
         self._friction = [0.0] * self.n
         self._zeros = [0.0] * self.n
         self._q, self._qd = [0.0] * self.n, [0.0] * self.n
+        self._lag = [0.0] * self.n
 
     # ------------------------------------------------------------------ set-up
     @property
@@ -248,6 +271,15 @@ class Simulator:
         """The Coulomb friction torques of the last physics step, N*m (zero without Coulomb)."""
         return list(self._friction)
 
+    @property
+    def actuator_torque(self) -> list[float]:
+        """The actuator lag's state after the last physics step, N*m (zero after a reset).
+
+        ``tau (1 - exp(-t/T))`` at ``t`` after a reset for a command ``tau`` held since. Without
+        a lag, the last commanded torque.
+        """
+        return list(self._lag)
+
     def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Rebuild the world from scratch and place the arm at ``(q, qd)``.
 
@@ -294,6 +326,8 @@ class Simulator:
         # In calls of their own: passed beside the damping arguments, they are silently dropped.
         for link, diagonal in self.spec.restore_inertia.items():
             pb.changeDynamics(body, link, localInertiaDiagonal=list(diagonal), physicsClientId=cid)
+        if self.mass_scale != 1.0:
+            self._scale_masses(body)
         if self.payload_kg > 0.0:
             payload = names["link:" + self.spec.payload_link]
             pb.changeDynamics(body, payload, mass=self.payload_kg, physicsClientId=cid)
@@ -309,7 +343,24 @@ class Simulator:
         for j, qj, qdj in zip(self._joints, q, qd):
             pb.resetJointState(body, j, float(qj), float(qdj), physicsClientId=cid)
         self._friction = [0.0] * self.n
+        self._lag = [0.0] * self.n
         self._q, self._qd = self.joint_state()
+
+    def _scale_masses(self, body: int) -> None:
+        """Multiply every link's mass and inertia diagonal by :attr:`mass_scale` (at reset).
+
+        Read after ``restore_inertia``, so the restored inertias are scaled too. Mass and
+        inertia are set in calls of their own (PyBullet drops arguments it takes together with
+        others, and setting a mass can reset a shapeless link's inertia).
+        """
+        pb, cid, s = pybullet, self._cid, self.mass_scale
+        for link in range(-1, pb.getNumJoints(body, physicsClientId=cid)):
+            info = pb.getDynamicsInfo(body, link, physicsClientId=cid)
+            mass, inertia = info[0], info[2]
+            pb.changeDynamics(body, link, mass=s * mass, physicsClientId=cid)
+            pb.changeDynamics(
+                body, link, localInertiaDiagonal=[s * x for x in inertia], physicsClientId=cid
+            )
 
     # ------------------------------------------------------------------ dynamics
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -402,9 +453,14 @@ class Simulator:
                 self._coulomb_lo,
                 self.physics_dt,
                 self._friction,
+                self._lag_gain,
+                self._lag_mean,
+                self._lag,
             )
         else:
             q, qd = self._step_python(tau_list, n_substeps)
+        if not self._lag_gain and n_substeps > 0:
+            self._lag = tau_list  # no lag: the motor torque is the command
         self._q, self._qd = q, qd
         return q, qd
 
@@ -416,8 +472,13 @@ class Simulator:
         # Without viscous, armature and Coulomb terms the torque is tau whatever the state, and
         # the joints need reading only after the last step.
         state_free = self.drive.state_free
+        gain, mean = self._lag_gain, self._lag_mean
+        motor = tau
         for k in range(n_substeps):
-            applied = self.joint_torque(tau, q, qd)
+            if gain:
+                # The actuator lag, exact over the step (drive.lag_gains), before the drive terms.
+                self._lag, motor = drive_model.lag_step(self._lag, tau, gain, mean)
+            applied = self.joint_torque(motor, q, qd)
             pb.setJointMotorControlArray(
                 body, joints, torque_mode, forces=applied, physicsClientId=cid
             )
