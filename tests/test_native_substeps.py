@@ -7,8 +7,9 @@ not a tolerance), over every combination of the drive terms and the branches of 
 solve (slip, the projected Gauss-Seidel stick/slip solve, the exact at-rest hold).
 
 The grid of drive terms is read from ``Simulator``'s signature (gravity, viscous and Coulomb
-friction, armature, payload, actuator lag, mass scale), so a new term joins it or fails the coverage test; each term is
-checked to change the motion, and each case to move the arm, so no case compares two still arms.
+friction, armature, payload, actuator lag, mass scale), so a new term joins it or fails the
+coverage test; each term is checked to change the motion, and each case to move the arm, so no
+case compares two still arms.
 The fallback test spies on both loops to show which one ran.
 """
 

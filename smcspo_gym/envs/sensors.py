@@ -34,9 +34,7 @@ class Encoder:
         """The measured joint angles, rad."""
         return np.array(self.read_values(q.tolist()))
 
-    def read_values(
-        self, q: Sequence[float], noise: Sequence[float] | None = None
-    ) -> list[float]:
+    def read_values(self, q: Sequence[float], noise: Sequence[float] | None = None) -> list[float]:
         """:meth:`read` in plain floats; ``noise`` (counts, per joint) is added before rounding.
 
         Raises:
