@@ -424,3 +424,95 @@ def test_analytic_verdicts_at_their_tolerances(
     smc = by_id["smcspo_vs_smc/analytic"]
     assert smc.values["max_gap_db"] == pytest.approx(GAP_DB + gap_shift_db, abs=1e-9)
     assert smc.reproduced is smc_ok
+
+
+# ------------------------------------------------------------------------------ eq. (47)
+# The limit is the first chattering (RMS torque step > 3x the sweep's smallest) or instability
+# (failed, diverged or an RMS error above 0.1 rad, above the best point); the claim holds when
+# the limit lies within a factor 2 of 1/15 for both delays.
+def _points(delay: str, rows: list[tuple[float, float, float, str]]) -> list[Any]:
+    return [
+        claims.Eq47Point("PUMA560-v0", delay, 2e-3, x / 2e-3, x, err, step, status)
+        for x, err, step, status in rows
+    ]
+
+
+def _eq47(points: list[Any]) -> Any:
+    ev = _evaluation(_Records())
+    ev.sweeps["eq47"] = points
+    (claim,) = [c for c in claims.paper_claims(ev) if c.id.startswith("eq47")]
+    assert "(47)" in claim.section
+    return claim
+
+
+def _chatter_from(limit: float) -> list[tuple[float, float, float, str]]:
+    """Errors falling with the product; the torque step jumps 10x from ``limit`` on."""
+    products = [1 / 30, 1 / 15, limit, 1.0]
+    return [(x, 1e-3 / x, 10.0 if x >= limit else 1.0, "ok") for x in sorted(products)]
+
+
+@pytest.mark.parametrize(
+    ("limit", "reproduced"),
+    [(2 / 15, True), (2 / 15 * 1.001, False), (1 / 30 * 1.001, True), (0.5, False)],
+)
+def test_eq47_verdict_is_a_limit_within_a_factor_two_of_one_fifteenth(
+    limit: float, reproduced: bool
+) -> None:
+    points = _points("lag", _chatter_from(limit)) + _points("delay", _chatter_from(2 / 15))
+    claim = _eq47(points)
+    assert claim.values["curves"]["lag"]["limit"] == pytest.approx(limit)
+    assert claim.values["curves"]["lag"]["chattering"] == pytest.approx(limit)
+    assert claim.reproduced is reproduced
+
+
+@pytest.mark.parametrize(("factor", "chatters"), [(3.0, False), (3.001, True)])
+def test_eq47_chattering_is_a_torque_step_above_three_times_the_smallest(
+    factor: float, chatters: bool
+) -> None:
+    rows = [(1 / 30, 0.01, 1.0, "ok"), (1 / 15, 0.005, 1.5, "ok"), (2 / 15, 0.001, factor, "ok")]
+    curve = claims.eq47_curve(_points("lag", rows))
+    assert curve["best"] == pytest.approx(2 / 15)
+    assert curve["chattering"] == (pytest.approx(2 / 15) if chatters else None)
+    assert curve["instability"] is None
+
+
+@pytest.mark.parametrize(
+    ("status", "error", "unstable"),
+    [
+        ("failed", math.nan, True),
+        ("diverged", math.nan, True),
+        ("ok", 0.1, False),
+        ("ok", 0.1001, True),  # the arm lost the reference
+    ],
+)
+def test_eq47_instability_is_a_failure_or_a_lost_reference_above_the_best_point(
+    status: str, error: float, unstable: bool
+) -> None:
+    rows = [
+        (1 / 30, math.nan, math.nan, "failed"),  # too low a gain: below the best, not counted
+        (1 / 15, 0.001, 1.0, "ok"),
+        (2 / 15, error, 1.0, status),
+    ]
+    curve = claims.eq47_curve(_points("lag", rows))
+    assert curve["best"] == pytest.approx(1 / 15)
+    assert curve["instability"] == (pytest.approx(2 / 15) if unstable else None)
+    assert curve["limit"] == curve["instability"]
+
+
+def test_eq47_is_not_reproduced_when_nothing_breaks_and_unmeasured_without_a_stable_point() -> None:
+    calm = [(x, 1e-3 / x, 1.0, "ok") for x in (1 / 30, 1 / 15, 2 / 15, 1.0)]
+    claim = _eq47(_points("lag", calm) + _points("delay", _chatter_from(1 / 15)))
+    assert claim.values["curves"]["lag"]["limit"] is None
+    assert claim.reproduced is False
+    broken = [(x, math.nan, math.nan, "diverged") for x in (1 / 15, 2 / 15)]
+    assert _eq47(_points("lag", broken) + _points("delay", calm)).reproduced is None
+
+
+def test_the_eq47_figure_draws_every_curve() -> None:
+    from smcspo_gym.evaluation import figures
+
+    points = _points("lag", _chatter_from(0.3)) + _points("delay", [(0.1, math.nan, 0, "failed")])
+    fig = figures.eq47_figure(points)
+    (ax_e, ax_u) = fig.axes
+    assert len([line for line in ax_e.get_lines() if line.get_label().startswith("PUMA")]) == 2
+    assert "lambda_d * tau_hw" in ax_u.get_xlabel()

@@ -37,6 +37,7 @@ FIGURES = (
     "fig11_ctm.png",
     "fig12_smc.png",
     "fig13_smcspo.png",
+    "eq47_lambda_delay.png",
 )
 REPO = Path(__file__).resolve().parents[1]
 
@@ -129,6 +130,8 @@ def test_json_claims(default_run: dict[str, Any]) -> None:
         "spo_vs_so/PUMA560-v0",
         "eq45_prediction",
         "eq48_prediction",
+        "eq47_lambda_delay/SCARA-v0",
+        "eq47_lambda_delay/PUMA560-v0",
     }
     assert expected <= set(ids)
     for claim in claims:

@@ -10,6 +10,9 @@
   (:func:`smcspo_gym.evaluation.claims.transfer_function_check`).
 - Figs. 11-13: PUMA tracking errors and torques of CTM, SMC and SMCSPO, with the reference's
   velocity reversals marked.
+- Eq. (47): SMCSPO's RMS tracking error and RMS torque change per step over
+  ``lambda_d tau_hw``, one curve per env and hardware delay, from
+  :func:`smcspo_gym.evaluation.claims.eq47_sweep`; eq. (47)'s 1/15 marked.
 
 :func:`write_figures` draws whichever of these the evaluation's runs allow.
 """
@@ -26,6 +29,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from smcspo_gym.evaluation.claims import (
+    EQ47_DELAYS,
+    EQ47_PRODUCT,
+    Eq47Point,
     crossover,
     magnitude,
     tf_smc_sliding,
@@ -173,6 +179,43 @@ def tracking_figure(trace: Trace, title: str) -> Figure:
     return fig
 
 
+def eq47_figure(points: Sequence[Eq47Point]) -> Figure:
+    """Eq. (47) measured: SMCSPO's error and torque activity over ``lambda_d tau_hw``.
+
+    (a) RMS tracking-error norm, (b) RMS torque change per step (largest joint), one curve per
+    env and delay. Episodes that failed or diverged are marked with an ``x`` at the top of (a).
+    """
+    fig = Figure(figsize=(7.0, 6.4), layout="constrained")
+    ax_e, ax_u = fig.subplots(2, 1, sharex=True)
+    curves = dict.fromkeys((p.env_id, p.delay) for p in points)
+    finite = [p.error_norm_rms for p in points if np.isfinite(p.error_norm_rms)]
+    top = max(finite) * 2.0 if finite else 1.0
+    for env_id, delay in curves:
+        pts = sorted(
+            (p for p in points if (p.env_id, p.delay) == (env_id, delay)), key=lambda p: p.product
+        )
+        x = np.array([p.product for p in pts])
+        err = np.array([p.error_norm_rms for p in pts])
+        step = np.array([p.torque_step for p in pts])
+        label = (
+            f"{env_id.split('-')[0]}, {EQ47_DELAYS[delay][1] if delay in EQ47_DELAYS else delay}"
+        )
+        (line,) = ax_e.loglog(x, err, "o-", label=label)
+        ax_u.loglog(x, step, "o-", color=line.get_color(), label=label)
+        bad = np.array([p.status != "ok" for p in pts])
+        if bad.any():
+            ax_e.plot(x[bad], np.full(bad.sum(), top), "x", color=line.get_color(), markersize=9)
+    for ax in (ax_e, ax_u):
+        ax.axvline(EQ47_PRODUCT, color="grey", linestyle=":", label="eq. (47): 1/15")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize="small")
+    ax_e.set_ylabel("(a) RMS tracking-error norm (rad)")
+    ax_u.set_ylabel("(b) RMS torque change per step (N*m)")
+    ax_u.set_xlabel("lambda_d * tau_hw (-)")
+    fig.suptitle("Eq. (47) measured: SMCSPO against a hardware delay (x: failed or diverged)")
+    return fig
+
+
 _PUMA_FIGURES = (
     ("fig11_ctm.png", "ctm", "Fig. 11: computed torque method, PUMA 560"),
     ("fig12_smc.png", "smc", "Fig. 12: sliding mode control, PUMA 560"),
@@ -214,4 +257,9 @@ def write_figures(ev: Evaluation, out_dir: str | Path) -> tuple[list[Path], list
         opts = ", ".join(f"{k}={v}" for k, v in run.condition.options)
         figure = tracking_figure(ev.traces(run)[0], f"{title}\n{opts}")
         written.append(_save(figure, out / name))
+    points = ev.sweeps.get("eq47")
+    if points:
+        written.append(_save(eq47_figure(points), out / "eq47_lambda_delay.png"))
+    else:
+        skipped.append("eq47_lambda_delay.png (needs the claims' eq. (47) sweep)")
     return written, skipped

@@ -197,6 +197,9 @@ class Evaluation:
     seeds: list[int]
     window_start: float
     agents: list[str]
+    #: Measurements beyond the runs, by name: ``"eq47"``, the lambda_d sweep of
+    #: :func:`smcspo_gym.evaluation.claims.eq47_sweep` (a list of ``Eq47Point``).
+    sweeps: dict[str, Any] = field(default_factory=dict)
 
     def summary(self, run: Run) -> Summary:
         """The metrics of a run."""

@@ -36,7 +36,7 @@ import numpy as np
 
 from smcspo_gym import ENV_IDS
 from smcspo_gym.episodes import run_episode, summarise
-from smcspo_gym.evaluation.claims import claim_runs, paper_claims
+from smcspo_gym.evaluation.claims import claim_runs, eq47_sweep, paper_claims
 from smcspo_gym.evaluation.records import (
     CLASSICAL_AGENTS,
     AgentSpec,
@@ -285,6 +285,7 @@ def evaluate(
             agents=[s.label for s in specs],
         )
         if claims:
+            result.sweeps["eq47"] = eq47_sweep(tables, runner.seeds[0], window_start)
             result.claims = paper_claims(result)
         return result
     finally:
