@@ -38,10 +38,16 @@ one episode per seed: RMS tracking error, RMS torque change per step (control ac
 Section 9) and failures. CTM on the ESO is named ``adrc`` (linear ADRC). SMCSPO, the recorded
 run, is the reference row.
 
-**The measured magnitude** (:func:`measured_magnitude`) of ``|Psi~/Psi|`` for the figure beside
-the analytic one is the H1 estimate from the passive run: Welch's cross spectrum of ``Psi`` and
-``Psi~`` over the auto spectrum of ``Psi``; only frequencies where their coherence exceeds
-:data:`COHERENCE_MIN` are drawn (elsewhere ``Psi`` has too little power to say).
+**The measured magnitude** of ``|Psi~/Psi|`` for the figure beside the analytic one comes two
+ways. Mainly (:func:`sine_response`), each observer is driven by the exact samples of
+``q'' = Psi = A sin(w t)`` with ``u = 0`` at the env's ``dt`` and ``lambda_d``, and the
+steady-state ``Psi^`` is projected on ``e^{j w t_k}``: this measures the discrete observer as
+implemented (amplitude small enough for the SPO to stay in its boundary layer). Where the closed
+-loop ``Psi`` has the power for it, the H1 estimate from the passive run
+(:func:`measured_magnitude`: Welch's cross spectrum of ``Psi`` and ``Psi~`` over the auto
+spectrum of ``Psi``, in the window) is drawn too, at the frequencies where their coherence
+exceeds :data:`COHERENCE_MIN`; the SMCSPO runs' ``Psi`` lies mostly below ``lambda_d / 5``, so
+these points are few.
 
 Output (:func:`write_observer_results`): ``observers.json`` and ``observers.csv`` in the output
 folder, through :mod:`smcspo_gym.io` (a file pair of their own: their rows are observers, not
@@ -88,7 +94,7 @@ IDEAL_COUNT = 1e-6
 
 
 def law_label(law: str, observer: str) -> str:
-    """The agent name of a law on an observer: ``smc:eso``, ``ctm:dob``; ``adrc`` for ``ctm:eso``."""
+    """A law on an observer as an agent name: ``smc:eso``, ``ctm:dob``; ``adrc`` is ``ctm:eso``."""
     return "adrc" if (law, observer) == ("ctm", "eso") else f"{law}:{observer}"
 
 
@@ -343,7 +349,9 @@ def _active_entry(law: str, observer: str, s: Any) -> dict[str, Any]:
         "rms_error": s.rms_error.tolist(),
         "max_error": s.max_error.tolist(),
         "rms_torque_step": s.rms_torque_step.tolist(),
-        "velocity_error_rms": None if s.velocity_error_rms is None else s.velocity_error_rms.tolist(),
+        "velocity_error_rms": None
+        if s.velocity_error_rms is None
+        else s.velocity_error_rms.tolist(),
         "error_norm_rms": s.error_norm_rms,
         "failures": list(s.failures),
     }
@@ -369,6 +377,35 @@ def measured_magnitude(
     with np.errstate(divide="ignore", invalid="ignore"):
         h = np.abs(pxy[keep] / pxx[keep])
     return 2.0 * np.pi * f[keep], h, coh[keep]
+
+
+def sine_response(
+    ob: observers.Observer, omega: float, amplitude: float = 1.0, periods: int = 4
+) -> np.ndarray:
+    """Measured complex ``Psi~/Psi`` per joint at ``omega`` (rad/s) of a fresh observer.
+
+    The plant ``q'' = Psi = A sin(omega t)``, ``u = 0``, is sampled exactly at the observer's
+    ``dt`` (``q = -A/omega^2 sin(omega t)``). After a transient of ``30 / min(w)`` (and at least
+    one period), ``Psi^ - Psi`` over ``periods`` whole periods is projected on
+    ``e^{j omega t_k}``.
+    """
+    n, dt = ob.n, ob.dt
+    settle = max(30.0 / float(np.min(ob.omega)), 2 * math.pi / omega)
+    period_steps = 2 * math.pi / omega / dt
+    total = int(math.ceil(settle / dt + periods * period_steps))
+    keep = int(round(periods * period_steps))
+    zero = np.zeros(n)
+    ob.reset(zero)
+    acc = np.zeros(n, dtype=complex)
+    for k in range(1, total + 1):
+        t = k * dt
+        psi = amplitude * math.sin(omega * t)
+        est = ob.update(np.full(n, -amplitude / omega**2 * math.sin(omega * t)), zero)
+        if k > total - keep:
+            acc += (est.perturbation_hat - psi) * complex(math.sin(omega * t), math.cos(omega * t))
+    # Psi~ = A |H| sin(wt + phi) = A (H_r sin wt + H_i cos wt) with H = H_r + j H_i; over whole
+    # periods, sum Psi~_k (sin + j cos) = (keep / 2) A (H_r + j H_i).
+    return acc * (2.0 / keep) / amplitude
 
 
 # ---------------------------------------------------------------------------------- the suite
