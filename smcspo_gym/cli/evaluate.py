@@ -6,6 +6,13 @@ Examples::
     smcspo-eval --env PUMA560-v0 --agents smcspo smc ctm --episodes 5 --seed 0 --out results/
     smcspo-eval --set payload_kg=2 --set coulomb_friction=false
     smcspo-eval --agents smcspo residual:runs/sac/model.zip
+    smcspo-eval --agents smc:eso adrc ctm:dob         # the laws on observers, position-only
+    smcspo-eval --agents mypackage.agents:make_agent  # bring your own: factory(env) -> agent
+    smcspo-eval --suite observers --out results/observers   # the observer benchmark
+
+``--suite observers`` runs :func:`smcspo_gym.evaluation.observers.run_suite` (its own envs and
+agents: ``--env``, ``--agents`` and ``--nominal`` are refused with it) and writes
+``observers.json``, ``observers.csv`` and its figures.
 
 Bad input (an unknown env, agent or option, a bad option value, a missing model file, a negative
 seed, a metrics window that is negative, not a number or after the episodes' end, an output folder
@@ -37,6 +44,7 @@ from smcspo_gym.evaluation.report import markdown_claims, markdown_tables, write
 from smcspo_gym.evaluation.run import DEFAULT_WINDOW_START, evaluate
 
 PROG = "smcspo-eval"
+SUITES = ("observers",)
 DEFAULT_AGENTS = tuple(CLASSICAL_AGENTS)
 
 
@@ -67,7 +75,8 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         default=list(DEFAULT_AGENTS),
         metavar="AGENT",
-        help="smcspo, smcspo-so, smc, ctm, residual:PATH, rl:PATH "
+        help="smcspo, smcspo-so, smc, ctm, LAW:OBSERVER (smc:eso, ctm:dob, ...), adrc, "
+        "residual:PATH, rl:PATH, or MODULE:FACTORY (bring your own) "
         f"(default: {' '.join(DEFAULT_AGENTS)}); a PATH's model.zip is partly pickled: it is "
         "loaded without unpickling (see the README), but use only model files you trust",
     )
@@ -109,6 +118,13 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="skip the paper-vs-measured claims and the extra runs they need",
     )
+    p.add_argument(
+        "--suite",
+        choices=SUITES,
+        default=None,
+        help="run a benchmark suite instead: 'observers' scores every perturbation observer "
+        "against the true Psi (passive and in closed loop; observers.json, observers.csv)",
+    )
     p.add_argument("--no-figures", action="store_true", help="write no PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -133,7 +149,20 @@ def _fail(message: object, status: int = 2) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``smcspo-eval``; returns the exit status."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.suite is not None:
+        given = [
+            flag
+            for flag, value, default in (
+                ("--env", args.env, list(ENV_IDS)),
+                ("--agents", args.agents, list(DEFAULT_AGENTS)),
+                ("--nominal", args.nominal, None),
+            )
+            if value != default
+        ]
+        if given:
+            parser.error(f"--suite {args.suite} runs its own envs and agents; drop {given[0]}")
     if args.out.exists() and not args.out.is_dir():
         return _fail(f"--out {args.out} exists and is not a folder")
     missing = _missing_eval_extra(figures=not args.no_figures)
@@ -152,9 +181,52 @@ def main(argv: Sequence[str] | None = None) -> int:
     return status
 
 
+def _run_observer_suite(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
+    from smcspo_gym.envs.options import parse_set_options
+    from smcspo_gym.evaluation.observers import (
+        markdown_observer_tables,
+        run_suite,
+        write_observer_results,
+    )
+
+    start = time.perf_counter()
+    try:
+        suite = run_suite(
+            seeds=range(args.seed, args.seed + args.episodes),
+            window_start=args.window_start,
+            options=parse_set_options(args.set),
+            progress=not args.quiet,
+        )
+    except (ValueError, FileNotFoundError, ImportError) as exc:
+        return _fail(exc)
+    except KeyboardInterrupt:
+        return _fail("interrupted; no results written", 130)
+    emit(markdown_observer_tables(suite))
+    try:
+        figures: list[Path] = []
+        if not args.no_figures:
+            from smcspo_gym.evaluation.observer_figures import write_observer_figures
+
+            figures = write_observer_figures(suite, args.out)
+        extra = {
+            "command": [PROG, *(sys.argv[1:] if argv is None else argv)],
+            "wall_seconds": round(time.perf_counter() - start, 2),
+        }
+        results = write_observer_results(suite, args.out, extra)
+    except OSError as exc:
+        return _fail(f"cannot write to {args.out}: {exc}", 1)
+    except KeyboardInterrupt:
+        return _fail("interrupted; observers.json not written", 130)
+    written = [*(str(p) for p in results), f"{len(figures)} figures"]
+    emit(f"wrote {', '.join(written)} in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
 def _run(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
     from smcspo_gym.envs.options import parse_set_options  # imports the env, hence pybullet
 
+    if args.suite == "observers":
+        return _run_observer_suite(args, argv)
     start = time.perf_counter()
     try:
         ev = evaluate(

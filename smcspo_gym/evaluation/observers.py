@@ -454,8 +454,9 @@ def run_suite(
         progress: Print one line per stage on stderr.
 
     Raises:
-        ValueError: For no seeds, a window start that is not before the episodes' end, or an
-            unknown observer.
+        ValueError: For no seeds, a window start that is not before the episodes' end, an
+            unknown observer, or an env option the conditions set themselves
+            (``coulomb_friction``, ``encoder_counts``).
     """
     import sys
     import time
@@ -468,6 +469,15 @@ def run_suite(
     if unknown:
         raise ValueError(f"unknown observer {unknown[0]!r}: choose from {observers.NAMES}")
     extra = dict(options or {})
+    fixed = sorted(
+        {k for _, _, o in [*conditions, *([sensitivity] if sensitivity else [])] for k in o}
+    )
+    clash = sorted(set(extra) & set(fixed))
+    if clash:
+        raise ValueError(
+            f"the observer suite sets {clash[0]!r} itself in its conditions "
+            f"({', '.join(fixed)}); drop it from the env options"
+        )
     plan = [(c, True) for c in conditions]
     if sensitivity is not None:
         plan.append((sensitivity, False))
