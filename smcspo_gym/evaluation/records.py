@@ -23,12 +23,15 @@ import gymnasium as gym
 import numpy as np
 
 from agents import CTM, SMC, SMCSPO
+from agents.observers import NAMES as OBSERVER_NAMES
 from smcspo_gym import ENV_IDS
 from smcspo_gym.envs.robots import ROBOTS
 from smcspo_gym.episodes import Summary, Trace, rms, window_mask
 
 __all__ = [
     "CLASSICAL_AGENTS",
+    "FACTORY_KIND",
+    "OBSERVER_AGENTS",
     "REFERENCE_AGENT",
     "AgentSpec",
     "Claim",
@@ -50,6 +53,18 @@ CLASSICAL_AGENTS: dict[str, tuple[type, dict[str, Any]]] = {
     "smc": (SMC, {}),
     "ctm": (CTM, {}),
 }
+#: The laws on an observer, position-only (issue 13): ``LAW:OBSERVER`` for SMC (eq. (53)) and
+#: CTM (eq. (54)) on every observer of :data:`agents.observers.NAMES`; ``adrc`` is ``ctm:eso``.
+OBSERVER_AGENTS: dict[str, tuple[type, dict[str, Any]]] = {
+    **{
+        f"{law}:{name}": (cls, {"observer": name})
+        for law, cls in (("smc", SMC), ("ctm", CTM))
+        for name in OBSERVER_NAMES
+    },
+    "adrc": (CTM, {"observer": "eso"}),
+}
+#: The kind of a bring-your-own agent, ``MODULE:FACTORY`` (its spec is the path).
+FACTORY_KIND = "factory"
 #: The reference agent of the ratio column.
 REFERENCE_AGENT = "smcspo"
 
@@ -70,12 +85,14 @@ class AgentSpec:
     @property
     def label(self) -> str:
         """The spec as written: ``smcspo`` or ``residual:PATH``."""
+        if self.kind == FACTORY_KIND and self.path is not None:
+            return self.path
         return self.kind if self.path is None else f"{self.kind}:{self.path}"
 
     @property
     def classical(self) -> bool:
         """Whether this is one of the paper's controllers (built from a nominal model)."""
-        return self.kind in CLASSICAL_AGENTS
+        return self.kind in CLASSICAL_AGENTS or self.kind in OBSERVER_AGENTS
 
     @property
     def needs_velocity(self) -> bool:

@@ -20,7 +20,10 @@ Agents are named by spec strings: ``smcspo`` (SMCSPO, eqs. (21)-(37)), ``smcspo-
 controller on the sliding observer of eq. (15)), ``smc`` (eq. (53)), ``ctm`` (eq. (54)), and
 trained policies ``residual:PATH`` or ``rl:PATH``, loaded by
 :func:`smcspo_gym.rl.policies.load_trained`. Each agent gets the env it needs: encoders only for
-SMCSPO, a tachometer too (``velocity_sensor=True``) for SMC and CTM.
+SMCSPO, a tachometer too (``velocity_sensor=True``) for SMC and CTM. The laws on an observer are
+``LAW:OBSERVER`` (``smc:eso``, ``ctm:dob``, ... for every name of :data:`agents.observers.NAMES`)
+and ``adrc`` (``ctm:eso``), position-only; a bring-your-own agent is ``MODULE:FACTORY``
+(:mod:`smcspo_gym.evaluation.factories`), built by ``factory(env)`` on the position-only env.
 """
 
 from __future__ import annotations
@@ -39,6 +42,8 @@ from smcspo_gym.episodes import run_episode, summarise
 from smcspo_gym.evaluation.claims import claim_runs, paper_claims
 from smcspo_gym.evaluation.records import (
     CLASSICAL_AGENTS,
+    FACTORY_KIND,
+    OBSERVER_AGENTS,
     AgentSpec,
     Condition,
     Evaluation,
@@ -59,23 +64,41 @@ def parse_agent(text: str) -> AgentSpec:
     """Parse an agent spec (see the module docstring).
 
     Raises:
-        ValueError: For an unknown agent name.
+        ValueError: For an unknown agent name or observer, or a ``MODULE:FACTORY`` whose module
+            cannot be imported or has no such callable.
         FileNotFoundError: For a trained policy whose model file does not exist.
     """
     name = text.strip()
-    if name in CLASSICAL_AGENTS:
+    if name in CLASSICAL_AGENTS or name in OBSERVER_AGENTS:
         return AgentSpec(name)
     kind, sep, path = name.partition(":")
     if sep and kind in TRAINED_PREFIXES and path:
         if not Path(path).exists():
             raise FileNotFoundError(f"model file not found for agent {name!r}: {path}")
         return AgentSpec(kind, path)
-    known = ", ".join([*CLASSICAL_AGENTS, *(f"{p}:PATH" for p in TRAINED_PREFIXES)])
+    if sep and kind in ("smc", "ctm"):
+        from agents.observers import NAMES
+
+        raise ValueError(f"unknown observer {path!r} in agent {name!r}: choose one of {NAMES}")
+    from smcspo_gym.evaluation.factories import is_factory_spec, resolve_factory
+
+    if is_factory_spec(name):
+        resolve_factory(name)  # a bad module or attribute fails here, before any episode
+        return AgentSpec(FACTORY_KIND, name)
+    known = ", ".join(
+        [*CLASSICAL_AGENTS, "LAW:OBSERVER", "adrc", *(f"{p}:PATH" for p in TRAINED_PREFIXES)]
+        + ["MODULE:FACTORY"]
+    )
     raise ValueError(f"unknown agent {text!r}; agents are: {known}")
 
 
 def _build_classical(spec: AgentSpec, env: gym.Env, nominal: str) -> Any:
-    cls, kwargs = CLASSICAL_AGENTS[spec.kind]
+    cls, kwargs = CLASSICAL_AGENTS.get(spec.kind) or OBSERVER_AGENTS[spec.kind]
+    if spec.kind in OBSERVER_AGENTS:
+        from smcspo_gym.evaluation.observers import observer_kwargs
+
+        extra = observer_kwargs(kwargs["observer"], env)  # the Kalman filter's resolution
+        kwargs = {**kwargs, "observer_kwargs": extra} if extra else kwargs
     return cls.from_env(env, nominal=nominal, **kwargs)
 
 
@@ -119,6 +142,11 @@ class Runner:
                 env = self.env(run.condition, run.agent.needs_velocity)
                 assert run.nominal is not None
                 self._predictors[run] = (env, _build_classical(run.agent, env, run.nominal))
+            elif run.agent.kind == FACTORY_KIND:
+                from smcspo_gym.evaluation.factories import build_agent
+
+                env = self.env(run.condition)
+                self._predictors[run] = (env, build_agent(run.agent.label, env))
             else:
                 self._predictors[run] = _load_trained(
                     run.agent, run.condition.env_id, run.condition.kwargs
