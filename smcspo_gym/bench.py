@@ -9,7 +9,9 @@ One :func:`run` measures, on one machine and in one process (plus its vector-env
    still);
 2. ``gym.make(env_id).step`` with default options, and with friction (viscous and Coulomb),
    armature and encoders off: steps/s and the ratio to (1);
-3. the mean and p99 time of ``SMCSPO.predict``, ``SMC.predict`` and ``CTM.predict``, in us;
+3. the mean and p99 time of ``SMCSPO.predict``, ``SMC.predict`` and ``CTM.predict``, in us,
+   and the mean time of each observer's ``update`` (:data:`agents.observers.NAMES`, issue 13)
+   on the SMCSPO loop's ``(q_meas, u)`` stream, with its ratio to ``SMCSPO.predict``;
 4. the closed loop, env + SMCSPO: steps/s, ratio to (1), and real-time factor (simulated
    seconds per wall second);
 5. ``gymnasium.vector.AsyncVectorEnv`` with 1 and 2 workers: env steps/s in total; and, for
@@ -45,7 +47,7 @@ import gymnasium as gym
 import numpy as np
 
 import smcspo_gym
-from agents import CTM, SMC, SMCSPO
+from agents import CTM, SMC, SMCSPO, observers
 from smcspo_gym.envs.robots import ROBOTS, RobotSpec
 from smcspo_gym.sim.simulator import Simulator, native_available, pybullet  # quiet import
 from smcspo_gym.sim.simulator import quiet_stdout as _quiet_stdout
@@ -112,7 +114,7 @@ class Row:
         value: The figure.
         unit: Its unit.
         ratio: ``value`` over the reference named by ``ratio_to``, or ``None``.
-        ratio_to: ``"raw loop"``, ``"1 worker"`` or ``""``.
+        ratio_to: ``"raw loop"``, ``"1 worker"``, ``"SMCSPO.predict"`` or ``""``.
     """
 
     section: int
@@ -410,6 +412,35 @@ def predict_timing(
 
 
 # ---------------------------------------------------------------------------- 5. vector env
+def update_timing(
+    make_observer: Callable[[], Any],
+    positions: Sequence[np.ndarray],
+    torques: Sequence[np.ndarray],
+    repeats: int,
+) -> float:
+    """Mean time of an observer's ``update(q_meas, u)`` over a recorded stream, us.
+
+    Each repeat builds a fresh observer, resets it at ``positions[0]`` and times
+    ``update(positions[k], torques[k - 1])`` for every later sample (the protocol of
+    :mod:`agents.observers`); the repeat with the lowest mean is reported.
+    """
+    best = math.inf
+    clock = time.perf_counter_ns
+    count = min(len(positions), len(torques) + 1)
+    for _ in range(repeats):
+        ob = make_observer()
+        ob.reset(positions[0])
+        update = ob.update
+        samples = np.empty(count - 1)
+        for k in range(1, count):
+            q, u = positions[k], torques[k - 1]
+            start = clock()
+            update(q, u)
+            samples[k - 1] = clock() - start
+        best = min(best, float(np.mean(samples)) / 1e3)
+    return best
+
+
 def vector_rate(
     env_id: str, workers: int, actions: Sequence[np.ndarray], steps: int, repeats: int
 ) -> float:
@@ -575,6 +606,34 @@ def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> l
             name = cls.__name__
             add(3, f"{name.lower()}_predict_mean", f"{name}.predict, mean", mean, "us")
             add(3, f"{name.lower()}_predict_p99", f"{name}.predict, p99", p99, "us")
+        # Issue 13: each observer's update against a whole SMCSPO.predict, in the same run, on
+        # the SMCSPO loop's (q_meas, u) stream.
+        smcspo_mean = next(r.value for r in rows if r.key == "smcspo_predict_mean")
+        base = probe.unwrapped
+        n_joints = base.nominal_model.n_joints
+        positions = [np.array(o[:n_joints], dtype=float) for o in loop.observations]
+        torques = [np.asarray(a, dtype=float) for a in loop.actions]
+        for name in observers.NAMES:
+            kwargs = {}
+            if name == "kalman" and base.encoder.resolution is not None:
+                kwargs["resolution"] = base.encoder.resolution
+            make = functools.partial(
+                observers.make,
+                name,
+                base.nominal_model,
+                base.dt,
+                SMCSPO.from_env(probe).lambda_d,
+                **kwargs,
+            )
+            add(
+                3,
+                f"observer_{name}_update",
+                f"observers '{name}' update, mean",
+                update_timing(make, positions, torques, repeats),
+                "us",
+                smcspo_mean,
+                "SMCSPO.predict",
+            )
     finally:
         probe.close()
         probe_vel.close()

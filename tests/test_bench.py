@@ -20,7 +20,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents import SMCSPO
+from agents import SMCSPO, observers
 from smcspo_gym import bench
 from smcspo_gym.cli import bench as cli
 from smcspo_gym.envs.robots import ROBOTS
@@ -45,6 +45,10 @@ KEYS = [
     "processes_2",
 ]
 SECTIONS = dict(zip(KEYS, [1, 2, 2, 3, 3, 3, 3, 3, 3, 4, 4, 5, 5, 5, 5], strict=True))
+#: Issue 13: one row per observer, its update against SMCSPO.predict (section 3).
+OBSERVER_KEYS = [f"observer_{name}_update" for name in observers.NAMES]
+KEYS += OBSERVER_KEYS
+SECTIONS.update(dict.fromkeys(OBSERVER_KEYS, 3))
 RATIO_TO = {
     "raw_pybullet": "raw loop",
     "env_step_default": "raw loop",
@@ -54,6 +58,7 @@ RATIO_TO = {
     "async_vector_2": "1 worker",
     "processes_1": "1 process",
     "processes_2": "1 process",
+    **dict.fromkeys(OBSERVER_KEYS, "SMCSPO.predict"),
 }
 
 
@@ -111,6 +116,9 @@ def test_ratios_and_real_time_factor_are_consistent(quick_run: Any) -> None:
             assert rows[env, key]["ratio"] == pytest.approx(rows[env, key]["value"] / raw)
         loop = rows[env, "closed_loop_smcspo"]["value"]
         assert rows[env, "closed_loop_smcspo_rtf"]["value"] == pytest.approx(loop * dt[env])
+        predict = rows[env, "smcspo_predict_mean"]["value"]
+        for key in OBSERVER_KEYS:
+            assert rows[env, key]["ratio"] == pytest.approx(rows[env, key]["value"] / predict)
         for prefix in ("async_vector", "processes"):
             one = rows[env, f"{prefix}_1"]["value"]
             assert rows[env, f"{prefix}_2"]["ratio"] == pytest.approx(
@@ -123,6 +131,7 @@ RAW, REPLAY_DEFAULT, REPLAY_OFF, CLOSED_LOOP = 1000.0, 500.0, 800.0, 250.0
 VECTOR = {1: 300.0, 2: 540.0}
 PROCESSES = {1: 350.0, 2: 700.0}
 PREDICT = {"SMCSPO": (12.0, 30.0), "SMC": (5.0, 9.0), "CTM": (7.0, 11.0)}
+UPDATE = {name: 2.0 + i for i, name in enumerate(observers.NAMES)}
 
 
 def test_each_ratio_is_its_value_over_the_named_reference_with_known_figures(
@@ -147,7 +156,11 @@ def test_each_ratio_is_its_value_over_the_named_reference_with_known_figures(
     monkeypatch.setattr(bench, "closed_loop", closed_loop)
     monkeypatch.setattr(bench, "raw_pybullet_rate", raw_rate)
     monkeypatch.setattr(bench, "replay_rate", replay)
+    def update(make_observer: Any, positions: Any, torques: Any, repeats: int) -> float:
+        return UPDATE[make_observer.args[0]]
+
     monkeypatch.setattr(bench, "predict_timing", timing)
+    monkeypatch.setattr(bench, "update_timing", update)
     monkeypatch.setattr(bench, "vector_rate", lambda env_id, w, *_: VECTOR[w])
     monkeypatch.setattr(bench, "process_rate", lambda env_id, w, *_: PROCESSES[w])
     config = bench.BenchConfig(steps=steps, repeats=1, env_ids=("PUMA560-v0",))
@@ -166,6 +179,8 @@ def test_each_ratio_is_its_value_over_the_named_reference_with_known_figures(
     for name, (mean, p99) in PREDICT.items():
         expected[f"{name.lower()}_predict_mean"] = (mean, None)
         expected[f"{name.lower()}_predict_p99"] = (p99, None)
+    for name, mean in UPDATE.items():
+        expected[f"observer_{name}_update"] = (mean, mean / PREDICT["SMCSPO"][0])
     assert set(rows) == set(KEYS) == set(expected)
     for key, (value, ratio) in expected.items():
         assert rows[key].value == pytest.approx(value, rel=1e-12), key
