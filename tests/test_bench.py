@@ -156,6 +156,7 @@ def test_each_ratio_is_its_value_over_the_named_reference_with_known_figures(
     monkeypatch.setattr(bench, "closed_loop", closed_loop)
     monkeypatch.setattr(bench, "raw_pybullet_rate", raw_rate)
     monkeypatch.setattr(bench, "replay_rate", replay)
+
     def update(make_observer: Any, positions: Any, torques: Any, repeats: int) -> float:
         return UPDATE[make_observer.args[0]]
 
