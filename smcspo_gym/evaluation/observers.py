@@ -256,22 +256,45 @@ def score(
     }
 
 
-def properties(ob: observers.Observer, stream: Stream) -> dict[str, Any]:
-    """The observer's parameter, -3 dB bandwidth and noise gain per joint (for the table)."""
+def properties(
+    ob: observers.Observer,
+    stream: Stream,
+    noise_steps: int | None = None,
+    cache: dict[tuple[Any, ...], dict[str, Any]] | None = None,
+) -> dict[str, Any]:
+    """The observer's parameter, -3 dB bandwidth and noise gain per joint (for the table).
+
+    ``noise_steps``: samples of Levant's simulated noise gain (default: the analysis's).
+    ``cache``: results by observer, parameter, ``dt`` and encoder count, shared between the
+    conditions of one robot (they depend on nothing else).
+    """
     count = stream.resolution if stream.resolution is not None else IDEAL_COUNT
+    key = (
+        ob.name,
+        tuple(ob.omega.tolist()),
+        ob.dt,
+        tuple(np.broadcast_to(np.asarray(count, float), (ob.n,)).tolist()),
+        tuple(getattr(ob, "psi_bound", np.zeros(0)).tolist()),
+    )
+    if cache is not None and key in cache:
+        return cache[key]
     bandwidth: list[float | None] = []
     for w in ob.omega.tolist():
         if ob.name == "levant":
             bandwidth.append(None)  # nonlinear: no amplitude-free bandwidth
         else:
             bandwidth.append(analysis.bandwidth_3db(ob.name, w, stream.dt))
-    gain = analysis.noise_gain(ob, count).tolist() if ob.name != "so" else [0.0] * ob.n
-    return {
+    steps = noise_steps if ob.name == "levant" else None
+    gain = analysis.noise_gain(ob, count, steps=steps).tolist() if ob.name != "so" else [0.0] * ob.n
+    out = {
         "omega": ob.omega.tolist(),
         "bandwidth_3db": bandwidth,
         "noise_gain": gain,
         "noise_count": np.broadcast_to(np.asarray(count, float), (ob.n,)).tolist(),
     }
+    if cache is not None:
+        cache[key] = out
+    return out
 
 
 def passive_scores(
@@ -280,12 +303,15 @@ def passive_scores(
     names: Sequence[str] = observers.NAMES,
     tunings: Sequence[str] = TUNING_RULES,
     keep: bool = False,
+    noise_steps: int | None = None,
+    cache: dict[tuple[Any, ...], dict[str, Any]] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Every observer under every tuning rule, driven by the stream: ``{tuning: {name: ...}}``.
 
     Each entry holds the metrics of :func:`score` and the :func:`properties`, or ``None`` where
     the rule is not defined (Levant's under ``"bandwidth"``). ``keep=True`` keeps the driven
-    ``psi_hat`` and ``qd_hat`` under ``"estimates"`` (for the figures).
+    ``psi_hat`` and ``qd_hat`` under ``"estimates"`` (for the figures); ``noise_steps`` and
+    ``cache`` go to :func:`properties`.
     """
     out: dict[str, dict[str, Any]] = {}
     for tuning in tunings:
@@ -298,7 +324,7 @@ def passive_scores(
                     rows[name] = None
                     continue
                 raise ValueError(f"observer {name!r}, tuning {tuning!r}: {exc}") from exc
-            props = properties(ob, stream)
+            props = dict(properties(ob, stream, noise_steps, cache))
             psi_hat, qd_hat = drive(ob, stream)
             entry = {**score(psi_hat, qd_hat, stream, window_start), **props}
             if keep:
@@ -439,6 +465,7 @@ def run_suite(
     sensitivity: tuple[str, str, dict[str, Any]] | None = SENSITIVITY,
     names: Sequence[str] = observers.NAMES,
     active: bool = True,
+    noise_steps: int | None = None,
     progress: bool = False,
 ) -> ObserverSuite:
     """Run the observer benchmark (passive on every condition, active on :data:`CONDITIONS`).
@@ -451,6 +478,7 @@ def run_suite(
         sensitivity: The condition scored passively only (``None``: none).
         names: The observers.
         active: Also run the active scoring.
+        noise_steps: Samples of Levant's simulated noise gain (default 20000).
         progress: Print one line per stage on stderr.
 
     Raises:
@@ -484,6 +512,7 @@ def run_suite(
     out: list[dict[str, Any]] = []
     streams: dict[str, Stream] = {}
     estimates: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
+    cache: dict[tuple[Any, ...], dict[str, Any]] = {}
     for (label, env_id, opts), with_active in plan:
         env_opts = {**opts, **extra}
         if progress:
@@ -496,7 +525,9 @@ def run_suite(
             )
         if stream.trace.failure:
             raise ValueError(f"the SMCSPO recording on {label} failed: {stream.trace.failure}")
-        passive = passive_scores(stream, window_start, names, keep=True)
+        passive = passive_scores(
+            stream, window_start, names, keep=True, noise_steps=noise_steps, cache=cache
+        )
         estimates[label] = {
             n: e.pop("estimates") for n, e in passive["poles"].items() if e is not None
         }
