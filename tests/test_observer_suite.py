@@ -51,6 +51,9 @@ def test_a_small_suite_writes_its_tables_json_csv_and_real_pngs(tmp_path: Path) 
     assert "### Observers, passive: PUMA Corke Coulomb" in text
     assert "| levant | bandwidth | not defined |" in text
     assert "| adrc |" in text and "| smcspo |" in text
+    assert "Largest |Psi^_spo - Psi^_eso| over the whole run" in text
+    # Start-up and reversals included, the SPO never leaves its boundary layer here: it is the ESO.
+    assert max(suite.conditions[0]["spo_vs_eso_max_psi_gap"]) < 1e-8
     files = suite_mod.write_observer_results(suite, tmp_path, {"command": ["test"]})
     assert [f.name for f in files] == ["observers.json", "observers.csv"]
     doc = json.loads(files[0].read_text())

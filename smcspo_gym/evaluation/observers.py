@@ -440,8 +440,10 @@ class ObserverSuite:
     """The benchmark's results: per condition, the passive and active scores.
 
     Attributes:
-        conditions: ``[{label, env_id, options, joint_names, dt, lambda_d, passive, active}]``;
-            ``active`` is ``None`` for the encoder-sensitivity condition.
+        conditions: ``[{label, env_id, options, joint_names, dt, lambda_d, passive,
+            spo_vs_eso_max_psi_gap, active}]``; ``active`` is ``None`` for the
+            encoder-sensitivity condition; the gap is the largest ``|Psi^_spo - Psi^_eso|`` per
+            joint over the whole run (start-up and reversals included), ``tuning="poles"``.
         streams: The recorded SMCSPO streams by label (for the figures).
         estimates: ``{label: {name: (psi_hat, qd_hat)}}`` under ``tuning="poles"``.
         seeds: The active scoring's seeds.
@@ -548,6 +550,10 @@ def run_suite(
                     env.close()
             act = active_scores(label, env_id, env_opts, seeds, window_start, names, ref)
         streams[label] = stream
+        spo_eso = None
+        if "spo" in estimates[label] and "eso" in estimates[label]:
+            gap = np.abs(estimates[label]["spo"][0] - estimates[label]["eso"][0])
+            spo_eso = np.max(gap, axis=0).tolist()
         out.append(
             {
                 "label": label,
@@ -560,6 +566,7 @@ def run_suite(
                 if stream.resolution is None
                 else stream.resolution.tolist(),
                 "passive": passive,
+                "spo_vs_eso_max_psi_gap": spo_eso,
                 "active": act,
             }
         )
@@ -620,6 +627,12 @@ def markdown_observer_tables(suite: ObserverSuite) -> str:
         ]
         lines = [head, _row(cols), _row(["---"] * 2 + ["---:"] * (len(cols) - 2))]
         names = list(cond["passive"]["poles"])
+        gap = cond.get("spo_vs_eso_max_psi_gap")
+        if gap is not None:
+            lines[0] += (
+                "Largest |Psi^_spo - Psi^_eso| over the whole run (start-up and reversals "
+                f"included): {_joined(gap)} rad/s^2.\n"
+            )
         for name in names:
             for tuning in TUNING_RULES:
                 e = cond["passive"].get(tuning, {}).get(name)
