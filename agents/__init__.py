@@ -4,6 +4,7 @@
 - :class:`SMC`: conventional sliding mode control, eq. (53), with measured velocity, or on any
   observer of :mod:`agents.observers` (``observer="eso"``).
 - :class:`CTM`: the computed torque method, eq. (54), likewise (on the ESO: linear ADRC).
+- :class:`FeedforwardSMCSPO`: SMCSPO plus a Coulomb feedforward on the sign of ``qd_ref``.
 - :class:`SlidingObserver` (eq. (15)) and :class:`SlidingPerturbationObserver` (eqs. (21)-(22)).
 - :mod:`agents.observers`: eight perturbation observers behind one protocol
   (``observers.make(name, nominal_model, dt, lambda_d)``), and their analysis.
@@ -13,6 +14,7 @@
 from agents import observers
 from agents.controllers import CTM, SMC, SMCSPO, Estimate, NominalModel
 from agents.design import PAPER_GAINS, Gains, design, lambda_from_delay
+from agents.feedforward import FeedforwardSMCSPO
 from agents.observers import SlidingObserver, SlidingPerturbationObserver
 
 __all__ = [
@@ -21,6 +23,7 @@ __all__ = [
     "SMC",
     "SMCSPO",
     "Estimate",
+    "FeedforwardSMCSPO",
     "Gains",
     "NominalModel",
     "SlidingObserver",

@@ -67,7 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         default=list(DEFAULT_AGENTS),
         metavar="AGENT",
-        help="smcspo, smcspo-so, smc, ctm, residual:PATH, rl:PATH "
+        help="smcspo, smcspo-so, smc, ctm, smcspo-ff, smcspo-ff-oracle (an oracle: the plant's "
+        "true friction levels), residual:PATH, rl:PATH "
         f"(default: {' '.join(DEFAULT_AGENTS)}); a PATH's model.zip is partly pickled: it is "
         "loaded without unpickling (see the README), but use only model files you trust",
     )

@@ -29,6 +29,7 @@ from smcspo_gym.episodes import Summary, Trace, rms, window_mask
 
 __all__ = [
     "CLASSICAL_AGENTS",
+    "FEEDFORWARD_AGENTS",
     "REFERENCE_AGENT",
     "AgentSpec",
     "Claim",
@@ -50,6 +51,10 @@ CLASSICAL_AGENTS: dict[str, tuple[type, dict[str, Any]]] = {
     "smc": (SMC, {}),
     "ctm": (CTM, {}),
 }
+#: SMCSPO plus a Coulomb feedforward (:mod:`smcspo_gym.evaluation.calibration`), opt-in (not in
+#: the default agents): ``smcspo-ff`` with levels identified from one calibration episode, and
+#: ``smcspo-ff-oracle`` with the plant's true levels, an oracle (an upper reference, not a rival).
+FEEDFORWARD_AGENTS = ("smcspo-ff", "smcspo-ff-oracle")
 #: The reference agent of the ratio column.
 REFERENCE_AGENT = "smcspo"
 
@@ -60,7 +65,8 @@ class AgentSpec:
     """A parsed agent spec.
 
     Attributes:
-        kind: ``smcspo``, ``smcspo-so``, ``smc``, ``ctm``, ``residual`` or ``rl``.
+        kind: ``smcspo``, ``smcspo-so``, ``smc``, ``ctm``, ``smcspo-ff``,
+            ``smcspo-ff-oracle``, ``residual`` or ``rl``.
         path: Model file of a trained policy, else ``None``.
     """
 
@@ -74,8 +80,8 @@ class AgentSpec:
 
     @property
     def classical(self) -> bool:
-        """Whether this is one of the paper's controllers (built from a nominal model)."""
-        return self.kind in CLASSICAL_AGENTS
+        """Whether this is a classical controller (built from a nominal model)."""
+        return self.kind in CLASSICAL_AGENTS or self.kind in FEEDFORWARD_AGENTS
 
     @property
     def needs_velocity(self) -> bool:

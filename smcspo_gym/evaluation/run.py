@@ -17,10 +17,13 @@
 :mod:`smcspo_gym.evaluation.report` writes it out as ``results.json``, ``results.csv`` and Markdown.
 
 Agents are named by spec strings: ``smcspo`` (SMCSPO, eqs. (21)-(37)), ``smcspo-so`` (the same
-controller on the sliding observer of eq. (15)), ``smc`` (eq. (53)), ``ctm`` (eq. (54)), and
-trained policies ``residual:PATH`` or ``rl:PATH``, loaded by
-:func:`smcspo_gym.rl.policies.load_trained`. Each agent gets the env it needs: encoders only for
-SMCSPO, a tachometer too (``velocity_sensor=True``) for SMC and CTM.
+controller on the sliding observer of eq. (15)), ``smc`` (eq. (53)), ``ctm`` (eq. (54)),
+``smcspo-ff`` (SMCSPO plus a Coulomb feedforward whose levels one calibration episode identifies)
+and ``smcspo-ff-oracle`` (the same with the plant's true levels: an oracle), both opt-in (see
+:mod:`smcspo_gym.evaluation.calibration`), and trained policies ``residual:PATH`` or
+``rl:PATH``, loaded by :func:`smcspo_gym.rl.policies.load_trained`. Each agent gets the env it
+needs: encoders only for SMCSPO (with or without feedforward), a tachometer too
+(``velocity_sensor=True``) for SMC and CTM.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from smcspo_gym.episodes import run_episode, summarise
 from smcspo_gym.evaluation.claims import claim_runs, paper_claims
 from smcspo_gym.evaluation.records import (
     CLASSICAL_AGENTS,
+    FEEDFORWARD_AGENTS,
     AgentSpec,
     Condition,
     Evaluation,
@@ -63,18 +67,24 @@ def parse_agent(text: str) -> AgentSpec:
         FileNotFoundError: For a trained policy whose model file does not exist.
     """
     name = text.strip()
-    if name in CLASSICAL_AGENTS:
+    if name in CLASSICAL_AGENTS or name in FEEDFORWARD_AGENTS:
         return AgentSpec(name)
     kind, sep, path = name.partition(":")
     if sep and kind in TRAINED_PREFIXES and path:
         if not Path(path).exists():
             raise FileNotFoundError(f"model file not found for agent {name!r}: {path}")
         return AgentSpec(kind, path)
-    known = ", ".join([*CLASSICAL_AGENTS, *(f"{p}:PATH" for p in TRAINED_PREFIXES)])
+    known = ", ".join(
+        [*CLASSICAL_AGENTS, *FEEDFORWARD_AGENTS, *(f"{p}:PATH" for p in TRAINED_PREFIXES)]
+    )
     raise ValueError(f"unknown agent {text!r}; agents are: {known}")
 
 
 def _build_classical(spec: AgentSpec, env: gym.Env, nominal: str) -> Any:
+    if spec.kind in FEEDFORWARD_AGENTS:
+        from smcspo_gym.evaluation.calibration import feedforward_agent
+
+        return feedforward_agent(spec.kind, env, nominal)  # smcspo-ff calibrates on env
     cls, kwargs = CLASSICAL_AGENTS[spec.kind]
     return cls.from_env(env, nominal=nominal, **kwargs)
 
