@@ -15,6 +15,13 @@ The references (:func:`evaluation_references`):
   :mod:`smcspo_gym.rl.config`) by a generator seeded with :data:`EVAL_SEED`, which no training
   run uses (training draws come from the envs' ``np_random``, seeded by the run's seed).
 
+The classical baselines beside SMCSPO alone (``smcspo``): ``smcspo_ff``, SMCSPO plus a Coulomb
+feedforward whose levels are identified once, from one calibration episode on the ``paper``
+reference (seed :data:`~smcspo_gym.evaluation.calibration.CALIBRATION_SEED`), and applied
+unchanged on every reference, as a classical engineer would; and ``smcspo_ff_oracle``, the same
+feedforward with the plant's true levels, an oracle (the upper reference, not a rival). See
+:mod:`smcspo_gym.evaluation.calibration`.
+
 Metrics, over every control step of one deterministic episode per reference
 (:func:`smcspo_gym.episodes.summarise` with ``samples="after"``: the error is sampled at the
 state each torque led to, window from 0 s): ``rms_error = sqrt(mean_t sum_j (q_j - q_ref_j)^2)``
@@ -145,6 +152,7 @@ def policy_metrics(
     seed: int,
     model: Any = None,
     residual: dict[str, Any] | None = None,
+    feedforward: str | np.ndarray | None = None,
 ) -> dict[str, Any]:
     """Metrics of one deterministic episode of an agent on one reference.
 
@@ -156,6 +164,8 @@ def policy_metrics(
         seed: The episode's reset seed.
         model: An SB3 model (or any ``PolicyPredictor``); ``None`` for SMCSPO alone.
         residual: The ResidualAction settings ``model`` needs, or None for pure RL.
+        feedforward: With ``model=None``: SMCSPO plus a Coulomb feedforward with these levels
+            (shape (n, 2)), or ``"oracle"`` for the plant's true ones; ``None``: SMCSPO alone.
     """
     kwargs = dict(env_kwargs) | {"payload_kg": ref.payload_kg}
     trajectory = ref.trajectory(start)
@@ -164,10 +174,19 @@ def policy_metrics(
     env = gym.make(env_id, **kwargs)
     episode_steps = env.unwrapped.max_episode_steps
     try:
-        if model is None:
+        if model is None and feedforward is None:
             from agents import SMCSPO
 
             predictor: Any = SMCSPO.from_env(env)
+        elif model is None:
+            from smcspo_gym.evaluation.calibration import feedforward_agent
+
+            if isinstance(feedforward, str):
+                if feedforward != "oracle":
+                    raise ValueError(f"feedforward must be levels or 'oracle', got {feedforward!r}")
+                predictor = feedforward_agent("smcspo-ff-oracle", env)
+            else:
+                predictor = feedforward_agent("smcspo-ff", env, levels=feedforward)
         else:
             env = wrap_env(env, residual)
             predictor = model
@@ -202,15 +221,44 @@ def _pooled(per_ref: list[dict[str, Any]]) -> dict[str, Any]:
     return pooled
 
 
-def _comparison(results: dict[str, dict[str, Any]], policy: str) -> dict[str, Any] | None:
-    if results.get(policy) is None:
+def _comparison(
+    results: dict[str, dict[str, Any]], policy: str, base_name: str = "smcspo"
+) -> dict[str, Any] | None:
+    if results.get(policy) is None or results.get(base_name) is None:
         return None
-    base, pol = results["smcspo"], results[policy]
+    base, pol = results[base_name], results[policy]
     if None in (base["rms_error"], base["rms_torque"], pol["rms_error"], pol["rms_torque"]):
         return {"error_reduction": None, "torque_increase": None}
     return {
         "error_reduction": 1.0 - pol["rms_error"] / base["rms_error"],
         "torque_increase": pol["rms_torque"] / base["rms_torque"] - 1.0,
+    }
+
+
+def _calibrate(env_id: str, env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``smcspo_ff``'s levels from one calibration episode on the paper reference, and the true.
+
+    The calibration episode runs the env's default length (its reference must reverse every
+    joint, whatever the run's ``episode_seconds``), with the run's other options, no payload.
+    """
+    from smcspo_gym.evaluation.calibration import identify_coulomb
+
+    drop = ("trajectory", "episode_seconds")
+    kwargs = {k: v for k, v in env_kwargs.items() if k not in drop} | {"payload_kg": 0.0}
+    env = gym.make(env_id, **kwargs)
+    try:
+        found = identify_coulomb(env)
+        true = np.array(env.unwrapped.coulomb, dtype=float)
+    finally:
+        env.close()
+    return {
+        "reference": "paper",
+        "seed": found.seed,
+        "smcspo_ff_levels": found.levels.tolist(),
+        "smcspo_ff_jump": found.jump.tolist(),
+        "oracle_levels": true.tolist(),
+        "oracle_jump": (true[:, 0] - true[:, 1]).tolist(),
+        "units": "N*m, link side, (Tc+, Tc-) per joint; jump = Tc+ - Tc-",
     }
 
 
@@ -223,12 +271,15 @@ def evaluate_run(
     residual: dict[str, Any] | None,
     pure_rl_model: Any | None = None,
 ) -> dict[str, Any]:
-    """Compare the policy, SMCSPO alone and pure RL on the references.
+    """Compare the policy, SMCSPO alone, SMCSPO with feedforward, and pure RL on the references.
 
     Each agent runs one deterministic episode (seeded with ``seed``) per reference. The first
     reference makes the ``paper`` set, the others the ``held_out`` set, whose figures pool their
     episodes. ``error_reduction = 1 - rms_error / SMCSPO's`` and
-    ``torque_increase = rms_torque / SMCSPO's - 1``.
+    ``torque_increase = rms_torque / SMCSPO's - 1``; ``residual_vs_smcspo_ff`` compares the
+    policy with ``smcspo_ff`` in the same way. ``smcspo_ff``'s levels are identified once, on a
+    calibration episode of the ``paper`` reference (no payload), and written under
+    ``calibration`` with the oracle's.
 
     Args:
         env_id: The env.
@@ -247,13 +298,21 @@ def evaluate_run(
     agents: dict[str, tuple[Any, dict[str, Any] | None]] = {own: (model, residual)}
     if residual is not None and pure_rl_model is not None:
         agents["pure_rl"] = (pure_rl_model, None)
+    calibration = _calibrate(env_id, env_kwargs)
+    levels = calibration["smcspo_ff_levels"]
     per_ref: dict[str, dict[str, Any]] = {}
     for ref in references:
         row = {"smcspo": policy_metrics(env_id, env_kwargs, ref, start, seed)}
+        row["smcspo_ff"] = policy_metrics(
+            env_id, env_kwargs, ref, start, seed, feedforward=np.array(levels)
+        )
+        row["smcspo_ff_oracle"] = policy_metrics(
+            env_id, env_kwargs, ref, start, seed, feedforward="oracle"
+        )
         for name, (m, settings) in agents.items():
             row[name] = policy_metrics(env_id, env_kwargs, ref, start, seed, m, settings)
         per_ref[ref.name] = row
-    names = ["smcspo", "residual", "pure_rl"]
+    names = ["smcspo", "smcspo_ff", "smcspo_ff_oracle", "residual", "pure_rl"]
     sets: dict[str, dict[str, Any]] = {}
     for set_name, members in (("paper", references[:1]), ("held_out", references[1:])):
         summary: dict[str, Any] = {}
@@ -262,42 +321,50 @@ def evaluate_run(
             summary[name] = None if any(r is None for r in rows) else _pooled(rows)
         summary["residual_vs_smcspo"] = _comparison(summary, "residual")
         summary["pure_rl_vs_smcspo"] = _comparison(summary, "pure_rl")
+        summary["smcspo_ff_vs_smcspo"] = _comparison(summary, "smcspo_ff")
+        summary["smcspo_ff_oracle_vs_smcspo"] = _comparison(summary, "smcspo_ff_oracle")
+        summary["residual_vs_smcspo_ff"] = _comparison(summary, "residual", "smcspo_ff")
         sets[set_name] = summary
     return {
         "env_id": env_id,
         "env_kwargs": dict(env_kwargs),
         "seed": seed,
         "references": [dataclasses.asdict(r) for r in references],
+        "calibration": calibration,
         "sets": sets,
         "per_reference": per_ref,
         "notes": (
             "rms_error in rad (norm over joints), rms_torque in N*m; one deterministic episode "
             f"per reference; held-out references drawn with seed {EVAL_SEED}; the paper "
-            "reference is the robot's own default reference"
+            "reference is the robot's own default reference; smcspo_ff: Coulomb feedforward "
+            "levels identified once on the paper reference; smcspo_ff_oracle: the plant's true "
+            "levels (an oracle, not a rival)"
         ),
     }
 
 
 def summary_table(evaluation: dict[str, Any]) -> str:
-    """A plain-text table of an evaluation's two sets."""
+    """A plain-text table of an evaluation's two sets (``smcspo_ff_oracle`` marked an oracle)."""
     lines = [
-        f"{'set':<10}{'agent':<10}{'RMS error (mrad)':>18}{'RMS torque (N*m)':>18}"
+        f"{'set':<10}{'agent':<26}{'RMS error (mrad)':>18}{'RMS torque (N*m)':>18}"
         f"{'error vs SMCSPO':>17}{'torque vs SMCSPO':>18}"
     ]
+    labels = {"smcspo_ff_oracle": "smcspo_ff_oracle (oracle)"}
     for set_name, summary in evaluation["sets"].items():
         base = summary["smcspo"]
-        for name in ("smcspo", "residual", "pure_rl"):
+        for name in ("smcspo", "smcspo_ff", "smcspo_ff_oracle", "residual", "pure_rl"):
             m = summary.get(name)
             if m is None:
                 continue
+            label = labels.get(name, name)
             flag = "" if m["completed"] else "  (episode ended early)"
             if None in (m["rms_error"], m["rms_torque"], base["rms_error"], base["rms_torque"]):
-                lines.append(f"{set_name:<10}{name:<10}{'not finite':>18}{flag}")
+                lines.append(f"{set_name:<10}{label:<26}{'not finite':>18}{flag}")
                 continue
             de = m["rms_error"] / base["rms_error"] - 1.0
             du = m["rms_torque"] / base["rms_torque"] - 1.0
             lines.append(
-                f"{set_name:<10}{name:<10}{1e3 * m['rms_error']:>18.3f}{m['rms_torque']:>18.2f}"
+                f"{set_name:<10}{label:<26}{1e3 * m['rms_error']:>18.3f}{m['rms_torque']:>18.2f}"
                 f"{100 * de:>16.1f}%{100 * du:>17.1f}%{flag}"
             )
     return "\n".join(lines)
