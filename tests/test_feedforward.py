@@ -1,10 +1,11 @@
 """smcspo-ff and smcspo-ff-oracle: the feedforward law, the identification, both evaluations.
 
 The identification tolerance is 5 % of the true jump ``Tc+ - Tc-`` per joint. Measured at the
-defaults the identified jumps are within 1.3 % (Corke levels) and 2.3 % (10 N*m) of the true
-ones, and within 3.4 % / 5.9 % over the whole range of span and speed threshold tried (see
-:mod:`smcspo_gym.evaluation.calibration`); 5 % is twice the worst default deviation. A fit that
-underestimates the levels 3x, or even one at the 80 % level the issue tries, fails it.
+defaults the identified jumps are within 1.3 % (PUMA, Corke levels), 2.3 % (PUMA, 10 N*m) and
+2.1 % (SCARA, 2 N*m) of the true ones, and on the PUMA within -3.4 % / +5.9 % over the whole
+range of span and speed threshold tried (see :mod:`smcspo_gym.evaluation.calibration`); 5 % is
+about twice the worst deviation at the defaults. A fit that underestimates the levels 3x, or even
+one at the 80 % level the issue tries, fails it.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import pytest
 
 import smcspo_gym  # noqa: F401  (registers the ids)
 from agents import SMCSPO, FeedforwardSMCSPO
-from smcspo_gym.episodes import run_episode
+from smcspo_gym.episodes import run_episode, summarise
 from smcspo_gym.evaluation import evaluate, parse_agent
 from smcspo_gym.evaluation.calibration import (
     feedforward_agent,
@@ -63,6 +64,36 @@ def test_the_feedforward_adds_the_level_of_the_reference_velocity_sign_and_the_s
         np.testing.assert_array_equal(ff.estimate.perturbation_hat, plain.estimate.perturbation_hat)
         obs, *_ = env.step(u_plain)
     assert {-1.0, 0.0, 1.0} <= seen_signs  # the start (0), then both directions
+
+
+def test_telling_the_observer_the_whole_torque_would_count_the_friction_twice(make_env) -> None:
+    """The design choice of :mod:`agents.feedforward`, measured with the true levels.
+
+    If the SPO integrated ``I^-1 u`` (feedforward included), it would still estimate the whole
+    friction and the law would cancel it on top of the feedforward. Measured (paper reference,
+    window from 1 s): SMCSPO 7.27 mrad, the feedforward as predicted friction 1.06 mrad, as a
+    torque the observer is told 11.53 mrad.
+    """
+
+    class ToldTheWholeTorque(FeedforwardSMCSPO):
+        def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
+            torque = super()._act(obs, values)
+            u_ff = self.feedforward(values[6:9])
+            inertia = self.nominal_model.inertia(obs[:3])
+            self._v = (np.array(self._v) + np.linalg.solve(inertia, u_ff)).tolist()
+            return torque
+
+    env = make_env("PUMA560-v0")
+    true = env.unwrapped.coulomb
+
+    def error(agent: SMCSPO) -> float:
+        return summarise([run_episode(env, agent, 0)], 1.0).error_norm_rms
+
+    plain = error(SMCSPO.from_env(env))
+    predicted = error(FeedforwardSMCSPO.from_env(env, levels=true))
+    told = error(ToldTheWholeTorque.from_env(env, levels=true))
+    assert predicted < 0.2 * plain
+    assert told > plain
 
 
 @pytest.mark.parametrize(
@@ -112,14 +143,15 @@ def test_a_joint_that_never_reverses_cannot_be_identified() -> None:
 
 
 @pytest.mark.parametrize(
-    "coulomb_friction",
-    [10.0, True],
-    ids=["10 N*m symmetric", "Corke asymmetric"],
+    ("env_id", "coulomb_friction"),
+    [("PUMA560-v0", 10.0), ("PUMA560-v0", True), ("SCARA-v0", 2.0)],
+    ids=["PUMA 10 N*m symmetric", "PUMA Corke asymmetric", "SCARA 2 N*m"],
 )
 def test_identification_recovers_the_plants_coulomb_jump_within_five_percent(
-    make_env, coulomb_friction
+    make_env, env_id, coulomb_friction
 ) -> None:
-    env = make_env("PUMA560-v0", coulomb_friction=coulomb_friction)
+    """Measured jump ratios: 1.023/1.009/1.007, 1.005/1.013/0.995 and 1.021/1.001."""
+    env = make_env(env_id, coulomb_friction=coulomb_friction)
     true = env.unwrapped.coulomb
     true_jump = true[:, 0] - true[:, 1]
     found = identify_coulomb(env)
