@@ -20,7 +20,7 @@ import pytest
 import smcspo_gym  # noqa: F401  (registers the ids)
 from agents import SMCSPO, FeedforwardSMCSPO
 from smcspo_gym.episodes import run_episode, summarise
-from smcspo_gym.evaluation import evaluate, parse_agent
+from smcspo_gym.evaluation import evaluate, parse_agent, report
 from smcspo_gym.evaluation.calibration import (
     feedforward_agent,
     fit_coulomb,
@@ -197,6 +197,13 @@ def test_smcspo_ff_beats_smcspo_on_the_paper_reference_in_smcspo_eval() -> None:
     assert result.ratio(runs["smcspo-ff"], table) < 0.16
     assert result.ratio(runs["smcspo-ff-oracle"], table) < 0.16
     assert result.runner.sensing(runs["smcspo-ff"]) == "encoder"
+    doc = report.to_json(result)["envs"]["PUMA560-v0"]["agents"]
+    assert "coulomb_levels" not in doc["smcspo"]
+    oracle = doc["smcspo-ff-oracle"]["coulomb_levels"]
+    true = gym.make("PUMA560-v0").unwrapped.coulomb
+    assert [[oracle[j]["Tc+"], oracle[j]["Tc-"]] for j in oracle] == true.tolist()
+    found = doc["smcspo-ff"]["coulomb_levels"]
+    assert all(found[j]["Tc+"] == -found[j]["Tc-"] > 0 for j in found)
 
 
 def test_the_feedforward_agents_parse_and_stay_out_of_the_defaults() -> None:

@@ -69,6 +69,11 @@ def to_json(ev: Evaluation, extra: Mapping[str, Any] | None = None) -> dict[str,
                     for j, name in enumerate(names)
                 },
             }
+            levels = getattr(ev.runner, "feedforward_levels", {}).get(run)
+            if levels is not None:  # smcspo-ff (identified) and smcspo-ff-oracle (the plant's)
+                entry["agents"][run.key]["coulomb_levels"] = {
+                    name: {"Tc+": levels[j][0], "Tc-": levels[j][1]} for j, name in enumerate(names)
+                }
     doc = {
         "package": "smcspo-gym",
         "version": __version__,

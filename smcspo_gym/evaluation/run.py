@@ -110,6 +110,8 @@ class Runner:
         self._envs: dict[tuple[Condition, bool], gym.Env] = {}
         self._predictors: dict[Run, tuple[gym.Env, Any]] = {}
         self._sensing: dict[Run, str] = {}
+        #: The Coulomb levels of each feedforward agent's run (``smcspo-ff``, the oracle).
+        self.feedforward_levels: dict[Run, np.ndarray] = {}
         self.traces: dict[Run, list[Trace]] = {}
         self.summaries: dict[Run, Summary] = {}
 
@@ -133,6 +135,9 @@ class Runner:
                 self._predictors[run] = _load_trained(
                     run.agent, run.condition.env_id, run.condition.kwargs
                 )
+            levels = getattr(self._predictors[run][1], "levels", None)
+            if levels is not None:
+                self.feedforward_levels[run] = np.array(levels)
             tachometer = getattr(self._predictors[run][0].unwrapped, "velocity_sensor", False)
             self._sensing[run] = "encoder+tachometer" if tachometer else "encoder"
         return self._predictors[run]
