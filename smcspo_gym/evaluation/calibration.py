@@ -36,13 +36,17 @@ robot identification of Gautier and Khalil), on data a controller has.
    reference, the asymmetric true ones 1.06). So the levels are ``(J/2, -J/2)``, ``J = max(c+ -
    c-, 0)``, per joint.
 
-Why not the perturbation estimate. The SPO's torque-equivalent ``I(q) Psi^`` holds the friction
-only low-passed by ``Psi^/Psi = lambda^3/(s + lambda)^3`` (eq. (22) inside the boundary layer,
-:mod:`agents.observers.analysis`), and the slow part of ``u`` does the rest; a fit of it on
-``sign(qd_ref)`` over a whole episode mixes both. Measured here (PUMA560-v0, Corke friction,
-calibration seed 0), a least squares fit of ``-I(q) Psi^`` on ``[sign(qd_ref), 1, cos q,
-sin q, cos(q2 + q3), sin(q2 + q3)]`` gives jumps of 0.91, 1.13 and 1.09 times the true ones, not
-the 3x underestimate the issue reports for its version; the fit above is within 1.3 %.
+Why not the perturbation estimate. Across a reversal the SPO's torque-equivalent ``-I(q) Psi^``
+does step by the friction jump (``Psi = x1'' - I^-1 u`` with ``x1''`` continuous once the loop
+has recovered, so ``Psi`` steps by ``-I^-1 (Tc- - Tc+)``), but only through the observer's lag
+(``Psi^/Psi = lambda^3/(s + lambda)^3`` inside the boundary layer, eq. (45),
+:mod:`agents.observers.analysis`) and the loop's ringing after the stick, and between the
+reversals it follows gravity and model error, which a fit on ``sign(qd_ref)`` must then model.
+Measured here (PUMA560-v0, Corke friction), a least squares fit over the whole episode of
+``-I(q) Psi^`` on ``[sign(qd_ref), 1, cos q, sin q, cos(q2 + q3), sin(q2 + q3)]`` gives jumps of
+0.91, 1.13 and 1.09 times the true ones: not the 3x underestimate the issue reports for its
+version, but errors of 9-13 %, against 1.3 % for the torque fit above, which needs no model of
+the observer.
 
 Measured (PUMA560-v0 default, calibration seed 0; Corke link-side levels ``(Tc+, Tc-)`` =
 (24.73, -27.24), (13.58, -7.65), (7.09, -5.64) N*m, jumps 51.97, 21.24, 12.73 N*m): identified
@@ -51,7 +55,7 @@ jumps 52.24, 21.52, 12.66 N*m (1.005, 1.013, 0.995 of the true), levels (26.12, 
 0.05, 0.1} rad/s every joint's ratio stays within 0.966-1.059. With ``coulomb_friction=10``
 (jumps 20 N*m): 1.023, 1.009, 1.007. On the paper reference (smcspo-eval's window from 1 s),
 the RMS error norm is 7.27 mrad for SMCSPO, 1.03 mrad for ``smcspo-ff`` and 1.06 mrad for the
-oracle.
+oracle (80 % of the true levels: 2.19 mrad).
 """
 
 from __future__ import annotations
