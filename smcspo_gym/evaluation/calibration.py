@@ -39,7 +39,7 @@ robot identification of Gautier and Khalil), on data a controller has.
 Why not the perturbation estimate. Across a reversal the SPO's torque-equivalent ``-I(q) Psi^``
 does step by the friction jump (``Psi = x1'' - I^-1 u`` with ``x1''`` continuous once the loop
 has recovered, so ``Psi`` steps by ``-I^-1 (Tc- - Tc+)``), but only through the observer's lag
-(``Psi^/Psi = lambda^3/(s + lambda)^3`` inside the boundary layer, eq. (45),
+(``Psi^/Psi = lambda^3/(s + lambda)^3`` inside the boundary layer, from eq. (44),
 :mod:`agents.observers.analysis`) and the loop's ringing after the stick, and between the
 reversals it follows gravity and model error, which a fit on ``sign(qd_ref)`` must then model.
 Measured here (PUMA560-v0, Corke friction), a least squares fit over the whole episode of
