@@ -76,6 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=list(DEFAULT_AGENTS),
         metavar="AGENT",
         help="smcspo, smcspo-so, smc, ctm, LAW:OBSERVER (smc:eso, ctm:dob, ...), adrc, "
+        "smcspo-ff, smcspo-ff-oracle (an oracle: the plant's true friction levels), "
         "residual:PATH, rl:PATH, or MODULE:FACTORY (bring your own) "
         f"(default: {' '.join(DEFAULT_AGENTS)}); a PATH's model.zip is partly pickled: it is "
         "loaded without unpickling (see the README), but use only model files you trust",

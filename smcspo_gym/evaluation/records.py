@@ -32,6 +32,7 @@ __all__ = [
     "CLASSICAL_AGENTS",
     "FACTORY_KIND",
     "OBSERVER_AGENTS",
+    "FEEDFORWARD_AGENTS",
     "REFERENCE_AGENT",
     "AgentSpec",
     "Claim",
@@ -53,7 +54,7 @@ CLASSICAL_AGENTS: dict[str, tuple[type, dict[str, Any]]] = {
     "smc": (SMC, {}),
     "ctm": (CTM, {}),
 }
-#: The laws on an observer, position-only (issue 13): ``LAW:OBSERVER`` for SMC (eq. (53)) and
+#: The laws on an observer, position-only: ``LAW:OBSERVER`` for SMC (eq. (53)) and
 #: CTM (eq. (54)) on every observer of :data:`agents.observers.NAMES`; ``adrc`` is ``ctm:eso``.
 OBSERVER_AGENTS: dict[str, tuple[type, dict[str, Any]]] = {
     **{
@@ -65,6 +66,10 @@ OBSERVER_AGENTS: dict[str, tuple[type, dict[str, Any]]] = {
 }
 #: The kind of a bring-your-own agent, ``MODULE:FACTORY`` (its spec is the path).
 FACTORY_KIND = "factory"
+#: SMCSPO plus a Coulomb feedforward (:mod:`smcspo_gym.evaluation.calibration`), opt-in (not in
+#: the default agents): ``smcspo-ff`` with levels identified from one calibration episode, and
+#: ``smcspo-ff-oracle`` with the plant's true levels, an oracle (an upper reference, not a rival).
+FEEDFORWARD_AGENTS = ("smcspo-ff", "smcspo-ff-oracle")
 #: The reference agent of the ratio column.
 REFERENCE_AGENT = "smcspo"
 
@@ -75,7 +80,8 @@ class AgentSpec:
     """A parsed agent spec.
 
     Attributes:
-        kind: ``smcspo``, ``smcspo-so``, ``smc``, ``ctm``, ``residual`` or ``rl``.
+        kind: ``smcspo``, ``smcspo-so``, ``smc``, ``ctm``, ``smcspo-ff``,
+            ``smcspo-ff-oracle``, ``residual`` or ``rl``.
         path: Model file of a trained policy, else ``None``.
     """
 
@@ -91,8 +97,12 @@ class AgentSpec:
 
     @property
     def classical(self) -> bool:
-        """Whether this is one of the paper's controllers (built from a nominal model)."""
-        return self.kind in CLASSICAL_AGENTS or self.kind in OBSERVER_AGENTS
+        """Whether this is a classical controller (built from a nominal model)."""
+        return (
+            self.kind in CLASSICAL_AGENTS
+            or self.kind in OBSERVER_AGENTS
+            or self.kind in FEEDFORWARD_AGENTS
+        )
 
     @property
     def needs_velocity(self) -> bool:

@@ -17,12 +17,15 @@
 :mod:`smcspo_gym.evaluation.report` writes it out as ``results.json``, ``results.csv`` and Markdown.
 
 Agents are named by spec strings: ``smcspo`` (SMCSPO, eqs. (21)-(37)), ``smcspo-so`` (the same
-controller on the sliding observer of eq. (15)), ``smc`` (eq. (53)), ``ctm`` (eq. (54)), and
-trained policies ``residual:PATH`` or ``rl:PATH``, loaded by
-:func:`smcspo_gym.rl.policies.load_trained`. Each agent gets the env it needs: encoders only for
-SMCSPO, a tachometer too (``velocity_sensor=True``) for SMC and CTM. The laws on an observer are
-``LAW:OBSERVER`` (``smc:eso``, ``ctm:dob``, ... for every name of :data:`agents.observers.NAMES`)
-and ``adrc`` (``ctm:eso``), position-only; a bring-your-own agent is ``MODULE:FACTORY``
+controller on the sliding observer of eq. (15)), ``smc`` (eq. (53)), ``ctm`` (eq. (54)),
+``smcspo-ff`` (SMCSPO plus a Coulomb feedforward whose levels one calibration episode identifies)
+and ``smcspo-ff-oracle`` (the same with the plant's true levels: an oracle), both opt-in (see
+:mod:`smcspo_gym.evaluation.calibration`), and trained policies ``residual:PATH`` or
+``rl:PATH``, loaded by :func:`smcspo_gym.rl.policies.load_trained`. Each agent gets the env it
+needs: encoders only for SMCSPO (with or without feedforward), a tachometer too
+(``velocity_sensor=True``) for SMC and CTM. The laws on an observer are ``LAW:OBSERVER``
+(``smc:eso``, ``ctm:dob``, ... for every name of :data:`agents.observers.NAMES`) and ``adrc``
+(``ctm:eso``), position-only; a bring-your-own agent is ``MODULE:FACTORY``
 (:mod:`smcspo_gym.evaluation.factories`), built by ``factory(env)`` on the position-only env.
 """
 
@@ -43,6 +46,7 @@ from smcspo_gym.evaluation.claims import claim_runs, eq47_sweep, paper_claims
 from smcspo_gym.evaluation.records import (
     CLASSICAL_AGENTS,
     FACTORY_KIND,
+    FEEDFORWARD_AGENTS,
     OBSERVER_AGENTS,
     AgentSpec,
     Condition,
@@ -69,7 +73,7 @@ def parse_agent(text: str) -> AgentSpec:
         FileNotFoundError: For a trained policy whose model file does not exist.
     """
     name = text.strip()
-    if name in CLASSICAL_AGENTS or name in OBSERVER_AGENTS:
+    if name in CLASSICAL_AGENTS or name in OBSERVER_AGENTS or name in FEEDFORWARD_AGENTS:
         return AgentSpec(name)
     kind, sep, path = name.partition(":")
     if sep and kind in TRAINED_PREFIXES and path:
@@ -86,13 +90,23 @@ def parse_agent(text: str) -> AgentSpec:
         resolve_factory(name)  # a bad module or attribute fails here, before any episode
         return AgentSpec(FACTORY_KIND, name)
     known = ", ".join(
-        [*CLASSICAL_AGENTS, "LAW:OBSERVER", "adrc", *(f"{p}:PATH" for p in TRAINED_PREFIXES)]
+        [
+            *CLASSICAL_AGENTS,
+            *FEEDFORWARD_AGENTS,
+            "LAW:OBSERVER",
+            "adrc",
+            *(f"{p}:PATH" for p in TRAINED_PREFIXES),
+        ]
         + ["MODULE:FACTORY"]
     )
     raise ValueError(f"unknown agent {text!r}; agents are: {known}")
 
 
 def _build_classical(spec: AgentSpec, env: gym.Env, nominal: str) -> Any:
+    if spec.kind in FEEDFORWARD_AGENTS:
+        from smcspo_gym.evaluation.calibration import feedforward_agent
+
+        return feedforward_agent(spec.kind, env, nominal)  # smcspo-ff calibrates on env
     cls, kwargs = CLASSICAL_AGENTS.get(spec.kind) or OBSERVER_AGENTS[spec.kind]
     if spec.kind in OBSERVER_AGENTS:
         from smcspo_gym.evaluation.observers import observer_kwargs
@@ -123,6 +137,8 @@ class Runner:
         self._envs: dict[tuple[Condition, bool], gym.Env] = {}
         self._predictors: dict[Run, tuple[gym.Env, Any]] = {}
         self._sensing: dict[Run, str] = {}
+        #: The Coulomb levels of each feedforward agent's run (``smcspo-ff``, the oracle).
+        self.feedforward_levels: dict[Run, np.ndarray] = {}
         self.traces: dict[Run, list[Trace]] = {}
         self.summaries: dict[Run, Summary] = {}
 
@@ -151,6 +167,9 @@ class Runner:
                 self._predictors[run] = _load_trained(
                     run.agent, run.condition.env_id, run.condition.kwargs
                 )
+            levels = getattr(self._predictors[run][1], "levels", None)
+            if levels is not None:
+                self.feedforward_levels[run] = np.array(levels)
             tachometer = getattr(self._predictors[run][0].unwrapped, "velocity_sensor", False)
             self._sensing[run] = "encoder+tachometer" if tachometer else "encoder"
         return self._predictors[run]
