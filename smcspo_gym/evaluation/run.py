@@ -90,6 +90,30 @@ def _load_trained(spec: AgentSpec, env_id: str, env_kwargs: dict[str, Any]) -> t
     return load_trained(spec.path, env_id, env_kwargs)
 
 
+def build_agent(run: Run, env: gym.Env | None = None) -> tuple[gym.Env, Any]:
+    """The env (with the agent's sensing) and the predictor of one run, as ``smcspo-eval`` builds.
+
+    A classical agent gets ``env`` if given (it must have the agent's sensing), else a new
+    ``gym.make(condition)`` with a tachometer for SMC and CTM (``velocity_sensor=True``,
+    eqs. (53)-(54)) and encoders only for SMCSPO; a trained policy loads its own env. The sweeps
+    call this too, so both name and build agents alike.
+
+    Raises:
+        ValueError: For a bad option value.
+        ImportError: For a trained policy without the [rl] extra.
+    """
+    if run.agent.classical:
+        if env is None:
+            env = gym.make(
+                run.condition.env_id,
+                **run.condition.kwargs,
+                velocity_sensor=run.agent.needs_velocity,
+            )
+        assert run.nominal is not None
+        return env, _build_classical(run.agent, env, run.nominal)
+    return _load_trained(run.agent, run.condition.env_id, run.condition.kwargs)
+
+
 # ---------------------------------------------------------------------------------- runs
 class Runner:
     """Runs each :class:`Run` once over the seeds, reusing envs; results are cached by run."""
@@ -115,14 +139,8 @@ class Runner:
     def prepare(self, run: Run) -> tuple[gym.Env, Any]:
         """Build (or load) the run's env and predictor, raising on bad input before any episode."""
         if run not in self._predictors:
-            if run.agent.classical:
-                env = self.env(run.condition, run.agent.needs_velocity)
-                assert run.nominal is not None
-                self._predictors[run] = (env, _build_classical(run.agent, env, run.nominal))
-            else:
-                self._predictors[run] = _load_trained(
-                    run.agent, run.condition.env_id, run.condition.kwargs
-                )
+            env = self.env(run.condition, run.agent.needs_velocity) if run.agent.classical else None
+            self._predictors[run] = build_agent(run, env)
             tachometer = getattr(self._predictors[run][0].unwrapped, "velocity_sensor", False)
             self._sensing[run] = "encoder+tachometer" if tachometer else "encoder"
         return self._predictors[run]

@@ -1,0 +1,211 @@
+"""Where a sweep's cells run: a local process pool, or Ray (a local instance or a cluster).
+
+Both run whole episodes per task (:func:`smcspo_gym.sweep.cells.run_cell`: the cell goes in,
+its row comes out) and hand each row to ``on_row`` as it arrives, in the parent process, which
+alone writes the files. Both give the same rows for the same cells (all but ``wall_seconds``).
+
+- :class:`LocalBackend`: ``workers`` processes started with ``spawn`` (no forked PyBullet or
+  thread state), each fed one cell at a time through its own pipe. The parent waits on the pipes
+  and on the processes' sentinels, so it knows which cell each worker holds: a worker that dies
+  (a segfault, ``os._exit``, the OOM killer) makes that cell a failed row with the exit code,
+  and a new worker takes its place. This is why it is not ``concurrent.futures``, whose pool is
+  broken as a whole by one dead worker, without telling which task killed it. A worker whose
+  parent is gone (killed) finds its pipe closed and exits without writing anything.
+- :class:`RayBackend`: one Ray task per cell (``num_cpus=1``, no retries); each task makes its
+  own env and PyBullet connection in its worker. Ray is imported only here, with a clear error
+  if the ``[sweep]`` extra is missing. A task whose worker dies is a failed row with Ray's error.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import time
+from collections.abc import Callable, Sequence
+from multiprocessing.connection import Connection, wait
+from typing import Any
+
+from smcspo_gym.sweep.cells import Cell, failed_row, run_cell
+
+__all__ = ["BACKENDS", "LocalBackend", "RayBackend", "make_backend"]
+
+OnRow = Callable[[dict[str, Any]], None]
+
+
+def _worker(conn: Connection) -> None:
+    """A local worker: run the cells the parent sends, send back each row; stop on ``None``."""
+    while True:
+        try:
+            cell = conn.recv()
+        except (EOFError, OSError):  # the parent is gone
+            return
+        if cell is None:
+            return
+        row = run_cell(cell)
+        try:
+            conn.send(row)
+        except (BrokenPipeError, OSError):  # the parent is gone: the row is lost, not written
+            return
+
+
+class _Slot:
+    """One worker process and the cell it holds."""
+
+    def __init__(self, context: Any) -> None:
+        self.conn, child = context.Pipe(duplex=True)
+        self.process = context.Process(target=_worker, args=(child,), daemon=True)
+        self.process.start()
+        child.close()
+        self.cell: Cell | None = None
+        self.started = 0.0
+
+    def give(self, cell: Cell) -> None:
+        self.cell, self.started = cell, time.perf_counter()
+        self.conn.send(cell)
+
+    def stop(self, timeout: float = 5.0) -> None:
+        try:
+            self.conn.send(None)
+        except (BrokenPipeError, OSError):
+            pass
+        self.process.join(timeout)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join(timeout)
+        self.conn.close()
+
+
+class LocalBackend:
+    """A pool of ``workers`` spawned processes (see the module docstring)."""
+
+    name = "local"
+
+    def __init__(self, workers: int | None = None, start_method: str = "spawn") -> None:
+        self.workers = int(workers or os.cpu_count() or 1)
+        if self.workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers!r}")
+        self.context = multiprocessing.get_context(start_method)
+
+    def run(self, cells: Sequence[Cell], on_row: OnRow) -> None:
+        """Run every cell; call ``on_row(row)`` in this process as each finishes."""
+        queue = list(reversed(cells))
+        slots = [_Slot(self.context) for _ in range(min(self.workers, len(cells)))]
+        try:
+            for slot in slots:
+                if queue:
+                    slot.give(queue.pop())
+            while any(slot.cell is not None for slot in slots):
+                busy = [s for s in slots if s.cell is not None]
+                waitables: list[Any] = [s.conn for s in busy] + [s.process.sentinel for s in busy]
+                ready = set(wait(waitables))
+                for index, slot in enumerate(slots):
+                    if slot.cell is None:
+                        continue
+                    if slot.conn in ready or slot.conn.poll():
+                        try:
+                            row = slot.conn.recv()
+                        except (EOFError, OSError):
+                            row = None
+                        if row is not None:
+                            slot.cell = None
+                            on_row(row)
+                            if queue:
+                                slot.give(queue.pop())
+                            continue
+                    if slot.process.sentinel in ready or not slot.process.is_alive():
+                        slot.process.join()
+                        cell, code = slot.cell, slot.process.exitcode
+                        assert cell is not None
+                        on_row(
+                            failed_row(
+                                cell,
+                                f"worker process died (exit code {code}) during the episode",
+                                time.perf_counter() - slot.started,
+                            )
+                        )
+                        slot.conn.close()
+                        slots[index] = _Slot(self.context)
+                        if queue:
+                            slots[index].give(queue.pop())
+        finally:
+            for slot in slots:
+                slot.stop()
+
+
+class RayBackend:
+    """One Ray task per cell, on a local instance or an existing cluster (``address``)."""
+
+    name = "ray"
+
+    def __init__(self, workers: int | None = None, address: str | None = None) -> None:
+        self.workers = int(workers or os.cpu_count() or 1)
+        self.address = address
+
+    @staticmethod
+    def import_ray() -> Any:
+        """Import Ray, or an ImportError that names the extra to install."""
+        try:
+            import ray
+        except ImportError as exc:
+            raise ImportError(
+                f"--backend ray needs Ray: install the sweep extra, pip install '.[sweep]' ({exc})"
+            ) from None
+        return ray
+
+    def run(self, cells: Sequence[Cell], on_row: OnRow) -> None:
+        """Run every cell as a Ray task; call ``on_row(row)`` here as each finishes."""
+        ray = self.import_ray()
+        started_here = not ray.is_initialized()
+        if started_here:
+            kwargs: dict[str, Any] = {"logging_level": "ERROR", "log_to_driver": False}
+            if self.address:
+                ray.init(address=self.address, **kwargs)
+            else:
+                ray.init(
+                    num_cpus=self.workers,
+                    include_dashboard=False,
+                    object_store_memory=128 * 1024 * 1024,
+                    **kwargs,
+                )
+        try:
+            task = ray.remote(num_cpus=1, max_retries=0)(run_cell)
+            started = time.perf_counter()
+            pending = {task.remote(cell): cell for cell in cells}
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    cell = pending.pop(ref)
+                    try:
+                        row = ray.get(ref)
+                    except Exception as exc:  # the worker died, or Ray lost the task
+                        message = " ".join(str(exc).split())[:500]
+                        row = failed_row(
+                            cell,
+                            f"Ray task failed ({type(exc).__name__}): {message}",
+                            time.perf_counter() - started,
+                        )
+                    on_row(row)
+        finally:
+            if started_here:
+                ray.shutdown()
+
+
+#: The backends by ``--backend`` name.
+BACKENDS = ("local", "ray")
+
+
+def make_backend(name: str, workers: int | None = None, address: str | None = None) -> Any:
+    """The backend of ``--backend name``.
+
+    Raises:
+        ValueError: For an unknown name, or an ``address`` with the local backend.
+        ImportError: For ``ray`` without Ray installed.
+    """
+    if name == "local":
+        if address:
+            raise ValueError("--address is for --backend ray")
+        return LocalBackend(workers)
+    if name == "ray":
+        RayBackend.import_ray()
+        return RayBackend(workers, address)
+    raise ValueError(f"unknown backend {name!r}; backends are: {', '.join(BACKENDS)}")

@@ -1,0 +1,198 @@
+"""One cell of a sweep (an env, its options, an agent and a seed), its key and its row.
+
+:func:`run_cell` is what a worker runs, whole: it makes the env and the agent as
+``smcspo-eval`` does (:func:`smcspo_gym.evaluation.run.build_agent`, or a factory), runs one
+episode with the one episode loop :func:`smcspo_gym.episodes.run_episode`, and measures it with
+the one metrics definition :func:`smcspo_gym.episodes.summarise` (the error sampled ``"before"``
+each torque, as ``smcspo-eval``). Nothing but the cell goes in and the row comes out: no
+per-step traffic, and no PyBullet client crosses a process (they do not pickle).
+
+An episode that raises is a row with ``status="failed"`` and its error; the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = [
+    "METRICS",
+    "Cell",
+    "cell_key",
+    "failed_row",
+    "metric_columns",
+    "run_cell",
+]
+
+#: The metrics of a row: ``(column, Summary field, per joint)``. Per-joint columns end in
+#: ``_j1``, ``_j2``, ... (the paper's joint numbers).
+METRICS: tuple[tuple[str, str, bool], ...] = (
+    ("rms_error", "rms_error", True),
+    ("error_norm_rms", "error_norm_rms", False),
+    ("max_error", "max_error", True),
+    ("rms_torque", "rms_torque", True),
+    ("torque_norm_rms", "torque_norm_rms", False),
+    ("rms_torque_step", "rms_torque_step", True),
+)
+
+
+def metric_columns(joints: int) -> list[str]:
+    """The metric columns of a table whose envs have at most ``joints`` joints."""
+    columns: list[str] = []
+    for name, _, each in METRICS:
+        if each:
+            columns += [f"{name}_j{j + 1}" for j in range(joints)]
+        else:
+            columns.append(name)
+    return columns
+
+
+def cell_key(
+    version: str,
+    env_id: str,
+    env_options: dict[str, Any],
+    agent: str,
+    nominal: str | None,
+    seed: int,
+    window_start: float,
+) -> str:
+    """A cell's key: a hash of its full spec.
+
+    The package version, the env id, every resolved env option (``EnvOptions.as_kwargs``, the
+    defaults filled in, the agent's sensing included), the agent spec, its nominal model, the
+    seed and the metrics window. Two cells that would run the same episode have the same key;
+    ``payload_kg=0`` and ``payload_kg=0.0`` are one cell.
+    """
+    doc = {
+        "version": version,
+        "env": env_id,
+        "options": env_options,
+        "agent": agent,
+        "nominal": nominal,
+        "seed": seed,
+        "window_start": window_start,
+    }
+    text = json.dumps(doc, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One episode of a sweep, as plain data (it is sent to the workers).
+
+    Attributes:
+        key: :func:`cell_key`.
+        env_id: The env id (``smcspo_gym.ENV_IDS``).
+        agent: The agent spec as written.
+        nominal: The classical agent's nominal model, ``None`` for others.
+        options: The env options of the cell (grid values and fixed options), as given.
+        seed: The reset seed.
+        window_start: Start of the metrics window, s.
+        columns: The condition columns of its row (values as JSON text).
+    """
+
+    key: str
+    env_id: str
+    agent: str
+    nominal: str | None
+    options: dict[str, Any]
+    seed: int
+    window_start: float
+    columns: dict[str, str] = field(default_factory=dict)
+
+    def head(self) -> dict[str, Any]:
+        """The row's identifying columns."""
+        return {
+            "key": self.key,
+            "env": self.env_id,
+            "agent": self.agent,
+            "nominal": self.nominal or "",
+            **self.columns,
+            "seed": self.seed,
+        }
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def failed_row(cell: Cell, error: str, wall_seconds: float) -> dict[str, Any]:
+    """The row of a cell that did not finish: its error, no metrics."""
+    return {
+        **cell.head(),
+        "status": "failed",
+        "error": _one_line(error) or "failed",
+        "termination": "",
+        "steps": "",
+        "wall_seconds": round(wall_seconds, 3),
+    }
+
+
+def _build(cell: Cell) -> tuple[Any, Any]:
+    """The cell's env and agent, made in this process."""
+    import gymnasium as gym
+
+    from smcspo_gym.evaluation.records import Condition, Run
+    from smcspo_gym.evaluation.run import build_agent
+    from smcspo_gym.sweep.grid import load_factory, resolve_agent
+
+    agent = resolve_agent(cell.agent)
+    if agent.eval_spec is not None:
+        run = Run(Condition.of(cell.env_id, cell.options), agent.eval_spec, cell.nominal)
+        return build_agent(run)
+    factory = load_factory(cell.agent)
+    env = gym.make(
+        f"smcspo_gym:{cell.env_id}", **cell.options, velocity_sensor=agent.velocity_sensor
+    )
+    try:
+        predictor = factory(env)
+        if not callable(getattr(predictor, "predict", None)):
+            raise TypeError(
+                f"factory {cell.agent!r} returned {type(predictor).__name__}, which has no "
+                "predict(obs, state=, episode_start=, deterministic=)"
+            )
+    except BaseException:
+        env.close()
+        raise
+    return env, predictor
+
+
+def run_cell(cell: Cell) -> dict[str, Any]:
+    """Run one cell's episode and return its row (``status`` ``ok`` or ``failed``)."""
+    from smcspo_gym.episodes import run_episode, summarise
+    from smcspo_gym.sim.simulator import quiet_stdout
+
+    start = time.perf_counter()
+    env = None
+    try:
+        with quiet_stdout():
+            env, predictor = _build(cell)
+        trace = run_episode(env, predictor, cell.seed)
+        summary = summarise([trace], cell.window_start, samples="before")
+    except Exception as exc:  # recorded as a failed row; the sweep goes on
+        return failed_row(cell, f"{type(exc).__name__}: {exc}", time.perf_counter() - start)
+    finally:
+        if env is not None:
+            try:
+                env.close()
+            except Exception:  # noqa: S110  (a failing close must not lose the row)
+                pass
+    row: dict[str, Any] = {
+        **cell.head(),
+        "status": "ok",
+        "error": "",
+        "termination": _one_line(trace.failure or ""),
+        "steps": trace.steps,
+    }
+    for name, attr, each in METRICS:
+        value = getattr(summary, attr)
+        if each:
+            for j, x in enumerate(value):
+                row[f"{name}_j{j + 1}"] = float(x)
+        else:
+            row[name] = float(value)
+    row["wall_seconds"] = round(time.perf_counter() - start, 3)
+    return row
