@@ -81,12 +81,16 @@ class BenchConfig:
         repeats: Repeats of every timed loop; the best is reported.
         env_ids: Env ids to benchmark (keys of :data:`ENV_ROBOTS`).
         workers: Worker counts of the vector-env rows.
+        sweep_episodes: Episodes of the sweep rows (section 6, issue 14); 0 leaves them out.
+        sweep_seconds: Episode length of the sweep rows, s (the paper's 8 s).
     """
 
     steps: int = 2000
     repeats: int = 3
     env_ids: tuple[str, ...] = tuple(ENV_ROBOTS)
     workers: tuple[int, ...] = WORKERS
+    sweep_episodes: int = 0
+    sweep_seconds: float = 8.0
 
     def __post_init__(self) -> None:
         if int(self.steps) != self.steps or self.steps < 1:
@@ -98,6 +102,10 @@ class BenchConfig:
             raise ValueError(f"env_ids must be some of {sorted(ENV_ROBOTS)}, got {self.env_ids!r}")
         if not self.workers or any(int(w) != w or w < 1 for w in self.workers):
             raise ValueError(f"workers must be positive integers, got {self.workers!r}")
+        if int(self.sweep_episodes) != self.sweep_episodes or self.sweep_episodes < 0:
+            raise ValueError(f"sweep_episodes must be an integer >= 0, got {self.sweep_episodes!r}")
+        if not math.isfinite(self.sweep_seconds) or self.sweep_seconds <= 0:
+            raise ValueError(f"sweep_seconds must be a positive time, got {self.sweep_seconds!r}")
 
 
 @dataclass(frozen=True)
@@ -606,6 +614,131 @@ def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> l
     return rows
 
 
+# ---------------------------------------------------------------------------- 6. sweeps
+#: The env of the sweep rows: the paper's Section 9 arm.
+SWEEP_ENV = "PUMA560-v0"
+
+
+def sweep_cells(episodes: int, episode_seconds: float) -> list[Any]:
+    """``episodes`` SMCSPO cells on PUMA560-v0: payloads 0, 1, ... kg x seeds 0, 1, ...
+
+    Four payloads (fewer for fewer episodes) and as many seeds as it takes, cut to ``episodes``.
+    """
+    from smcspo_gym.sweep import SweepSpec
+
+    payloads = list(range(min(4, episodes)))
+    seeds = list(range(math.ceil(episodes / len(payloads))))
+    spec = SweepSpec.build(
+        envs=[SWEEP_ENV],
+        agents=["smcspo"],
+        grid={"payload_kg": payloads},
+        fixed={"episode_seconds": float(episode_seconds)},
+        seeds=seeds,
+        window_start=min(1.0, episode_seconds / 2),
+    )
+    return spec.cells()[:episodes]
+
+
+def _time_backend(backend: Any, cells: Sequence[Any]) -> float:
+    """Wall seconds for ``backend`` to run every cell (worker start-up included)."""
+    rows: list[dict[str, Any]] = []
+    start = time.perf_counter()
+    backend.run(cells, rows.append)
+    elapsed = time.perf_counter() - start
+    failed = [r for r in rows if r["status"] != "ok"]
+    if len(rows) != len(cells) or failed:
+        raise RuntimeError(f"the sweep benchmark had failed episodes: {failed[:1]}")
+    return elapsed
+
+
+def sweep_rows(
+    episodes: int = 16, episode_seconds: float = 8.0, log: Callable[[str], None] | None = None
+) -> list[Row]:
+    """Section 6 (issue 14): what a sweep costs, on ``episodes`` PUMA560-v0 SMCSPO episodes.
+
+    - one episode in this process (env and agent built, run, measured: what a worker does per
+      cell), the mean over the episodes, and what 1000 such episodes cost on one core;
+    - ``smcspo-sweep``'s local backend with 1 and 2 workers, episodes/s, worker start-up
+      included;
+    - Ray on a local instance of 1 CPU: its start (``ray.init``) once, and its overhead per
+      episode, ``(Ray's time - the in-process time) / episodes``, as a fraction of one episode
+      (its worker's start-up included, amortised over the episodes).
+    """
+    from smcspo_gym.sweep.backends import LocalBackend, RayBackend
+    from smcspo_gym.sweep.cells import run_cell
+
+    log = log or (lambda message: None)
+    cells = sweep_cells(episodes, episode_seconds)
+    rows: list[Row] = []
+    log(f"sweep: {len(cells)} episodes of {episode_seconds:g} s in this process")
+    start = time.perf_counter()
+    for cell in cells:
+        if run_cell(cell)["status"] != "ok":
+            raise RuntimeError("the sweep benchmark had a failed episode")
+    serial = time.perf_counter() - start
+    per_episode = serial / len(cells)
+    label = f"one {episode_seconds:g} s episode (SMCSPO), in process"
+    rows.append(Row(6, "sweep_episode", label, SWEEP_ENV, per_episode, "s"))
+    rows.append(
+        Row(
+            6,
+            "sweep_1000_episodes",
+            "1000 such episodes on one core",
+            SWEEP_ENV,
+            per_episode * 1000 / 60,
+            "min",
+        )
+    )
+    reference: float | None = None
+    for workers in (1, 2):
+        name = f"{workers} worker{'s' if workers > 1 else ''}"
+        log(f"sweep: local backend, {name}")
+        rate = len(cells) / _time_backend(LocalBackend(workers), cells)
+        reference = reference or rate
+        rows.append(
+            Row(
+                6,
+                f"sweep_local_{workers}",
+                f"smcspo-sweep local, {name}, {len(cells)} episodes",
+                SWEEP_ENV,
+                rate,
+                "episodes/s",
+                rate / reference,
+                "1 worker",
+            )
+        )
+    ray = RayBackend.import_ray()
+    log("sweep: Ray, a local instance of 1 CPU")
+    start = time.perf_counter()
+    ray.init(
+        num_cpus=1,
+        include_dashboard=False,
+        logging_level="ERROR",
+        log_to_driver=False,
+        object_store_memory=128 * 1024 * 1024,
+    )
+    init = time.perf_counter() - start
+    try:
+        elapsed = _time_backend(RayBackend(1), cells)
+    finally:
+        ray.shutdown()
+    overhead = (elapsed - serial) / len(cells)
+    rows.append(Row(6, "sweep_ray_init", "Ray: ray.init of a local instance", SWEEP_ENV, init, "s"))
+    rows.append(
+        Row(
+            6,
+            "sweep_ray_overhead",
+            "Ray: overhead per episode, 1 CPU",
+            SWEEP_ENV,
+            overhead * 1000,
+            "ms",
+            overhead / per_episode,
+            "episode",
+        )
+    )
+    return rows
+
+
 def run(config: BenchConfig | None = None, log: Callable[[str], None] | None = None) -> BenchResult:
     """Run every measurement of the module docstring.
 
@@ -622,6 +755,8 @@ def run(config: BenchConfig | None = None, log: Callable[[str], None] | None = N
     result = BenchResult(machine_info(), config)
     for env_id in config.env_ids:
         result.rows.extend(_env_rows(env_id, config, log))
+    if config.sweep_episodes:
+        result.rows.extend(sweep_rows(config.sweep_episodes, config.sweep_seconds, log))
     result.rows.sort(key=lambda row: row.section)  # stable: env order kept within a section
     result.seconds = time.perf_counter() - start
     return result

@@ -62,6 +62,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--json", metavar="PATH", default=None, help="also write the figures to PATH as JSON"
     )
     parser.add_argument("--progress", action="store_true", help="print progress messages to stderr")
+    parser.add_argument(
+        "--sweep",
+        action="store_true",
+        help="add section 6, smcspo-sweep's speed: 16 PUMA 8 s episodes on 1 and 2 local "
+        "workers and on Ray (--quick: 4 episodes of 0.05 s)",
+    )
     return parser
 
 
@@ -83,7 +89,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     steps = args.steps or (QUICK_STEPS if args.quick else bench.BenchConfig.steps)
     repeats = args.repeats or (QUICK_REPEATS if args.quick else bench.BenchConfig.repeats)
     env_ids = tuple(dict.fromkeys(args.env_ids)) if args.env_ids else tuple(bench.ENV_ROBOTS)
-    config = bench.BenchConfig(steps=steps, repeats=repeats, env_ids=env_ids)
+    sweep = {}
+    if args.sweep:
+        sweep = (
+            {"sweep_episodes": 4, "sweep_seconds": 0.05} if args.quick else {"sweep_episodes": 16}
+        )
+    config = bench.BenchConfig(steps=steps, repeats=repeats, env_ids=env_ids, **sweep)
     if args.json and not Path(args.json).resolve().parent.is_dir():
         # Fail before the run, not after it.
         print(f"smcspo-bench: cannot write {args.json}: no such directory", file=sys.stderr)

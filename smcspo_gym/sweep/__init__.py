@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from smcspo_gym.sweep.cells import Cell, metric_columns, run_cell
-from smcspo_gym.sweep.grid import SweepSpec
+from smcspo_gym.sweep.grid import SweepSpec, robot_of, value_text
 
 __all__ = ["Cell", "SweepResult", "SweepSpec", "columns_of", "run_cell", "run_sweep"]
 
@@ -30,9 +30,7 @@ HEATMAP = "heatmap.png"
 
 
 def _joints(spec: SweepSpec) -> int:
-    from smcspo_gym.sweep.grid import _robot
-
-    return max(_robot(env_id).n_joints for env_id in spec.envs)
+    return max(robot_of(env_id).n_joints for env_id in spec.envs)
 
 
 def columns_of(spec: SweepSpec) -> tuple[list[str], list[str], list[str]]:
@@ -176,7 +174,7 @@ def run_sweep(
     result = SweepResult(rows=list(log.rows), new=new, skipped=skipped)
     result.files.append(report.write_summary(out / SUMMARY, log.rows, group, metrics))
     if figures and axes is not None:
-        values = {name: [cells_value(v) for v in vals] for name, vals in spec.grid}
+        values = {name: [value_text(v) for v in vals] for name, vals in spec.grid}
         result.files.append(
             report.heatmap(
                 out / HEATMAP,
@@ -189,10 +187,3 @@ def run_sweep(
             )
         )
     return result
-
-
-def cells_value(value: Any) -> str:
-    """A grid value as it stands in the rows."""
-    from smcspo_gym.sweep.grid import value_text
-
-    return value_text(value)

@@ -137,7 +137,7 @@ def _build(cell: Cell) -> tuple[Any, Any]:
 
     from smcspo_gym.evaluation.records import Condition, Run
     from smcspo_gym.evaluation.run import build_agent
-    from smcspo_gym.sweep.grid import load_factory, resolve_agent
+    from smcspo_gym.sweep.agent_specs import load_factory, resolve_agent
 
     agent = resolve_agent(cell.agent)
     if agent.eval_spec is not None:

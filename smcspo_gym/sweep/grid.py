@@ -15,7 +15,6 @@ brackets stay with their value (``coulomb_friction=[1,2,3],false``).
 
 from __future__ import annotations
 
-import importlib
 import itertools
 import math
 import numbers
@@ -31,19 +30,19 @@ import numpy as np
 from smcspo_gym import ENV_IDS, __version__
 from smcspo_gym.envs.options import EnvOptions, env_option_names, parse_value
 from smcspo_gym.envs.robots import ROBOTS, RobotSpec
-from smcspo_gym.evaluation.records import AgentSpec
-from smcspo_gym.evaluation.run import DEFAULT_WINDOW_START, TRAINED_PREFIXES, parse_agent
+from smcspo_gym.evaluation.run import DEFAULT_WINDOW_START
+from smcspo_gym.sweep.agent_specs import SweepAgent, resolve_agent
 from smcspo_gym.sweep.cells import Cell, cell_key
 
 __all__ = [
     "DEFAULT_NOMINAL",
     "SPEC_KEYS",
-    "SweepAgent",
     "SweepSpec",
     "load_toml",
     "parse_axis",
-    "resolve_agent",
+    "robot_of",
     "split_values",
+    "value_text",
 ]
 
 #: The classical agents' nominal model in a sweep unless another is chosen.
@@ -64,74 +63,6 @@ SPEC_KEYS = (
     "baseline",
     "heatmap",
 )
-
-
-# ---------------------------------------------------------------------------------- agents
-@dataclass(frozen=True)
-class SweepAgent:
-    """An agent of a sweep: an ``smcspo-eval`` spec, or a ``package.module:factory``.
-
-    Attributes:
-        label: The spec as written.
-        eval_spec: The parsed ``smcspo-eval`` spec, or ``None`` for a factory.
-        velocity_sensor: Whether the agent's env has the tachometer (SMC and CTM, eqs. (53)-(54);
-            a factory's ``velocity_sensor`` attribute).
-    """
-
-    label: str
-    eval_spec: AgentSpec | None
-    velocity_sensor: bool
-
-    @property
-    def classical(self) -> bool:
-        """One of the paper's controllers (built from a nominal model)."""
-        return self.eval_spec is not None and self.eval_spec.classical
-
-
-def load_factory(text: str) -> Any:
-    """Import ``package.module:factory`` and return the callable.
-
-    Raises:
-        ValueError: For a text without ``module:name``, a module that cannot be imported, a
-            missing name, or a name that is not callable.
-    """
-    module_name, sep, name = text.partition(":")
-    if not sep or not module_name or not name:
-        raise ValueError(f"agent {text!r}: a factory is written package.module:factory")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise ValueError(f"agent {text!r}: cannot import module {module_name!r}: {exc}") from None
-    factory = module
-    for part in name.split("."):
-        if not hasattr(factory, part):
-            raise ValueError(f"agent {text!r}: module {module_name!r} has no {name!r}")
-        factory = getattr(factory, part)
-    if not callable(factory):
-        raise ValueError(f"agent {text!r}: {name!r} is not callable (factory(env) -> agent)")
-    return factory
-
-
-def resolve_agent(text: str) -> SweepAgent:
-    """Parse an agent spec: ``smcspo-eval``'s names first, else ``package.module:factory``.
-
-    A factory is called in each episode's worker as ``factory(env)`` on the encoder-only env (or
-    with the tachometer if the factory has ``velocity_sensor = True``), and must return an
-    object with ``predict`` (SB3's protocol) and optionally ``reset``.
-
-    Raises:
-        ValueError: For an unknown agent or a bad factory path.
-        FileNotFoundError: For a trained policy whose model file does not exist.
-    """
-    if not isinstance(text, str) or not text.strip():
-        raise ValueError(f"an agent must be a non-empty string, got {text!r}")
-    label = text.strip()
-    kind = label.partition(":")[0]
-    if ":" not in label or kind in TRAINED_PREFIXES:
-        spec = parse_agent(label)
-        return SweepAgent(spec.label, spec, spec.needs_velocity)
-    factory = load_factory(label)
-    return SweepAgent(label, None, bool(getattr(factory, "velocity_sensor", False)))
 
 
 # ---------------------------------------------------------------------------------- values
@@ -331,7 +262,7 @@ class SweepSpec:
         conditions = self.conditions()
         cells: list[Cell] = []
         for env_id in self.envs:
-            spec = _robot(env_id)
+            spec = robot_of(env_id)
             if any(a.classical for a in agents.values()):
                 models = list(spec.nominal_models(spec))
                 if self.nominal not in models:
@@ -372,7 +303,8 @@ class SweepSpec:
         return cells
 
 
-def _robot(env_id: str) -> RobotSpec:
+def robot_of(env_id: str) -> RobotSpec:
+    """The RobotSpec behind an env id."""
     return ROBOTS[gym.spec(env_id).kwargs["robot"]]
 
 
