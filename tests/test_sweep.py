@@ -97,6 +97,7 @@ def test_the_grid_is_envs_times_agents_times_conditions_times_seeds():
         (["--grid", "payload_kg=0,-1"], "payload_kg must be a finite number >= 0"),
         (["--grid", "payload_kg=0,0"], "has a value twice"),
         (["--grid", "payload_kg=0", "payload_kg=1"], "twice"),
+        (["--grid", "payload_kg=0,0.0"], "are the same episode"),
         (["--grid", "control_hz=600,700"], "whole multiple of control_hz"),
         (["--grid", "coulomb_friction=[1,2]"], "3 numbers"),
         (["--agents", "smcspo", "pid"], "unknown agent 'pid'"),

@@ -20,7 +20,7 @@ import math
 import numbers
 import tomllib
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +31,7 @@ from smcspo_gym import ENV_IDS, __version__
 from smcspo_gym.envs.options import EnvOptions, env_option_names, parse_value
 from smcspo_gym.envs.robots import ROBOTS, RobotSpec
 from smcspo_gym.evaluation.run import DEFAULT_WINDOW_START
-from smcspo_gym.sweep.agent_specs import SweepAgent, resolve_agent
+from smcspo_gym.sweep.agent_specs import resolve_agent
 from smcspo_gym.sweep.cells import Cell, cell_key
 
 __all__ = [
@@ -142,7 +142,6 @@ class SweepSpec:
     seeds: tuple[int, ...] = (0,)
     nominal: str = DEFAULT_NOMINAL
     window_start: float = DEFAULT_WINDOW_START
-    resolved: dict[str, SweepAgent] = field(default_factory=dict, compare=False, repr=False)
 
     @classmethod
     def build(
@@ -258,7 +257,6 @@ class SweepSpec:
         """
         self._check_shapes()
         agents = {label: resolve_agent(label) for label in self.agents}
-        self.resolved.update(agents)
         conditions = self.conditions()
         cells: list[Cell] = []
         for env_id in self.envs:
@@ -300,6 +298,14 @@ class SweepSpec:
                                 columns={k: value_text(v) for k, v in options.items()},
                             )
                         )
+        seen: dict[str, Cell] = {}
+        for cell in cells:
+            twin = seen.setdefault(cell.key, cell)
+            if twin is not cell:
+                raise ValueError(
+                    f"two cells are the same episode ({twin.columns} and {cell.columns} resolve "
+                    "to the same options): give each grid value once"
+                )
         return cells
 
 
