@@ -639,8 +639,13 @@ def sweep_cells(episodes: int, episode_seconds: float) -> list[Any]:
     return spec.cells()[:episodes]
 
 
-def _time_backend(backend: Any, cells: Sequence[Any]) -> float:
-    """Wall seconds for ``backend`` to run every cell (worker start-up included)."""
+def _time_backend(backend: Any, cells: Sequence[Any]) -> tuple[float, float]:
+    """``(wall seconds for backend to run every cell, the sum of its rows' wall_seconds)``.
+
+    Each row's ``wall_seconds`` is measured in its worker around the env's and agent's making
+    and the episode; the difference is the backend's own cost (worker start-up, dispatch, the
+    row's way back), measured in the same run and so under the same load.
+    """
     rows: list[dict[str, Any]] = []
     start = time.perf_counter()
     backend.run(cells, rows.append)
@@ -648,7 +653,7 @@ def _time_backend(backend: Any, cells: Sequence[Any]) -> float:
     failed = [r for r in rows if r["status"] != "ok"]
     if len(rows) != len(cells) or failed:
         raise RuntimeError(f"the sweep benchmark had failed episodes: {failed[:1]}")
-    return elapsed
+    return elapsed, float(sum(float(r["wall_seconds"]) for r in rows))
 
 
 def sweep_rows(
@@ -656,86 +661,66 @@ def sweep_rows(
 ) -> list[Row]:
     """Section 6 (issue 14): what a sweep costs, on ``episodes`` PUMA560-v0 SMCSPO episodes.
 
-    - one episode in this process (env and agent built, run, measured: what a worker does per
+    - one episode in this process (env and agent made, run, measured: what a worker does per
       cell), the mean over the episodes, and what 1000 such episodes cost on one core;
-    - ``smcspo-sweep``'s local backend with 1 and 2 workers, episodes/s, worker start-up
-      included;
-    - Ray on a local instance of 1 CPU: its start (``ray.init``) once, and its overhead per
-      episode, ``(Ray's time - the in-process time) / episodes``, as a fraction of one episode
-      (its worker's start-up included, amortised over the episodes).
+    - ``smcspo-sweep``'s local backend with 1 and 2 workers: episodes/s, worker start-up
+      included, and the 1-worker backend's own overhead per episode;
+    - Ray on a local instance of 1 CPU: its start (``ray.init``), and its overhead per episode,
+      ``(Ray's wall time - the sum of the episodes' own wall times) / episodes`` (its worker's
+      start-up amortised over the episodes), as a fraction of the mean episode.
     """
     from smcspo_gym.sweep.backends import LocalBackend, RayBackend
     from smcspo_gym.sweep.cells import run_cell
 
     log = log or (lambda message: None)
     cells = sweep_cells(episodes, episode_seconds)
+    n = len(cells)
     rows: list[Row] = []
-    log(f"sweep: {len(cells)} episodes of {episode_seconds:g} s in this process")
+    log(f"sweep: {n} episodes of {episode_seconds:g} s in this process")
     start = time.perf_counter()
     for cell in cells:
         if run_cell(cell)["status"] != "ok":
             raise RuntimeError("the sweep benchmark had a failed episode")
-    serial = time.perf_counter() - start
-    per_episode = serial / len(cells)
+    per_episode = (time.perf_counter() - start) / n
     label = f"one {episode_seconds:g} s episode (SMCSPO), in process"
     rows.append(Row(6, "sweep_episode", label, SWEEP_ENV, per_episode, "s"))
     rows.append(
-        Row(
-            6,
-            "sweep_1000_episodes",
-            "1000 such episodes on one core",
-            SWEEP_ENV,
-            per_episode * 1000 / 60,
-            "min",
-        )
-    )
+        Row(6, "sweep_1000_episodes", "1000 such episodes on one core", SWEEP_ENV,
+            per_episode * 1000 / 60, "min")
+    )  # fmt: skip
     reference: float | None = None
     for workers in (1, 2):
         name = f"{workers} worker{'s' if workers > 1 else ''}"
         log(f"sweep: local backend, {name}")
-        rate = len(cells) / _time_backend(LocalBackend(workers), cells)
+        elapsed, inside = _time_backend(LocalBackend(workers), cells)
+        rate = n / elapsed
         reference = reference or rate
         rows.append(
-            Row(
-                6,
-                f"sweep_local_{workers}",
-                f"smcspo-sweep local, {name}, {len(cells)} episodes",
-                SWEEP_ENV,
-                rate,
-                "episodes/s",
-                rate / reference,
-                "1 worker",
-            )
-        )
+            Row(6, f"sweep_local_{workers}", f"smcspo-sweep local, {name}, {n} episodes",
+                SWEEP_ENV, rate, "episodes/s", rate / reference, "1 worker")
+        )  # fmt: skip
+        if workers == 1:
+            own = (elapsed - inside) / n
+            rows.append(
+                Row(6, "sweep_local_overhead", "local backend: overhead per episode, 1 worker",
+                    SWEEP_ENV, own * 1000, "ms", own / (inside / n), "episode")
+            )  # fmt: skip
     ray = RayBackend.import_ray()
     log("sweep: Ray, a local instance of 1 CPU")
     start = time.perf_counter()
-    ray.init(
-        num_cpus=1,
-        include_dashboard=False,
-        logging_level="ERROR",
-        log_to_driver=False,
-        object_store_memory=128 * 1024 * 1024,
-    )
+    ray.init(num_cpus=1, include_dashboard=False, logging_level="ERROR", log_to_driver=False,
+             object_store_memory=128 * 1024 * 1024)  # fmt: skip
     init = time.perf_counter() - start
     try:
-        elapsed = _time_backend(RayBackend(1), cells)
+        elapsed, inside = _time_backend(RayBackend(1), cells)
     finally:
         ray.shutdown()
-    overhead = (elapsed - serial) / len(cells)
+    overhead = (elapsed - inside) / n
     rows.append(Row(6, "sweep_ray_init", "Ray: ray.init of a local instance", SWEEP_ENV, init, "s"))
     rows.append(
-        Row(
-            6,
-            "sweep_ray_overhead",
-            "Ray: overhead per episode, 1 CPU",
-            SWEEP_ENV,
-            overhead * 1000,
-            "ms",
-            overhead / per_episode,
-            "episode",
-        )
-    )
+        Row(6, "sweep_ray_overhead", "Ray: overhead per episode, 1 CPU", SWEEP_ENV,
+            overhead * 1000, "ms", overhead / (inside / n), "episode")
+    )  # fmt: skip
     return rows
 
 

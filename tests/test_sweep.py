@@ -444,3 +444,16 @@ def test_the_ray_backend_without_ray_names_the_extra_to_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)
     with pytest.raises(ImportError, match=r"pip install '\.\[sweep\]'"):
         make_backend("ray")
+
+
+def test_the_bench_sweep_grid_has_the_asked_episodes_and_its_config_refuses_nonsense():
+    from smcspo_gym import bench
+
+    cells = bench.sweep_cells(16, 8.0)
+    assert len(cells) == len({c.key for c in cells}) == 16
+    assert {c.columns["payload_kg"] for c in cells} == {"0", "1", "2", "3"}
+    assert {c.seed for c in cells} == {0, 1, 2, 3}
+    with pytest.raises(ValueError, match="sweep_episodes"):
+        bench.BenchConfig(sweep_episodes=-1)
+    with pytest.raises(ValueError, match="sweep_seconds"):
+        bench.BenchConfig(sweep_seconds=float("nan"))
