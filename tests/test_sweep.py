@@ -347,6 +347,7 @@ def _sweep_command(out: Path) -> list[str]:
     ]  # fmt: skip
 
 
+@pytest.mark.slow  # about 10 s; CI runs it (pytest runs every test there)
 def test_a_sweep_killed_with_sigkill_resumes_each_cell_exactly_once_with_the_same_values(
     tmp_path,
 ):
@@ -419,6 +420,7 @@ def test_an_episode_that_raises_or_kills_its_worker_is_a_failed_row_and_the_swee
     assert len(read_rows(out)) == 8
 
 
+@pytest.mark.slow  # about 10 s; CI runs it (pytest runs every test there)
 def test_the_ray_backend_gives_the_local_backends_rows_and_survives_a_dead_worker(
     tmp_path, monkeypatch
 ):
