@@ -664,7 +664,9 @@ def sweep_rows(
     - one episode in this process (env and agent made, run, measured: what a worker does per
       cell), the mean over the episodes, and what 1000 such episodes cost on one core;
     - ``smcspo-sweep``'s local backend with 1 and 2 workers: episodes/s, worker start-up
-      included, and the 1-worker backend's own overhead per episode;
+      included, the CPU time the workers got per wall second (on a shared machine, 2 workers
+      can only scale as far as a second core is free), and the 1-worker backend's own overhead
+      per episode;
     - Ray on a local instance of 1 CPU: its start (``ray.init``), and its overhead per episode,
       ``(Ray's wall time - the sum of the episodes' own wall times) / episodes`` (its worker's
       start-up amortised over the episodes), as a fraction of the mean episode.
@@ -692,12 +694,21 @@ def sweep_rows(
     for workers in (1, 2):
         name = f"{workers} worker{'s' if workers > 1 else ''}"
         log(f"sweep: local backend, {name}")
+        before = os.times()
         elapsed, inside = _time_backend(LocalBackend(workers), cells)
+        after = os.times()
+        cpu = (after.children_user + after.children_system) - (
+            before.children_user + before.children_system
+        )  # the workers' CPU time: they are reaped when the pool stops
         rate = n / elapsed
         reference = reference or rate
         rows.append(
             Row(6, f"sweep_local_{workers}", f"smcspo-sweep local, {name}, {n} episodes",
                 SWEEP_ENV, rate, "episodes/s", rate / reference, "1 worker")
+        )  # fmt: skip
+        rows.append(
+            Row(6, f"sweep_local_{workers}_cores", f"  cores the {name} got (CPU s / wall s)",
+                SWEEP_ENV, cpu / elapsed, "cores")
         )  # fmt: skip
         if workers == 1:
             own = (elapsed - inside) / n
