@@ -459,3 +459,14 @@ def test_the_bench_sweep_grid_has_the_asked_episodes_and_its_config_refuses_nons
         bench.BenchConfig(sweep_episodes=-1)
     with pytest.raises(ValueError, match="sweep_seconds"):
         bench.BenchConfig(sweep_seconds=float("nan"))
+
+
+def test_the_progress_bar_shows_done_failed_and_left_on_stderr_and_quiet_silences_it(
+    tmp_path, capsys
+):
+    argv = ["--env", ENV, "--agents", "smcspo", "sweep_agents:raises", *TINY, "--workers", "1"]
+    assert main([*argv, "--out", str(tmp_path / "loud")]) == 1
+    err = capsys.readouterr().err
+    assert "smcspo-sweep" in err and "done=2" in err and "failed=1" in err and "left=0" in err
+    assert main([*argv, "--out", str(tmp_path / "quiet"), "--quiet"]) == 1
+    assert capsys.readouterr().err == ""
