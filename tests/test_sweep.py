@@ -203,6 +203,25 @@ def test_each_row_is_one_episode_measured_by_the_one_metrics_definition(local_ru
         assert float(row["wall_seconds"]) > 0
 
 
+def test_a_row_has_the_numbers_smcspo_eval_reports_for_the_same_agent_condition_and_seed(
+    local_run,
+):
+    from smcspo_gym.evaluation import evaluate
+
+    out, _ = local_run
+    options = {"payload_kg": 2, "coulomb_friction": False, "episode_seconds": 0.05}
+    ev = evaluate(
+        [ENV], ["smcspo", "smc"], options=options, seeds=[1], nominals=["paper"],
+        window_start=0.0, claims=False,
+    )  # fmt: skip
+    rows = read_rows(out)
+    for agent in ("smcspo", "smc"):
+        summary = ev.summary(ev.find(ENV, agent))
+        row = next(r for r in rows if (r["agent"], r["payload_kg"], r["seed"]) == (agent, "2", "1"))
+        assert float(row["error_norm_rms"]) == summary.error_norm_rms
+        assert [float(row[f"max_error_j{j}"]) for j in (1, 2, 3)] == list(summary.max_error)
+
+
 def test_smc_gets_the_tachometer_as_in_smcspo_eval(local_run):
     out, _ = local_run
     row = next(r for r in read_rows(out) if r["agent"] == "smc" and r["payload_kg"] == "0")
