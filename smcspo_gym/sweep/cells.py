@@ -178,7 +178,7 @@ def run_cell(cell: Cell) -> dict[str, Any]:
         if env is not None:
             try:
                 env.close()
-            except Exception:  # noqa: S110  (a failing close must not lose the row)
+            except Exception:  # a failing close must not lose the row
                 pass
     row: dict[str, Any] = {
         **cell.head(),
