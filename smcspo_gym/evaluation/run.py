@@ -127,6 +127,36 @@ def _load_trained(spec: AgentSpec, env_id: str, env_kwargs: dict[str, Any]) -> t
     return load_trained(spec.path, env_id, env_kwargs)
 
 
+def build_agent(run: Run, env: gym.Env | None = None) -> tuple[gym.Env, Any]:
+    """The env (with the agent's sensing) and the predictor of one run, as ``smcspo-eval`` builds.
+
+    A classical agent gets ``env`` if given (it must have the agent's sensing), else a new
+    ``gym.make(condition)`` with a tachometer for SMC and CTM (``velocity_sensor=True``,
+    eqs. (53)-(54)) and encoders only for SMCSPO; a trained policy loads its own env. The sweeps
+    call this too, so both name and build agents alike.
+
+    Raises:
+        ValueError: For a bad option value.
+        ImportError: For a trained policy without the [rl] extra.
+    """
+    if run.agent.classical:
+        if env is None:
+            env = gym.make(
+                run.condition.env_id,
+                **run.condition.kwargs,
+                velocity_sensor=run.agent.needs_velocity,
+            )
+        assert run.nominal is not None
+        return env, _build_classical(run.agent, env, run.nominal)
+    if run.agent.kind == FACTORY_KIND:  # bring your own: factory(env) on the position-only env
+        from smcspo_gym.evaluation.factories import build_agent as build_from_factory
+
+        if env is None:
+            env = gym.make(run.condition.env_id, **run.condition.kwargs)
+        return env, build_from_factory(run.agent.label, env)
+    return _load_trained(run.agent, run.condition.env_id, run.condition.kwargs)
+
+
 # ---------------------------------------------------------------------------------- runs
 class Runner:
     """Runs each :class:`Run` once over the seeds, reusing envs; results are cached by run."""
@@ -154,19 +184,9 @@ class Runner:
     def prepare(self, run: Run) -> tuple[gym.Env, Any]:
         """Build (or load) the run's env and predictor, raising on bad input before any episode."""
         if run not in self._predictors:
-            if run.agent.classical:
-                env = self.env(run.condition, run.agent.needs_velocity)
-                assert run.nominal is not None
-                self._predictors[run] = (env, _build_classical(run.agent, env, run.nominal))
-            elif run.agent.kind == FACTORY_KIND:
-                from smcspo_gym.evaluation.factories import build_agent
-
-                env = self.env(run.condition)
-                self._predictors[run] = (env, build_agent(run.agent.label, env))
-            else:
-                self._predictors[run] = _load_trained(
-                    run.agent, run.condition.env_id, run.condition.kwargs
-                )
+            own_env = run.agent.classical or run.agent.kind == FACTORY_KIND
+            env = self.env(run.condition, run.agent.needs_velocity) if own_env else None
+            self._predictors[run] = build_agent(run, env)
             levels = getattr(self._predictors[run][1], "levels", None)
             if levels is not None:
                 self.feedforward_levels[run] = np.array(levels)
