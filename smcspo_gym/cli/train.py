@@ -100,6 +100,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="env option for training and evaluation, as for smcspo-eval (repeatable)",
     )
     p.add_argument(
+        "--base",
+        default="smcspo",
+        metavar="AGENT",
+        help="the controller the residual learns on top of: smcspo (default), smc, ctm (both "
+        "read the tachometer, which their env then gets), adrc, LAW:OBSERVER (smc:eso, ctm:dob, "
+        "...) or package.module:factory (imports and runs that module: name only code you trust)",
+    )
+    p.add_argument(
         "--scale",
         type=_numbers,
         default=None,
@@ -187,6 +195,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 n_envs=args.n_envs,
                 env_kwargs=parse_set_options(args.set),
                 scale=None if args.scale is None else tuple(args.scale),
+                base=args.base,
                 hold_steps=args.hold_steps,
                 checkpoint_freq=args.checkpoint_freq,
                 eval_freq=args.eval_freq,

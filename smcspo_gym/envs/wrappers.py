@@ -131,6 +131,7 @@ class ResidualAction(gym.Wrapper):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(d + 3 * n,), dtype=np.float64)
         self._base_torque = np.zeros(n)
+        self._zeros = np.zeros(n)
 
     @property
     def config(self) -> dict[str, Any]:
@@ -146,8 +147,13 @@ class ResidualAction(gym.Wrapper):
         """Run the base on ``obs`` (caching its torque) and append its scaled estimates."""
         torque, _ = self.base.predict(obs)
         self._base_torque = np.asarray(torque, dtype=float)
-        est = self.base.estimate
-        extra = np.concatenate([est.qd_hat, est.perturbation_hat, est.s_hat]) * self._inv_scales
+        try:
+            est = self.base.estimate
+        except AttributeError:  # a base without an observer (SMC, CTM on measured velocity)
+            est = None
+        zeros = self._zeros
+        parts = [getattr(est, key, None) for key in ("qd_hat", "perturbation_hat", "s_hat")]
+        extra = np.concatenate([zeros if p is None else p for p in parts]) * self._inv_scales
         return np.concatenate([np.asarray(obs, dtype=float), extra])
 
     def reset(

@@ -26,7 +26,7 @@ needs: encoders only for SMCSPO (with or without feedforward), a tachometer too
 (``velocity_sensor=True``) for SMC and CTM. The laws on an observer are ``LAW:OBSERVER``
 (``smc:eso``, ``ctm:dob``, ... for every name of :data:`agents.observers.NAMES`) and ``adrc``
 (``ctm:eso``), position-only; a bring-your-own agent is ``MODULE:FACTORY``
-(:mod:`smcspo_gym.evaluation.factories`), built by ``factory(env)`` on the position-only env.
+(:mod:`smcspo_gym.factories`), built by ``factory(env)`` on the position-only env.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def parse_agent(text: str) -> AgentSpec:
         from agents.observers import NAMES
 
         raise ValueError(f"unknown observer {path!r} in agent {name!r}: choose one of {NAMES}")
-    from smcspo_gym.evaluation.factories import is_factory_spec, resolve_factory
+    from smcspo_gym.factories import is_factory_spec, resolve_factory
 
     if is_factory_spec(name):
         resolve_factory(name)  # a bad module or attribute fails here, before any episode
@@ -149,7 +149,7 @@ def build_agent(run: Run, env: gym.Env | None = None) -> tuple[gym.Env, Any]:
         assert run.nominal is not None
         return env, _build_classical(run.agent, env, run.nominal)
     if run.agent.kind == FACTORY_KIND:  # bring your own: factory(env) on the position-only env
-        from smcspo_gym.evaluation.factories import build_agent as build_from_factory
+        from smcspo_gym.factories import build_agent as build_from_factory
 
         if env is None:
             env = gym.make(run.condition.env_id, **run.condition.kwargs)

@@ -94,6 +94,10 @@ class TrainConfig:
         n_envs: Training envs (in one process: the machine budget is one core).
         env_kwargs: Env options for training and evaluation (``--set``).
         train_env_kwargs: Env options for training only, under ``env_kwargs``: the reward scale.
+        base: The controller the residual is added to (:mod:`smcspo_gym.rl.bases`): ``smcspo``
+            (default), ``smc``, ``ctm``, ``adrc``, ``LAW:OBSERVER`` or
+            ``package.module:factory``. SMC and CTM get the tachometer (``env_kwargs`` gains
+            ``velocity_sensor=True``).
         scale: Residual torque per unit action, N*m, one or one per joint; ``None``: the
             robot's ``residual_scale``.
         hold_steps: Control steps each residual action is held for (10: 60 Hz on PUMA).
@@ -129,6 +133,7 @@ class TrainConfig:
         default_factory=lambda: {"reward_error_scale": 0.03, "reward_shape": "quadratic"}
     )
     scale: tuple[float, ...] | None = None
+    base: str = "smcspo"
     hold_steps: int = 10
     amplitude_range: tuple[float, float] | None = None
     period_range: tuple[float, float] | None = None
@@ -150,6 +155,11 @@ class TrainConfig:
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
         if self.eval_freq < 0:
             raise ValueError(f"eval_freq must be >= 0, got {self.eval_freq}")
+        from smcspo_gym.rl.bases import check_base, needs_velocity
+
+        self.base = check_base(self.base)
+        if self.residual and needs_velocity(self.base):
+            self.env_kwargs = {**self.env_kwargs, "velocity_sensor": True}
         spec = robot_spec(self.env_id)
         defaults = robot_defaults(self.env_id)
         for name in ("scale", "amplitude_range", "period_range"):
@@ -221,7 +231,7 @@ def residual_settings(config: TrainConfig) -> dict[str, Any] | None:
         "scale": list(config.scale or ()),
         "hold_steps": config.hold_steps,
         "estimate_scales": list(ESTIMATE_SCALES),
-        "base": "SMCSPO",
+        "base": config.base,
         "base_kwargs": {},
     }
 

@@ -78,16 +78,14 @@ def wrap_env(env: gym.Env, residual: dict[str, Any] | None) -> gym.Env:
             ``estimate_scales``, ``base``, ``base_kwargs``), or ``None`` for pure RL.
 
     Raises:
-        ValueError: For a base controller other than SMCSPO.
+        ValueError: For an unknown base controller (:mod:`smcspo_gym.rl.bases`).
     """
     if residual is None:
         return env
-    from agents import SMCSPO
     from smcspo_gym.envs.wrappers import ResidualAction
+    from smcspo_gym.rl.bases import build_base
 
-    if residual.get("base", "SMCSPO") != "SMCSPO":
-        raise ValueError(f"unknown residual base controller {residual['base']!r}")
-    base = SMCSPO.from_env(env, **residual.get("base_kwargs", {}))
+    base = build_base(residual.get("base", "smcspo"), env, **residual.get("base_kwargs", {}))
     return ResidualAction(
         env,
         base,
@@ -108,7 +106,8 @@ def load_trained(
         env_kwargs: Options of that env (as from ``--set``).
 
     Returns:
-        ``(env, model)``: ``gym.make(env_id, **env_kwargs)``, wrapped in
+        ``(env, model)``: ``gym.make(env_id, **env_kwargs)`` (with the tachometer when the
+        residual's base reads measured velocity, SMC or CTM), wrapped in
         :class:`~smcspo_gym.envs.wrappers.ResidualAction` with the saved settings for a residual
         policy (plain for pure RL), and the SB3 model, whose ``predict`` follows SB3's
         ``PolicyPredictor`` protocol on that env's observations.
@@ -123,9 +122,16 @@ def load_trained(
     model_path, config_path = resolve_model_path(path)
     config = read_config(config_path)
     cls = algo_class(config["algo"])
-    spaces = _trained_spaces(config, env_id, env_kwargs or {})
+    env_kwargs = dict(env_kwargs or {})
+    residual = config["residual"]
+    if residual is not None:
+        from smcspo_gym.rl.bases import needs_velocity
+
+        if needs_velocity(residual.get("base", "smcspo")):  # SMC, CTM: the tachometer
+            env_kwargs["velocity_sensor"] = True
+    spaces = _trained_spaces(config, env_id, env_kwargs)
     model = load_model(cls, model_path, config=config, spaces=spaces, device="cpu")
-    env = gym.make(env_id, **(env_kwargs or {}))
+    env = gym.make(env_id, **env_kwargs)
     try:
         _check_space(env, model, "action_space", model_path, config, env_id)
         env = wrap_env(env, config["residual"])

@@ -3,7 +3,7 @@
 :func:`resolve_agent` is ``smcspo-eval``'s own parser
 (:func:`smcspo_gym.evaluation.run.parse_agent`): the classical agents, the laws on an observer
 (``LAW:OBSERVER``, ``adrc``), the feedforward baselines, ``residual:PATH``, ``rl:PATH`` and
-``package.module:factory`` (:mod:`smcspo_gym.evaluation.factories`), so the sweep's agents are
+``package.module:factory`` (:mod:`smcspo_gym.factories`), so the sweep's agents are
 named, checked and built as ``smcspo-eval``'s are. One addition: a factory with a true
 ``velocity_sensor`` attribute gets the tachometer.
 """
@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from smcspo_gym.evaluation.factories import resolve_factory
 from smcspo_gym.evaluation.records import FACTORY_KIND, AgentSpec
 from smcspo_gym.evaluation.run import parse_agent
+from smcspo_gym.factories import resolve_factory
 
 __all__ = ["SweepAgent", "resolve_agent"]
 

@@ -21,8 +21,8 @@ from agents.observers import analysis
 from smcspo_gym.cli import evaluate as cli
 from smcspo_gym.episodes import run_episode
 from smcspo_gym.evaluation import observers as suite_mod
-from smcspo_gym.evaluation.factories import FactoryAgent, build_agent, resolve_factory
 from smcspo_gym.evaluation.run import evaluate, parse_agent
+from smcspo_gym.factories import FactoryAgent, build_agent, resolve_factory
 
 PNG = b"\x89PNG\r\n\x1a\n"
 BYO = "tests.byo_agents"

@@ -592,3 +592,40 @@ def test_tensorboard_folder_needs_the_package(monkeypatch: pytest.MonkeyPatch) -
     with pytest.raises(ImportError, match="pip install tensorboard"):
         training.tensorboard_folder(TrainConfig(tensorboard="logs"))
     assert training.tensorboard_folder(TrainConfig(out="run")) is None
+
+
+@pytest.mark.parametrize(
+    ("base", "obs_size", "velocity"),
+    [("smc", 5 * 2, True), ("adrc", 4 * 2, False), ("tests.byo_agents:sb3_adrc", 4 * 2, False)],
+)
+def test_a_residual_learns_on_top_of_any_base(tmp_path, base: str, obs_size: int, velocity: bool):
+    out = tmp_path / base.replace(":", "-")
+    argv = ["--env", "SCARA-v0", "--timesteps", "120", "--out", str(out), "--quiet"]
+    argv += ["--hold-steps", "2", "--set", "episode_seconds=0.1", "--eval-freq", "0"]
+    assert main([*argv, "--base", base]) == 0
+    with open(out / "config.json") as f:
+        config = json.load(f)
+    assert config["residual"]["base"] == base
+    assert config["env_kwargs"].get("velocity_sensor", False) is velocity
+    env, policy = load_trained(str(out / "model.zip"), "SCARA-v0")
+    try:
+        wrapper = env
+        while not hasattr(wrapper, "base"):
+            wrapper = wrapper.env
+        expected = {"smc": "SMC", "adrc": "CTM"}.get(base)
+        assert expected is None or type(wrapper.base).__name__ == expected
+        assert wrapper.env_obs_size == obs_size
+        obs, _ = env.reset(seed=0)
+        action, _ = policy.predict(obs, deterministic=True)
+        assert env.step(action)[0].shape == obs.shape
+    finally:
+        env.close()
+
+
+def test_an_unknown_base_is_refused_naming_it(tmp_path) -> None:
+    out = tmp_path / "bad"
+    assert main(["--base", "pid", "--out", str(out), "--timesteps", "10", "--quiet"]) == 2
+    assert not out.exists()
+    with pytest.raises(ValueError, match="unknown observer 'nope' in base 'smc:nope'"):
+        TrainConfig(base="smc:nope")
+    assert TrainConfig(base="SMCSPO").base == "smcspo"  # the name in configs before 0.2

@@ -1,0 +1,87 @@
+"""The base controllers a residual policy can learn on top of (``smcspo-train --base``).
+
+Named as in ``smcspo-eval``:
+
+- ``smcspo``: SMCSPO, eqs. (21)-(37), position-only (the default);
+- ``smc``, ``ctm``: eqs. (53)/(54) on measured velocity; their env gets the tachometer
+  (``velocity_sensor=True``), as in ``smcspo-eval``;
+- ``LAW:OBSERVER`` (``smc:eso``, ``ctm:dob``, ... for every name of
+  :data:`agents.observers.NAMES`) and ``adrc`` (``ctm:eso``): the laws on an observer,
+  position-only;
+- ``package.module:factory``: ``factory(env)`` returns the base (:mod:`smcspo_gym.factories`).
+
+The residual's observation appends the base's ``estimate`` (``qd_hat``, ``perturbation_hat``,
+``s_hat``) where it has one; see :class:`~smcspo_gym.envs.wrappers.ResidualAction`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+#: The base names besides ``LAW:OBSERVER`` and ``package.module:factory``.
+BASES = ("smcspo", "smc", "ctm", "adrc")
+#: The laws that take ``:OBSERVER``.
+LAWS = ("smc", "ctm")
+
+
+def _split(name: str) -> tuple[str, str | None]:
+    law, sep, observer = name.partition(":")
+    return law, (observer if sep else None)
+
+
+def check_base(name: str) -> str:
+    """``name`` if it is a base this module builds (see the module docstring).
+
+    Raises:
+        ValueError: For an unknown name, observer or factory, naming it.
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"base must be a controller name, got {name!r}")
+    key = name.lower() if name.upper() == "SMCSPO" else name  # "SMCSPO": configs before 0.2
+    if key in BASES:
+        return key
+    law, observer = _split(key)
+    if law in LAWS and observer is not None:
+        from agents.observers import NAMES
+
+        if observer not in NAMES:
+            raise ValueError(f"unknown observer {observer!r} in base {name!r}: one of {NAMES}")
+        return key
+    from smcspo_gym.factories import is_factory_spec, resolve_factory
+
+    if is_factory_spec(key):
+        resolve_factory(key)  # a bad module or attribute fails here, before any training
+        return key
+    raise ValueError(
+        f"unknown base {name!r}: one of {', '.join(BASES)}, LAW:OBSERVER (e.g. smc:eso, ctm:dob) "
+        "or package.module:factory"
+    )
+
+
+def needs_velocity(name: str) -> bool:
+    """Whether the base reads measured velocity (plain SMC and CTM): its env needs a tachometer."""
+    return check_base(name) in ("smc", "ctm")
+
+
+def build_base(name: str, env: Any, **kwargs: Any) -> Any:
+    """The base controller ``name`` for ``env`` (``kwargs`` go to the controller's ``from_env``).
+
+    Raises:
+        ValueError: For an unknown base, or SMC/CTM on a position-only env (saying to give the
+            env a tachometer, ``velocity_sensor=True``).
+    """
+    from agents import CTM, SMC, SMCSPO
+
+    key = check_base(name)
+    law, observer = _split(key)
+    if key == "smcspo":
+        return SMCSPO.from_env(env, **kwargs)
+    if key == "adrc":
+        law, observer = "ctm", "eso"
+    if law in LAWS:
+        cls = SMC if law == "smc" else CTM
+        extra = {} if observer is None else {"observer": observer}
+        return cls.from_env(env, **extra, **kwargs)
+    from smcspo_gym.factories import build_agent
+
+    return build_agent(key, env)
