@@ -145,7 +145,16 @@ def test_episodes_imports_no_other_layer_above_the_envs() -> None:
 
 
 def test_each_rl_module_imports_only_those_before_it_in_the_documented_order() -> None:
-    order = ["run_dir", "bases", "policies", "config", "plots", "evaluate", "checkpoints", "callbacks"]
+    order = [
+        "run_dir",
+        "bases",
+        "policies",
+        "config",
+        "plots",
+        "evaluate",
+        "checkpoints",
+        "callbacks",
+    ]
     order = [f"smcspo_gym.rl.{m}" for m in [*order, "train"]]
     graph = import_graph()
     for i, module in enumerate(order):

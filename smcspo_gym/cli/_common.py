@@ -21,8 +21,17 @@ import math
 import os
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 from smcspo_gym import io as writer
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line on stderr (exit status 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``PROG: error: MESSAGE (see --help)`` and exit with status 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
 def non_negative_int(text: str) -> int:

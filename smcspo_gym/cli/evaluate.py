@@ -28,11 +28,11 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
 
 from smcspo_gym import ENV_IDS, __version__
 from smcspo_gym.cli import positive_int
 from smcspo_gym.cli._common import (
+    OneLineParser,
     emit,
     non_negative_float,
     non_negative_int,
@@ -48,16 +48,9 @@ SUITES = ("observers",)
 DEFAULT_AGENTS = tuple(CLASSICAL_AGENTS)
 
 
-class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line on stderr (exit status 2)."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The ``smcspo-eval`` argument parser."""
-    p = _Parser(
+    p = OneLineParser(
         prog=PROG,
         description="Run the paper's controllers (and trained policies) on the smcspo-gym envs, "
         "print per-joint error tables and the paper-vs-measured claims, and write "

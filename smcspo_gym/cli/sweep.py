@@ -23,11 +23,12 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 from smcspo_gym import __version__
 from smcspo_gym.cli import positive_int
 from smcspo_gym.cli._common import (
+    OneLineParser,
     emit,
     non_negative_float,
     non_negative_int,
@@ -40,16 +41,9 @@ DEFAULT_AGENTS = ("smcspo", "smc", "ctm")
 DEFAULT_OUT = Path("sweep")
 
 
-class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line on stderr (exit status 2)."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The ``smcspo-sweep`` argument parser (defaults ``None``: a TOML spec may fill them)."""
-    p = _Parser(
+    p = OneLineParser(
         prog=PROG,
         description="Run agents x conditions x seeds, one episode per cell, on a local process "
         "pool or Ray; write episodes.csv (one row per episode, resumable), summary.csv and a "
