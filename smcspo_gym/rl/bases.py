@@ -3,6 +3,10 @@
 Named as in ``smcspo-eval``:
 
 - ``smcspo``: SMCSPO, eqs. (21)-(37), position-only (the default);
+- ``smcspo-ff``: SMCSPO plus the Coulomb feedforward whose levels one calibration episode on the
+  robot's default reference identifies (:mod:`smcspo_gym.evaluation.calibration`); the training
+  calibrates once and records the levels in config.json (``base_kwargs``), so the saved policy
+  always runs on the same base;
 - ``smc``, ``ctm``: eqs. (53)/(54) on measured velocity; their env gets the tachometer
   (``velocity_sensor=True``), as in ``smcspo-eval``;
 - ``LAW:OBSERVER`` (``smc:eso``, ``ctm:dob``, ... for every name of
@@ -18,8 +22,10 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 #: The base names besides ``LAW:OBSERVER`` and ``package.module:factory``.
-BASES = ("smcspo", "smc", "ctm", "adrc")
+BASES = ("smcspo", "smcspo-ff", "smc", "ctm", "adrc")
 #: The laws that take ``:OBSERVER``.
 LAWS = ("smc", "ctm")
 
@@ -63,6 +69,27 @@ def needs_velocity(name: str) -> bool:
     return check_base(name) in ("smc", "ctm")
 
 
+def base_kwargs(name: str, env_id: str, env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """What a base needs recorded to be rebuilt exactly: ``smcspo-ff``'s identified levels.
+
+    ``smcspo-ff`` is calibrated here, once, on ``gym.make(env_id, **env_kwargs)`` with its
+    default reference (the paper's) and default episode length, as a classical engineer would
+    before training (and as the RL evaluation calibrates its ``smcspo_ff``).
+    """
+    if check_base(name) != "smcspo-ff":
+        return {}
+    import gymnasium as gym
+
+    from smcspo_gym.evaluation.calibration import identify_coulomb
+
+    options = {k: v for k, v in env_kwargs.items() if k not in ("trajectory", "episode_seconds")}
+    env = gym.make(env_id, **options)
+    try:
+        return {"levels": identify_coulomb(env).levels.tolist()}
+    finally:
+        env.close()
+
+
 def build_base(name: str, env: Any, **kwargs: Any) -> Any:
     """The base controller ``name`` for ``env`` (``kwargs`` go to the controller's ``from_env``).
 
@@ -76,6 +103,11 @@ def build_base(name: str, env: Any, **kwargs: Any) -> Any:
     law, observer = _split(key)
     if key == "smcspo":
         return SMCSPO.from_env(env, **kwargs)
+    if key == "smcspo-ff":
+        from smcspo_gym.evaluation.calibration import feedforward_agent
+
+        levels = kwargs.get("levels")
+        return feedforward_agent(key, env, levels=None if levels is None else np.array(levels))
     if key == "adrc":
         law, observer = "ctm", "eso"
     if law in LAWS:

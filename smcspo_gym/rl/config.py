@@ -95,9 +95,11 @@ class TrainConfig:
         env_kwargs: Env options for training and evaluation (``--set``).
         train_env_kwargs: Env options for training only, under ``env_kwargs``: the reward scale.
         base: The controller the residual is added to (:mod:`smcspo_gym.rl.bases`): ``smcspo``
-            (default), ``smc``, ``ctm``, ``adrc``, ``LAW:OBSERVER`` or
+            (default), ``smcspo-ff``, ``smc``, ``ctm``, ``adrc``, ``LAW:OBSERVER`` or
             ``package.module:factory``. SMC and CTM get the tachometer (``env_kwargs`` gains
             ``velocity_sensor=True``).
+        base_kwargs: What rebuilds the base exactly (``smcspo-ff``'s identified levels);
+            filled by the training when empty (:func:`smcspo_gym.rl.bases.base_kwargs`).
         scale: Residual torque per unit action, N*m, one or one per joint; ``None``: the
             robot's ``residual_scale``.
         hold_steps: Control steps each residual action is held for (10: 60 Hz on PUMA).
@@ -134,6 +136,7 @@ class TrainConfig:
     )
     scale: tuple[float, ...] | None = None
     base: str = "smcspo"
+    base_kwargs: dict[str, Any] = field(default_factory=dict)
     hold_steps: int = 10
     amplitude_range: tuple[float, float] | None = None
     period_range: tuple[float, float] | None = None
@@ -232,7 +235,7 @@ def residual_settings(config: TrainConfig) -> dict[str, Any] | None:
         "hold_steps": config.hold_steps,
         "estimate_scales": list(ESTIMATE_SCALES),
         "base": config.base,
-        "base_kwargs": {},
+        "base_kwargs": dict(config.base_kwargs),
     }
 
 

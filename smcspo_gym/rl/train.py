@@ -320,6 +320,10 @@ def _train(config: TrainConfig) -> dict[str, Any]:
     if config.resume and found is None:
         raise ValueError(f"--resume: no checkpoint in {os.path.join(config.out, CHECKPOINT_DIR)}")
     start = start_pose(config.env_id, config.env_kwargs)  # checks the env options
+    if config.residual and not config.base_kwargs:  # smcspo-ff: calibrate once, record it
+        from smcspo_gym.rl.bases import base_kwargs
+
+        config.base_kwargs = base_kwargs(config.base, config.env_id, config.env_kwargs)
     hyper = default_hyperparameters(config.algo, config.n_envs, config.timesteps)
     hyper |= config.hyperparameters
     env = _vec_env(config, start)

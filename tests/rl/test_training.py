@@ -629,3 +629,22 @@ def test_an_unknown_base_is_refused_naming_it(tmp_path) -> None:
     with pytest.raises(ValueError, match="unknown observer 'nope' in base 'smc:nope'"):
         TrainConfig(base="smc:nope")
     assert TrainConfig(base="SMCSPO").base == "smcspo"  # the name in configs before 0.2
+
+
+def test_a_residual_on_smcspo_ff_records_its_calibration_and_is_rebuilt_from_it(tmp_path) -> None:
+    out = tmp_path / "ff"
+    argv = ["--env", "SCARA-v0", "--timesteps", "120", "--out", str(out), "--quiet"]
+    argv += ["--hold-steps", "2", "--set", "episode_seconds=0.1", "--set", "coulomb_friction=2.0"]
+    assert main([*argv, "--eval-freq", "0", "--base", "smcspo-ff"]) == 0
+    with open(out / "config.json") as f:
+        config = json.load(f)
+    levels = np.array(config["residual"]["base_kwargs"]["levels"])
+    assert levels.shape == (2, 2) and np.all(levels[:, 0] > 1.0) and np.all(levels[:, 1] < -1.0)
+    env, _ = load_trained(str(out / "model.zip"), "SCARA-v0", {"coulomb_friction": 2.0})
+    try:
+        wrapper = env
+        while not hasattr(wrapper, "base"):
+            wrapper = wrapper.env
+        np.testing.assert_array_equal(wrapper.base.levels, levels)  # not calibrated again
+    finally:
+        env.close()
