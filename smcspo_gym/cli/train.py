@@ -101,9 +101,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--base",
-        default="smcspo",
+        default=d.base,
         metavar="AGENT",
-        help="the controller the residual learns on top of: smcspo (default), smc, ctm (both "
+        help="the controller the residual learns on top of: smcspo-ff (default: SMCSPO plus "
+        "the Coulomb feedforward it identifies in one calibration episode), smcspo, smc, ctm (both "
         "read the tachometer, which their env then gets), adrc, LAW:OBSERVER (smc:eso, ctm:dob, "
         "...) or package.module:factory (imports and runs that module: name only code you trust)",
     )

@@ -90,6 +90,17 @@ def base_kwargs(name: str, env_id: str, env_kwargs: dict[str, Any]) -> dict[str,
         env.close()
 
 
+def _env_id(env: Any) -> str:
+    """The registered id an env was made from (``gym.make``), for a fresh one like it."""
+    spec = getattr(env, "spec", None) or getattr(env.unwrapped, "spec", None)
+    if spec is None:
+        raise ValueError(
+            "smcspo-ff needs its calibration levels (base_kwargs={'levels': ...}) for an env "
+            "not made by gym.make"
+        )
+    return spec.id.split(":")[-1]
+
+
 def build_base(name: str, env: Any, **kwargs: Any) -> Any:
     """The base controller ``name`` for ``env`` (``kwargs`` go to the controller's ``from_env``).
 
@@ -107,7 +118,11 @@ def build_base(name: str, env: Any, **kwargs: Any) -> Any:
         from smcspo_gym.evaluation.calibration import feedforward_agent
 
         levels = kwargs.get("levels")
-        return feedforward_agent(key, env, levels=None if levels is None else np.array(levels))
+        if levels is None:  # not recorded: calibrate once on a fresh env of the same options
+            base = env.unwrapped
+            options = {k: v for k, v in base.options.as_kwargs().items() if k != "render_mode"}
+            levels = base_kwargs(key, f"smcspo_gym:{_env_id(env)}", options)["levels"]
+        return feedforward_agent(key, env, levels=np.array(levels))
     if key == "adrc":
         law, observer = "ctm", "eso"
     if law in LAWS:

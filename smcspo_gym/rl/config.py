@@ -94,8 +94,9 @@ class TrainConfig:
         n_envs: Training envs (in one process: the machine budget is one core).
         env_kwargs: Env options for training and evaluation (``--set``).
         train_env_kwargs: Env options for training only, under ``env_kwargs``: the reward scale.
-        base: The controller the residual is added to (:mod:`smcspo_gym.rl.bases`): ``smcspo``
-            (default), ``smcspo-ff``, ``smc``, ``ctm``, ``adrc``, ``LAW:OBSERVER`` or
+        base: The controller the residual is added to (:mod:`smcspo_gym.rl.bases`):
+            ``smcspo-ff`` (default: SMCSPO plus its identified Coulomb feedforward), ``smcspo``,
+            ``smc``, ``ctm``, ``adrc``, ``LAW:OBSERVER`` or
             ``package.module:factory``. SMC and CTM get the tachometer (``env_kwargs`` gains
             ``velocity_sensor=True``).
         base_kwargs: What rebuilds the base exactly (``smcspo-ff``'s identified levels);
@@ -135,7 +136,7 @@ class TrainConfig:
         default_factory=lambda: {"reward_error_scale": 0.03, "reward_shape": "quadratic"}
     )
     scale: tuple[float, ...] | None = None
-    base: str = "smcspo"
+    base: str = "smcspo-ff"
     base_kwargs: dict[str, Any] = field(default_factory=dict)
     hold_steps: int = 10
     amplitude_range: tuple[float, float] | None = None
@@ -282,6 +283,8 @@ def saved_config(out: str, **overrides: Any) -> TrainConfig:
     names = {f.name for f in dataclasses.fields(TrainConfig)}
     kwargs = {k: v for k, v in data.items() if k in names}
     kwargs["residual"] = bool(data.get("residual_policy", data["residual"] is not None))
+    if "base" not in kwargs:  # runs saved before --base learned on SMCSPO
+        kwargs["base"] = (data["residual"] or {}).get("base", "smcspo")
     train_env = dict(kwargs.get("train_env_kwargs") or {})
     # Runs saved before the env's reward had a shape were trained on the quadratic one.
     kwargs["train_env_kwargs"] = {"reward_shape": "quadratic"} | train_env

@@ -203,7 +203,7 @@ def test_replay_buffer_stores_the_residual_action(tmp_path) -> None:
     vec.close()
 
 
-def test_untrained_residual_policy_is_smcspo_exactly(tmp_path) -> None:
+def test_untrained_residual_policy_is_its_base_exactly(tmp_path) -> None:
     from stable_baselines3 import SAC
 
     config = _config(str(tmp_path / "run"))
