@@ -53,9 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p = _Parser(
         prog="smcspo-train",
-        description="Train a Stable-Baselines3 policy: a torque residual on top of SMCSPO "
-        "(default) or pure RL (--no-residual); writes model.zip, config.json and "
-        "evaluation.json to --out.",
+        description="Train a Stable-Baselines3 policy: a torque residual on top of a classical "
+        "controller (--base, default smcspo-ff: SMCSPO plus its identified Coulomb feedforward) "
+        "or pure RL (--no-residual); writes model.zip, config.json and evaluation.json to --out.",
         epilog=f"Model files (--pure-rl RUN, --resume checkpoints): {UNTRUSTED_HINT}.",
     )
     p.add_argument(

@@ -1,7 +1,10 @@
-"""Stable-Baselines3 training of residual (on top of SMCSPO) and pure-RL policies.
+"""Stable-Baselines3 training of residual and pure-RL policies.
 
-One call of :func:`train` (the ``smcspo-train`` command):
+A residual is added to a base controller (:mod:`smcspo_gym.rl.bases`; default ``smcspo-ff``,
+SMCSPO plus its identified Coulomb feedforward). One call of :func:`train` (``smcspo-train``):
 
+0. for ``smcspo-ff``, calibrates the base once on the robot's default reference and records its
+   levels in the config (``base_kwargs``);
 1. builds ``n_envs`` training envs whose reference and payload are drawn afresh at every episode
    (:func:`training_trajectory`, :class:`RandomPayload`), wrapped in
    :class:`~smcspo_gym.envs.wrappers.ResidualAction` unless ``residual=False`` (pure RL);
