@@ -5,15 +5,9 @@ Each module here parses arguments only and calls into the package's logic.
 
 from __future__ import annotations
 
-import argparse
+from smcspo_gym.cli._common import whole_number
 
 
 def positive_int(text: str) -> int:
     """An argparse type: a whole number >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
+    return whole_number(text, 1, "a positive integer")

@@ -34,15 +34,20 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
 
 
-def non_negative_int(text: str) -> int:
-    """An argparse type: a whole number >= 0 (a seed)."""
+def whole_number(text: str, minimum: int, what: str) -> int:
+    """``text`` as an int ``>= minimum``, or an ``ArgumentTypeError`` saying ``expected WHAT``."""
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
     return value
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: a whole number >= 0 (a seed)."""
+    return whole_number(text, 0, "a non-negative integer")
 
 
 def non_negative_float(text: str) -> float:

@@ -355,15 +355,12 @@ class ArmTrackingEnv(gym.Env):
             position = self.encoder.read_values(q, noise)
         else:
             position = self.encoder.read_values(q)
-        if self._readings is None:
-            if self.velocity_sensor:
-                return position + ref + self.tachometer.read(np.array(q), np.array(qd)).tolist()
-            return position + ref
         velocity = (
             self.tachometer.read(np.array(q), np.array(qd)).tolist() if self.velocity_sensor else []
         )
-        self._readings.append((position, velocity))
-        position, velocity = self._readings[0]
+        if self._readings is not None:
+            self._readings.append((position, velocity))
+            position, velocity = self._readings[0]
         return position + ref + velocity
 
     def _perturbation(
