@@ -10,6 +10,7 @@ Argument parsing only; the work is :func:`smcspo_gym.rl.train.train`. Examples::
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -174,6 +175,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
     except _UsageError as exc:
         return _error(exc)
+    if os.path.exists(args.out) and not os.path.isdir(args.out):  # before any work
+        return _error(f"--out {args.out} exists and is not a folder")
     try:
         from smcspo_gym.rl.evaluate import summary_table
         from smcspo_gym.rl.train import TrainConfig, saved_config, train

@@ -292,10 +292,14 @@ def train(config: TrainConfig) -> dict[str, Any]:
         "evaluation": ... (when done)}``.
 
     Raises:
-        ValueError: For a bad config or env option, ``resume`` without a checkpoint, or a fresh
-            run into a directory holding checkpoints.
+        ValueError: For a bad config or env option, an ``out`` that exists and is not a
+            folder, ``resume`` without a checkpoint, or a fresh run into a directory holding
+            checkpoints.
         ImportError: If stable-baselines3 is not installed.
     """
+    if os.path.exists(config.out) and not os.path.isdir(config.out):
+        # Before any work (the smcspo-ff calibration, the envs), as smcspo-eval refuses it.
+        raise ValueError(f"--out {config.out} exists and is not a folder")
     made = not os.path.exists(config.out)
     try:
         return _train(config)

@@ -648,3 +648,21 @@ def test_a_residual_on_smcspo_ff_records_its_calibration_and_is_rebuilt_from_it(
         np.testing.assert_array_equal(wrapper.base.levels, levels)  # not calibrated again
     finally:
         env.close()
+
+
+# ---------------------------------------------------------------------------- issue 19
+def test_out_that_is_a_file_is_refused_before_any_work(tmp_path, capsys, monkeypatch) -> None:
+    from smcspo_gym.rl import bases
+
+    def no_calibration(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the calibration ran before --out was checked")
+
+    monkeypatch.setattr(bases, "base_kwargs", no_calibration)
+    path = tmp_path / "afile"
+    path.write_text("mine")
+    for extra in ([], ["--resume"]):
+        assert main(["--out", str(path), "--quiet", "--timesteps", "10", *extra]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("smcspo-train: error: --out") and "\n" not in err
+        assert "not a folder" in err
+    assert path.read_text() == "mine"
