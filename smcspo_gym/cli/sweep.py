@@ -12,8 +12,9 @@ A TOML spec holds the same keys (``env``, ``agents``, ``seeds``, ``nominal``, ``
 
 Bad input (an unknown env, agent, option or backend, a bad value in any cell, a bad seed, a
 heatmap axis that is not swept, an output folder that cannot be written or that holds another
-sweep) prints one line on stderr and exits with status 2 before any episode runs. Exit status 1
-if any episode failed (each is a row with its error), 0 if all ran.
+sweep, a Ray ``--address`` where no cluster answers or that Ray cannot join) prints one line
+on stderr and exits with status 2 before any episode runs and before any file is written.
+Exit status 1 if any episode failed (each is a row with its error), 0 if all ran.
 """
 
 from __future__ import annotations
@@ -207,6 +208,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     from smcspo_gym.sweep import run_sweep
     from smcspo_gym.sweep.store import SpecMismatchError
 
+    connect = getattr(backend, "connect", None)
+    if connect is not None:  # join Ray's cluster before sweep.json and episodes.csv exist
+        try:
+            connect()
+        except (ValueError, ImportError) as exc:
+            remove_folders(created)
+            return _fail(exc)
     try:
         result = run_sweep(
             spec,
@@ -224,6 +232,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail("interrupted; the rows written so far are kept, rerun to resume", 130)
     except OSError as exc:
         return _fail(f"cannot write to {out}: {exc}", 1)
+    finally:
+        close = getattr(backend, "close", None)
+        if close is not None:
+            close()
     emit(
         f"{len(cells)} cells: {result.new} run now, {result.skipped} already recorded, "
         f"{result.failed} failed; wrote {out / 'episodes.csv'}, "

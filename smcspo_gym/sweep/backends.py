@@ -14,12 +14,17 @@ alone writes the files. Both give the same rows for the same cells (all but ``wa
 - :class:`RayBackend`: one Ray task per cell (``num_cpus=1``, no retries); each task makes its
   own env and PyBullet connection in its worker. Ray is imported only here, with a clear error
   if the ``[sweep]`` extra is missing. A task whose worker dies is a failed row with Ray's error.
+  A cluster ``address`` is probed with a plain TCP connect (:func:`probe_ray_address`, a few
+  seconds at most) when the backend is made, and :meth:`RayBackend.connect` joins it before the
+  sweep writes anything: a dead address is one error, not minutes of Ray's GCS retries after
+  ``sweep.json`` and ``episodes.csv`` were written.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import socket
 import time
 from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection, wait
@@ -27,7 +32,10 @@ from typing import Any
 
 from smcspo_gym.sweep.cells import Cell, failed_row, run_cell
 
-__all__ = ["BACKENDS", "LocalBackend", "RayBackend", "make_backend"]
+__all__ = ["BACKENDS", "LocalBackend", "RayBackend", "make_backend", "probe_ray_address"]
+
+#: Seconds :func:`probe_ray_address` waits for the cluster's GCS port to accept a connection.
+PROBE_TIMEOUT = 5.0
 
 OnRow = Callable[[dict[str, Any]], None]
 
@@ -132,6 +140,41 @@ class LocalBackend:
                 slot.stop()
 
 
+def probe_ray_address(address: str | None, timeout: float = PROBE_TIMEOUT) -> None:
+    """Check that something accepts TCP connections at a Ray cluster's ``host:port``.
+
+    ``ray.init(address=...)`` retries an unreachable GCS for a minute or more; a plain connect
+    answers in ``timeout`` seconds at most. ``None``, ``""``, ``"auto"`` and ``"local"`` are
+    left to Ray (a local instance, or the cluster Ray finds itself: it fails fast when there is
+    none); ``ray://host:port`` (Ray Client) probes ``host:port``.
+
+    Raises:
+        ValueError: For an address that is not ``host:port``, or one where nothing answers,
+            naming it.
+    """
+    if address is None or address.strip() in ("", "auto", "local"):
+        return
+    text = address.strip()
+    target = text.removeprefix("ray://")
+    host, sep, port_text = target.rpartition(":")
+    host = host.strip("[]")  # [::1]:6379
+    if not sep or not host or not port_text.isdigit() or not 0 < int(port_text) < 65536:
+        raise ValueError(
+            f"--address {text!r} is not a Ray cluster address: give host:port (the head "
+            "node's GCS port, 6379 by default), ray://host:port, or auto"
+        )
+    try:
+        with socket.create_connection((host, int(port_text)), timeout=timeout):
+            pass
+    except OSError as exc:
+        reason = "timed out" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise ValueError(
+            f"no Ray cluster answers at --address {target} ({reason} after at most "
+            f"{timeout:g} s): start one there (ray start --head --port {port_text}) or check the "
+            "address"
+        ) from None
+
+
 class RayBackend:
     """One Ray task per cell, on a local instance or an existing cluster (``address``)."""
 
@@ -140,6 +183,42 @@ class RayBackend:
     def __init__(self, workers: int | None = None, address: str | None = None) -> None:
         self.workers = int(workers or os.cpu_count() or 1)
         self.address = address
+        self._started_here = False
+
+    def connect(self) -> None:
+        """Join the cluster at ``address`` (or start a local instance), once.
+
+        ``smcspo-sweep`` calls this before it writes anything, so that a cluster that cannot be
+        joined is one error and no files. :meth:`run` connects if this was not called.
+
+        Raises:
+            ValueError: If Ray cannot start or join the cluster, with Ray's reason in one line.
+        """
+        ray = self.import_ray()
+        if ray.is_initialized():
+            return
+        kwargs: dict[str, Any] = {"logging_level": "ERROR", "log_to_driver": False}
+        try:
+            if self.address:
+                ray.init(address=self.address, **kwargs)
+            else:
+                ray.init(
+                    num_cpus=self.workers,
+                    include_dashboard=False,
+                    object_store_memory=128 * 1024 * 1024,
+                    **kwargs,
+                )
+        except Exception as exc:  # ConnectionError, RuntimeError, ... from Ray's start-up
+            where = f"the Ray cluster at {self.address}" if self.address else "a local Ray"
+            message = " ".join(str(exc).split())[:400] or type(exc).__name__
+            raise ValueError(f"cannot start or join {where}: {message}") from None
+        self._started_here = True
+
+    def close(self) -> None:
+        """Shut Ray down if :meth:`connect` started or joined it here."""
+        if self._started_here:
+            self._started_here = False
+            self.import_ray().shutdown()
 
     @staticmethod
     def import_ray() -> Any:
@@ -155,18 +234,7 @@ class RayBackend:
     def run(self, cells: Sequence[Cell], on_row: OnRow) -> None:
         """Run every cell as a Ray task; call ``on_row(row)`` here as each finishes."""
         ray = self.import_ray()
-        started_here = not ray.is_initialized()
-        if started_here:
-            kwargs: dict[str, Any] = {"logging_level": "ERROR", "log_to_driver": False}
-            if self.address:
-                ray.init(address=self.address, **kwargs)
-            else:
-                ray.init(
-                    num_cpus=self.workers,
-                    include_dashboard=False,
-                    object_store_memory=128 * 1024 * 1024,
-                    **kwargs,
-                )
+        self.connect()
         try:
             task = ray.remote(num_cpus=1, max_retries=0)(run_cell)
             started = time.perf_counter()
@@ -186,8 +254,7 @@ class RayBackend:
                         )
                     on_row(row)
         finally:
-            if started_here:
-                ray.shutdown()
+            self.close()
 
 
 #: The backends by ``--backend`` name.
@@ -198,7 +265,8 @@ def make_backend(name: str, workers: int | None = None, address: str | None = No
     """The backend of ``--backend name``.
 
     Raises:
-        ValueError: For an unknown name, or an ``address`` with the local backend.
+        ValueError: For an unknown name, an ``address`` with the local backend, or a Ray
+            ``address`` where nothing answers (:func:`probe_ray_address`).
         ImportError: For ``ray`` without Ray installed.
     """
     if name == "local":
@@ -207,5 +275,6 @@ def make_backend(name: str, workers: int | None = None, address: str | None = No
         return LocalBackend(workers)
     if name == "ray":
         RayBackend.import_ray()
+        probe_ray_address(address)
         return RayBackend(workers, address)
     raise ValueError(f"unknown backend {name!r}; backends are: {', '.join(BACKENDS)}")
