@@ -48,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     d = TrainConfig()
     ppo_rollout = default_hyperparameters("ppo")["n_steps"]
+    starts = default_hyperparameters("sac")["learning_starts"]
     scales = "; ".join(
         f"{env_id}: {','.join(f'{s:g}' for s in robot_defaults(env_id)['scale'])}"
         for env_id in ENV_IDS
@@ -77,7 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
         type=_positive_int,
         default=None,
         help="total agent steps; a residual step is --hold-steps control steps (default "
-        f"{d.timesteps}; with --resume, the run's own)",
+        f"{d.timesteps}; with --resume, the run's own). SAC and TD3 take no gradient step in "
+        f"their first learning_starts = {starts} steps: a run of {starts} steps or fewer (in "
+        "total, a resumed one too) trains nothing, and warns",
     )
     p.add_argument(
         "--seed",

@@ -31,7 +31,10 @@ resumed.
 Steps: ``timesteps`` counts the agent's steps. A residual agent's step is ``hold_steps``
 control steps of the env (600 Hz on PUMA560-v0), a pure-RL agent's step is one control step.
 PPO collects ``n_steps * n_envs`` steps before each update, so it trains a whole number of
-those: fewer ``timesteps`` than that train one full rollout, with a warning.
+those: fewer ``timesteps`` than that train one full rollout, with a warning. SAC and TD3 take no
+gradient step before ``learning_starts`` agent steps (2000 by default): a run of that many
+``timesteps`` or fewer in total trains nothing, and says so in a warning
+(:func:`learning_starts_warning`).
 
 Randomisation of training episodes (defaults in :mod:`smcspo_gym.rl.config`, per robot):
 per episode, the eq. (57) shape ``q_j = q0_j + A_j (1 - cos(2 pi t / T))`` with ``A_j`` drawn per
@@ -118,6 +121,7 @@ __all__ = [
     "evaluate_run",
     "evaluation_references",
     "latest_checkpoint",
+    "learning_starts_warning",
     "load_model",
     "load_trained",
     "make_training_env",
@@ -264,6 +268,25 @@ def ppo_rollout_warning(config: TrainConfig, hyper: dict[str, Any], done: int = 
     )
 
 
+def learning_starts_warning(config: TrainConfig, hyper: dict[str, Any]) -> str | None:
+    """The warning for a SAC or TD3 run that ends before its first gradient step, or None.
+
+    SB3's off-policy algorithms collect ``learning_starts`` agent steps before they train
+    (they train once ``num_timesteps > learning_starts``; the default here is 2000), so a run
+    of ``timesteps <= learning_starts`` in total, a resumed one included, takes no gradient
+    step: its policy is the initial one, which for a residual is zero (the base alone).
+    """
+    starts = hyper.get("learning_starts")
+    if starts is None or config.timesteps > int(starts):
+        return None
+    what = "the base alone (a zero residual)" if config.residual else "its random initial policy"
+    return (
+        f"{config.algo.upper()} takes its first gradient step after learning_starts = "
+        f"{int(starts)} agent steps, so --timesteps {config.timesteps} trains nothing: the "
+        f"policy saved and evaluated is {what}; pass --timesteps above {int(starts)}"
+    )
+
+
 def tensorboard_folder(config: TrainConfig) -> str | None:
     """Where SB3 writes its TensorBoard logs: ``config.tensorboard``, else ``out/tensorboard``.
 
@@ -373,9 +396,12 @@ def _train(config: TrainConfig) -> dict[str, Any]:
             for stale in (CURVE_NAME, EPISODES_NAME):
                 if os.path.exists(os.path.join(config.out, stale)):
                     os.remove(os.path.join(config.out, stale))
-        message = ppo_rollout_warning(config, hyper, int(model.num_timesteps))
-        if message is not None:
-            warnings.warn(message, UserWarning, stacklevel=2)
+        for message in (
+            ppo_rollout_warning(config, hyper, int(model.num_timesteps)),
+            learning_starts_warning(config, hyper),
+        ):
+            if message is not None:
+                warnings.warn(message, UserWarning, stacklevel=2)
         write_json(os.path.join(config.out, CONFIG_NAME), run_config(config, hyper))
         remaining = config.timesteps - model.num_timesteps
         progress_bar = config.progress_bar and all(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -666,3 +667,19 @@ def test_out_that_is_a_file_is_refused_before_any_work(tmp_path, capsys, monkeyp
         assert err.startswith("smcspo-train: error: --out") and "\n" not in err
         assert "not a folder" in err
     assert path.read_text() == "mine"
+
+
+def test_a_run_no_longer_than_learning_starts_warns_that_it_trains_nothing(tmp_path) -> None:
+    from smcspo_gym.cli.train import build_parser
+    from smcspo_gym.rl.config import default_hyperparameters
+
+    starts = default_hyperparameters("sac")["learning_starts"]
+    assert "learning_starts" in build_parser().format_help() and str(starts) in (
+        build_parser().format_help()
+    )
+    hyper = {"learning_starts": 300, "batch_size": 32, "buffer_size": 5_000}
+    with pytest.warns(UserWarning, match=r"learning_starts = 300.*--timesteps 300 trains nothing"):
+        train(_config(str(tmp_path / "short"), timesteps=300, hyperparameters=hyper))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)  # 301 steps take one gradient step
+        train(_config(str(tmp_path / "long"), timesteps=301, hyperparameters=hyper))
