@@ -34,6 +34,10 @@ MAX_SUBSTEPS = 10_000
 RENDER_MODES = ("human", "rgb_array")
 #: Shapes of the reward's tracking term (see ``ArmTrackingEnv``).
 REWARD_SHAPES = ("log", "quadratic")
+#: Longest motor-torque lag, s: a thousand times the paper's PUMA's (about 1e-3 s) and a quarter
+#: of the paper references' 4 s period; a longer lag leaves the motor unable to follow one
+#: period of the reference (issue 19: 1e6 s was accepted).
+MAX_ACTUATOR_TIME_CONSTANT = 1.0
 
 
 class OptionTypeError(TypeError, ValueError):
@@ -56,6 +60,8 @@ class Option:
         doc: One line.
         reset: Whether ``reset(options=...)`` may change it.
         cli: Whether ``--set`` may change it (not those fixed by the env id or the agent).
+        range: The values accepted, as the docs and the error messages state them (numbers
+            only; ``None`` is accepted only where ``type`` says so).
     """
 
     name: str
@@ -65,20 +71,29 @@ class Option:
     doc: str
     reset: bool = False
     cli: bool = True
+    range: str = ""
 
 
 OPTIONS: dict[str, Option] = {
     o.name: o
     for o in (
-        Option("control_hz", "float", "robot", "Hz", "control rate (PUMA 600, SCARA 1000)"),
+        Option(
+            "control_hz",
+            "float",
+            "robot",
+            "Hz",
+            "control rate (PUMA 600, SCARA 1000)",
+            range="> 0",
+        ),
         Option(
             "physics_hz",
             "float",
             "robot",
             "Hz",
             "physics rate, a whole multiple of control_hz (PUMA 6000, SCARA 10000)",
+            range=f"> 0, a whole multiple of control_hz, at most {MAX_SUBSTEPS} times it",
         ),
-        Option("episode_seconds", "float", "8.0", "s", "episode length"),
+        Option("episode_seconds", "float", "8.0", "s", "episode length", range="> 0"),
         Option("gravity", "bool", "robot", "", "gravity on (SCARA is horizontal: no effect)"),
         Option("viscous_friction", "bool", "True", "", "link-side viscous friction B G^2 on"),
         Option("armature", "bool", "True", "", "exact reflected rotor inertia Jm G^2 on"),
@@ -88,6 +103,7 @@ OPTIONS: dict[str, Option] = {
             "robot",
             "N*m",
             "True: the catalogued levels; False: none; a number: a symmetric link-side level",
+            range="a bool, or >= 0 (one, or one per joint)",
         ),
         Option(
             "velocity_sensor",
@@ -103,8 +119,17 @@ OPTIONS: dict[str, Option] = {
             "robot",
             "counts/motor rev",
             "encoder resolution, None for ideal positions (PUMA 5000, SCARA None)",
+            range="a whole number >= 1, or None",
         ),
-        Option("payload_kg", "float", "0.0", "kg", "point mass at the wrist or tip", reset=True),
+        Option(
+            "payload_kg",
+            "float",
+            "0.0",
+            "kg",
+            "point mass at the wrist or tip",
+            reset=True,
+            range=">= 0",
+        ),
         Option(
             "trajectory",
             "callable t -> (q, qd, qdd)",
@@ -121,6 +146,7 @@ OPTIONS: dict[str, Option] = {
             "rad",
             "offset of the initial position from the reference's",
             reset=True,
+            range="finite (one, or one per joint), inside the joint limits",
         ),
         Option(
             "render_mode",
@@ -130,8 +156,22 @@ OPTIONS: dict[str, Option] = {
             "rgb_array: headless frames; human: PyBullet's GUI (needs a display)",
             cli=False,
         ),
-        Option("tachometer_ripple", "float", "robot", "", "relative tachometer ripple (0.05)"),
-        Option("reward_error_scale", "float", "0.01", "rad", "tracking-error scale of the reward"),
+        Option(
+            "tachometer_ripple",
+            "float",
+            "robot",
+            "",
+            "relative tachometer ripple (0.05)",
+            range=">= 0",
+        ),
+        Option(
+            "reward_error_scale",
+            "float",
+            "0.01",
+            "rad",
+            "tracking-error scale of the reward",
+            range="> 0",
+        ),
         Option(
             "reward_shape",
             "'log' | 'quadratic'",
@@ -139,7 +179,14 @@ OPTIONS: dict[str, Option] = {
             "",
             "log: -log(1 + sum((e/scale)^2)), O(1) to O(10) per step; quadratic: -sum((e/scale)^2)",
         ),
-        Option("reward_torque_weight", "float", "1e-3", "", "weight of the reward's torque term"),
+        Option(
+            "reward_torque_weight",
+            "float",
+            "1e-3",
+            "",
+            "weight of the reward's torque term",
+            range=">= 0",
+        ),
         # Plant and sensor conditions (issue 14). None may change at reset: each is part of the
         # plant or the sensors an episode is run on, fixed for the env's life.
         Option(
@@ -149,6 +196,7 @@ OPTIONS: dict[str, Option] = {
             "s",
             "first-order lag of the motor torque behind the command, in the physics substeps "
             "(0: none; the paper's PUMA about 1e-3)",
+            range=f"[0, {MAX_ACTUATOR_TIME_CONSTANT:g}] s",
         ),
         Option(
             "measurement_delay",
@@ -156,6 +204,8 @@ OPTIONS: dict[str, Option] = {
             "0",
             "control periods",
             "the sensor readings are this many samples old (the initial reading until then)",
+            range="a whole number >= 0, less than the episode's control steps "
+            "(episode_seconds * control_hz)",
         ),
         Option(
             "encoder_noise",
@@ -163,6 +213,7 @@ OPTIONS: dict[str, Option] = {
             "0.0",
             "counts",
             "std of Gaussian encoder noise, added before the rounding (needs encoder_counts)",
+            range=">= 0",
         ),
         Option(
             "mass_scale",
@@ -170,6 +221,7 @@ OPTIONS: dict[str, Option] = {
             "1.0",
             "",
             "factor on every link's mass and inertia of the plant, not of the nominal model",
+            range="> 0",
         ),
     )
 }
@@ -312,8 +364,17 @@ class EnvOptions:
         get = kwargs.get
 
         def given(name: str, default: Any) -> Any:
-            value = get(name)
-            return default if value is None else value
+            """The value given for ``name``, else ``default``; ``None`` only where it has one."""
+            if name not in kwargs:
+                return default
+            value = kwargs[name]
+            if value is None:
+                option = OPTIONS[name]
+                raise OptionTypeError(
+                    f"{name} must be {option.range or option.type} ({option.unit or 'no unit'}), "
+                    f"got None; leave it out for the default ({option.default})"
+                )
+            return value
 
         control_hz = _positive("control_hz", given("control_hz", spec.control_hz))
         physics_hz = _positive("physics_hz", given("physics_hz", spec.physics_hz))
@@ -338,10 +399,11 @@ class EnvOptions:
         encoder = get("encoder_counts", spec.encoder_counts)
         if encoder is not None:
             encoder = _positive("encoder_counts", encoder)
-            if encoder < 1:
+            if encoder < 1 or not encoder.is_integer():
                 raise ValueError(
-                    f"encoder_counts must be at least 1 count per motor revolution (or None "
-                    f"for ideal positions), got {encoder!r}"
+                    f"encoder_counts must be {OPTIONS['encoder_counts'].range} (a whole number "
+                    f"of counts per motor revolution, at least 1; None for ideal positions), "
+                    f"got {kwargs['encoder_counts']!r}"
                 )
         noise = _non_negative("encoder_noise", given("encoder_noise", 0.0))
         if noise > 0.0 and encoder is None:
@@ -360,10 +422,25 @@ class EnvOptions:
                 "render_mode='human' opens PyBullet's GUI and needs a display, but DISPLAY is "
                 "not set; use render_mode='rgb_array' for headless rendering"
             )
+        episode_seconds = _positive("episode_seconds", given("episode_seconds", 8.0))
+        delay = _whole("measurement_delay", given("measurement_delay", 0))
+        steps = max(1, round(episode_seconds * control_hz))
+        if delay >= steps:
+            raise ValueError(
+                f"measurement_delay must be {OPTIONS['measurement_delay'].range}: less than the "
+                f"episode's {steps} control steps ({episode_seconds:g} s at {control_hz:g} Hz), "
+                f"got {delay} (the observation would stay the initial reading all episode)"
+            )
+        lag = _non_negative("actuator_time_constant", given("actuator_time_constant", 0.0))
+        if lag > MAX_ACTUATOR_TIME_CONSTANT:
+            raise ValueError(
+                f"actuator_time_constant must be in {OPTIONS['actuator_time_constant'].range} "
+                f"(the paper's PUMA about 1e-3 s), got {kwargs['actuator_time_constant']!r}"
+            )
         return cls(
             control_hz=control_hz,
             physics_hz=physics_hz,
-            episode_seconds=_positive("episode_seconds", given("episode_seconds", 8.0)),
+            episode_seconds=episode_seconds,
             gravity=_flag("gravity", given("gravity", spec.gravity_default)),
             viscous_friction=_flag("viscous_friction", given("viscous_friction", True)),
             armature=_flag("armature", given("armature", True)),
@@ -382,10 +459,8 @@ class EnvOptions:
                 "reward_torque_weight", given("reward_torque_weight", 1e-3)
             ),
             reward_shape=_choice("reward_shape", given("reward_shape", "log"), REWARD_SHAPES),
-            actuator_time_constant=_non_negative(
-                "actuator_time_constant", given("actuator_time_constant", 0.0)
-            ),
-            measurement_delay=_whole("measurement_delay", given("measurement_delay", 0)),
+            actuator_time_constant=lag,
+            measurement_delay=delay,
             encoder_noise=noise,
             mass_scale=_positive("mass_scale", given("mass_scale", 1.0)),
         )
@@ -488,6 +563,7 @@ def parse_set_options(items: Iterable[str] | None) -> dict[str, Any]:
 
 
 __all__ = [
+    "MAX_ACTUATOR_TIME_CONSTANT",
     "MAX_SUBSTEPS",
     "OPTIONS",
     "EnvOptions",
