@@ -221,7 +221,7 @@ OPTIONS: dict[str, Option] = {
             "1.0",
             "",
             "factor on every link's mass and inertia of the plant, not of the nominal model",
-            range="> 0",
+            range="the arm's RobotSpec.mass_scale_range: PUMA 560 [0.01, 20], SCARA [0.05, 1000]",
         ),
     )
 }
@@ -262,6 +262,19 @@ def _whole(name: str, value: Any) -> int:
     if value < 0:
         raise ValueError(f"{name} must be an int >= 0, got {value!r}")
     return int(value)
+
+
+def _mass_scale(spec: RobotSpec, value: Any) -> float:
+    """``mass_scale`` inside the arm's ``RobotSpec.mass_scale_range`` (where the plant works)."""
+    x = _positive("mass_scale", value)
+    low, high = spec.mass_scale_range
+    if not low <= x <= high:
+        raise ValueError(
+            f"mass_scale must be in [{low:g}, {high:g}] for the {spec.name} "
+            f"(RobotSpec.mass_scale_range: outside it PyBullet's inverse dynamics refuses the "
+            f"scaled inertias, or the drive's friction terms are unstable), got {value!r}"
+        )
+    return x
 
 
 def _flag(name: str, value: Any) -> bool:
@@ -462,7 +475,7 @@ class EnvOptions:
             actuator_time_constant=lag,
             measurement_delay=delay,
             encoder_noise=noise,
-            mass_scale=_positive("mass_scale", given("mass_scale", 1.0)),
+            mass_scale=_mass_scale(spec, given("mass_scale", 1.0)),
         )
 
     def as_kwargs(self) -> dict[str, Any]:

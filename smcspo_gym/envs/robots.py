@@ -85,6 +85,11 @@ class RobotSpec:
         residual_scale: Residual-RL default: residual torque per unit action, N*m per joint.
         tachometer_ripple: Default relative tachometer ripple (the paper's 5 %).
         tachometer_segments: Ripple periods per motor revolution.
+        mass_scale_range: The env's ``mass_scale`` values, ``(low, high)``, where the plant
+            works: above ``high`` Bullet's inverse dynamics may find a scaled link inertia
+            asymmetric by a rounding error and raise (``SystemError`` at the first step);
+            below ``low`` the explicit drive terms (viscous friction on a near-massless link)
+            are unstable at the default physics rate.
     """
 
     name: str
@@ -110,6 +115,7 @@ class RobotSpec:
     viscous_link: tuple[float, ...] | None = None
     tachometer_ripple: float = 0.05
     tachometer_segments: int = field(default=7)
+    mass_scale_range: tuple[float, float] = (0.1, 10.0)
 
     @property
     def n_joints(self) -> int:
@@ -173,6 +179,11 @@ PUMA560 = RobotSpec(
     camera=Camera(target=(0.2, 0.0, 0.6), distance=2.0, yaw=50.0, pitch=-20.0),
     # Comparable to the Corke Coulomb levels (24.7, 13.6, 7.1 N*m), the error the residual learns.
     residual_scale=(30.0, 15.0, 8.0),
+    # Measured (issue 19): Bullet's inverse dynamics refuses mass_scale 27.29, 29.40, 30.13, ...
+    # (the lowest failures of 1300 values in 1..40; 150 too), for a link inertia asymmetric by
+    # 7e-15 kg*m^2; every value tried below 27.29 works, and down to 1e-12 (the reflected rotor
+    # inertia keeps the joints' inertia up). A margin under 27.29, and 0.01 at the bottom.
+    mass_scale_range=(0.01, 20.0),
 )
 
 SCARA = RobotSpec(
@@ -201,6 +212,10 @@ SCARA = RobotSpec(
     # About ten times SCARA's peak perturbation torque along the paper's motion (the viscous
     # friction, 5.5 N*m*s at 0.27 rad/s: about 1.5 N*m), within its 50 N*m limits.
     residual_scale=(10.0, 10.0),
+    # Measured (issue 19): no Bullet failure from 1 to 1e9 (its inertias are diagonal, exactly
+    # symmetric); below 0.0093 the 5.5 N*m*s/rad viscous friction on the near-massless links is
+    # unstable at 10 kHz (the arm leaves its velocity limit in the first step). A margin of 5x.
+    mass_scale_range=(0.05, 1000.0),
 )
 
 ROBOTS: dict[str, RobotSpec] = {spec.name: spec for spec in (PUMA560, SCARA)}

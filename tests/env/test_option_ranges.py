@@ -73,3 +73,76 @@ def test_a_fractional_encoder_resolution_is_refused(value: float) -> None:
 def test_every_numeric_option_documents_its_range() -> None:
     numeric = [o for o in OPTIONS.values() if re.match(r"(float|int)", o.type)]
     assert numeric and all(o.range for o in numeric), [o.name for o in numeric if not o.range]
+
+
+# ------------------------------------------------------------------------- item 3: mass_scale
+def _zero_torque_episode_runs(env_id: str, **options: Any) -> bool:
+    """A 0.1 s zero-torque episode that neither raises nor terminates, with finite readings."""
+    env = gym.make(env_id, episode_seconds=0.1, **options)
+    try:
+        obs, _ = env.reset(seed=0)
+        zero = np.zeros(env.action_space.shape)
+        while True:
+            obs, _, terminated, truncated, _ = env.step(zero)
+            if terminated or not np.all(np.isfinite(obs)):
+                return False
+            if truncated:
+                return True
+    finally:
+        env.close()
+
+
+def test_bullets_inverse_dynamics_refuses_a_puma_scaled_past_the_range() -> None:
+    """Why the PUMA's upper bound: at 27.29 (the lowest failure of a scan of 1..40 in 1300
+    steps) Bullet's inverse dynamics finds a link inertia asymmetric by one rounding error and
+    raises; the env refuses the value at make time instead."""
+    from smcspo_gym.envs.robots import PUMA560
+    from smcspo_gym.sim.simulator import Simulator
+
+    sim = Simulator(
+        PUMA560, physics_hz=6000, gravity=True, viscous=PUMA560.viscous,
+        coulomb=PUMA560.coulomb, armature=PUMA560.reflected_inertia, payload_kg=0.0,
+        mass_scale=27.287267525035762,
+    )  # fmt: skip
+    try:
+        sim.reset(np.zeros(3), np.zeros(3))
+        with pytest.raises(SystemError):
+            sim.step([0.0, 0.0, 0.0], 1)
+    finally:
+        sim.close()
+    low, high = PUMA560.mass_scale_range
+    assert high < 27.287267525035762
+    _refused("PUMA560-v0", rf"mass_scale.*\[{low:g}, {high:g}\]", mass_scale=27.287267525035762)
+    _refused("PUMA560-v0", r"mass_scale", mass_scale=150.0)  # the issue's value
+
+
+@pytest.mark.parametrize("env_id", ["PUMA560-v0", "SCARA-v0"])
+def test_mass_scale_works_across_the_arms_range_and_is_refused_outside(env_id: str) -> None:
+    from smcspo_gym.envs.robots import ROBOTS
+
+    spec = ROBOTS[gym.spec(env_id).kwargs["robot"]]
+    low, high = spec.mass_scale_range
+    assert 0 < low <= 1.0 <= high
+    for scale in np.geomspace(low, high, 7):
+        assert _zero_torque_episode_runs(env_id, mass_scale=float(scale)), scale
+    for outside in (low / 1.01, high * 1.01):
+        _refused(env_id, rf"mass_scale must be in \[{low:g}, {high:g}\]", mass_scale=outside)
+
+
+@pytest.mark.parametrize("env_id", ["PUMA560-v0", "SCARA-v0"])
+def test_any_finite_payload_gives_a_working_env(env_id: str) -> None:
+    """A point mass at the payload link has a zero inertia, which Bullet's check never refuses
+    (measured: no failure from 0.01 kg to 1e9 kg on either arm); a heavy one is a plant the
+    torque limits cannot hold, which the env reports as a failure, not a crash."""
+    for payload in (0.0, 2.0, 50.0):
+        assert _zero_torque_episode_runs(env_id, payload_kg=payload, gravity=False), payload
+    env = gym.make(env_id, payload_kg=1e9, episode_seconds=0.1)
+    try:
+        env.reset(seed=0)
+        for _ in range(10):
+            obs, _, terminated, _, info = env.step(np.zeros(env.action_space.shape))
+            if terminated:
+                break
+        assert np.all(np.isfinite(obs))
+    finally:
+        env.close()
