@@ -34,6 +34,8 @@ MAX_SUBSTEPS = 10_000
 RENDER_MODES = ("human", "rgb_array")
 #: Shapes of the reward's tracking term (see ``ArmTrackingEnv``).
 REWARD_SHAPES = ("log", "quadratic")
+#: The default ``episode_seconds``, s: two periods of the paper's 4 s references.
+DEFAULT_EPISODE_SECONDS = 8.0
 #: Longest motor-torque lag, s: a thousand times the paper's PUMA's (about 1e-3 s) and a quarter
 #: of the paper references' 4 s period; a longer lag leaves the motor unable to follow one
 #: period of the reference (issue 19: 1e6 s was accepted).
@@ -435,7 +437,9 @@ class EnvOptions:
                 "render_mode='human' opens PyBullet's GUI and needs a display, but DISPLAY is "
                 "not set; use render_mode='rgb_array' for headless rendering"
             )
-        episode_seconds = _positive("episode_seconds", given("episode_seconds", 8.0))
+        episode_seconds = _positive(
+            "episode_seconds", given("episode_seconds", DEFAULT_EPISODE_SECONDS)
+        )
         delay = _whole("measurement_delay", given("measurement_delay", 0))
         steps = max(1, round(episode_seconds * control_hz))
         if delay >= steps:
@@ -576,6 +580,7 @@ def parse_set_options(items: Iterable[str] | None) -> dict[str, Any]:
 
 
 __all__ = [
+    "DEFAULT_EPISODE_SECONDS",
     "MAX_ACTUATOR_TIME_CONSTANT",
     "MAX_SUBSTEPS",
     "OPTIONS",

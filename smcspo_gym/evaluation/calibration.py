@@ -11,7 +11,10 @@ robot identification of Gautier and Khalil), on data a controller has.
 
 1. One episode of SMCSPO alone (eqs. (21)-(37), encoders only) on the env as given (the
    paper's reference, eq. (57) on the PUMA 560), recording per control step the encoder
-   positions it observed and the torques it commanded.
+   positions it observed and the torques it commanded. :func:`feedforward_agent` calibrates
+   on an episode of the default length (8 s) when the env's episodes are shorter: the paper's
+   references reverse each joint first at 2 s (``smcspo-eval --set episode_seconds=2`` ran a
+   calibration that never saw a reversal, and aborted).
 2. Offline, non-causal derivatives of the encoder positions by central differences over
    ``+-span`` samples (default 6, 10 ms at 600 Hz): ``qd~_k = (q_(k+h) - q_(k-h)) / (2 h dt)``,
    ``qdd~_k = (q_(k+h) - 2 q_k + q_(k-h)) / (h dt)^2``.
@@ -74,6 +77,7 @@ from smcspo_gym.evaluation.records import FEEDFORWARD_AGENTS
 __all__ = [
     "FEEDFORWARD_KINDS",
     "CoulombCalibration",
+    "default_length_env",
     "feedforward_agent",
     "fit_coulomb",
     "identify_coulomb",
@@ -230,9 +234,16 @@ def identify_coulomb(
         raise ValueError(f"the calibration episode ended early: {trace.failure}")
     n = trace.q.shape[1]
     q_measured = np.array(recorder.observations)[:, :n]
-    jump, terms, samples = fit_coulomb(
-        q_measured, np.array(recorder.torques), float(env.unwrapped.dt), span, min_speed
-    )
+    dt = float(env.unwrapped.dt)
+    try:
+        jump, terms, samples = fit_coulomb(
+            q_measured, np.array(recorder.torques), dt, span, min_speed
+        )
+    except ValueError as exc:
+        raise ValueError(
+            f"{exc} (in the {len(q_measured) * dt:g} s calibration episode of "
+            f"{env.unwrapped.spec_robot.name})"
+        ) from None
     j = np.maximum(jump, 0.0)
     return CoulombCalibration(
         levels=np.stack([j / 2.0, -j / 2.0], axis=1),
@@ -249,6 +260,27 @@ def oracle_levels(env: gym.Env) -> np.ndarray:
     return check_levels(base.coulomb, int(base.spec_robot.n_joints))
 
 
+def default_length_env(env: gym.Env) -> gym.Env | None:
+    """A fresh env like ``env`` with episodes of the default length, if ``env``'s are shorter.
+
+    The calibration's episode must hold the reference's reversals (the paper's: at 2 s and
+    6 s of 8 s); the evaluated episodes may be shorter. ``None`` when ``env``'s episodes are
+    already :data:`~smcspo_gym.envs.options.DEFAULT_EPISODE_SECONDS` or longer (the
+    calibration then runs on ``env`` itself, as it always did). The caller closes the env.
+    """
+    from smcspo_gym.envs.episode import EpisodeTimeLimit
+    from smcspo_gym.envs.options import DEFAULT_EPISODE_SECONDS
+
+    base = env.unwrapped
+    if base.episode_seconds >= DEFAULT_EPISODE_SECONDS:
+        return None
+    options = base.options.as_kwargs() | {
+        "episode_seconds": DEFAULT_EPISODE_SECONDS,
+        "render_mode": None,
+    }
+    return EpisodeTimeLimit(type(base)(base.spec_robot, **options))
+
+
 def feedforward_agent(
     kind: str,
     env: gym.Env,
@@ -262,8 +294,10 @@ def feedforward_agent(
         kind: One of :data:`FEEDFORWARD_KINDS`.
         env: The env the agent will run on.
         nominal: The nominal model (of the agent and of its calibration).
-        calibration_env: Where ``smcspo-ff`` calibrates (default ``env``; its episode is reset
-            with :data:`CALIBRATION_SEED`, so the env's later episodes are unchanged).
+        calibration_env: Where ``smcspo-ff`` calibrates (default ``env``, or a fresh env like
+            it of the default length if ``env``'s episodes are shorter,
+            :func:`default_length_env`; the episode is reset with :data:`CALIBRATION_SEED`, so
+            the env's later episodes are unchanged).
         levels: ``smcspo-ff``'s levels, already identified (no calibration episode then).
 
     Raises:
@@ -272,11 +306,15 @@ def feedforward_agent(
     if kind == "smcspo-ff-oracle":
         chosen = oracle_levels(env)
     elif kind == "smcspo-ff":
-        chosen = (
-            levels
-            if levels is not None
-            else identify_coulomb(calibration_env or env, nominal=nominal).levels
-        )
+        if levels is not None:
+            chosen = levels
+        else:
+            own = None if calibration_env is not None else default_length_env(env)
+            try:
+                chosen = identify_coulomb(calibration_env or own or env, nominal=nominal).levels
+            finally:
+                if own is not None:
+                    own.close()
     else:
         raise ValueError(f"kind must be one of {FEEDFORWARD_KINDS}, got {kind!r}")
     return FeedforwardSMCSPO.from_env(env, nominal=nominal, levels=chosen)
