@@ -22,6 +22,7 @@ import numpy as np
 from agents import observers as _observers
 from agents.design import PAPER_GAINS, Gains, design, per_joint_gain
 from agents.observers import Estimate, Observer, SlidingObserver, SlidingPerturbationObserver
+from agents.observers.base import check_sampling
 
 
 class NominalModel(Protocol):
@@ -280,6 +281,7 @@ class SMCSPO(_Agent):
         )
         self.gains: Gains = gains
         self.lambda_d = gains.lambda_d
+        check_sampling(observer if observer in ("spo", "so") else "", self.lambda_d, self.dt)
         if observer == "spo":
             self.observer: SlidingObserver = SlidingPerturbationObserver(gains, dt, discretisation)
         elif observer == "so":

@@ -28,6 +28,14 @@ from agents.observers.sliding import expm
 
 ArrayLike = float | Sequence[float] | np.ndarray
 
+#: The largest ``lambda_d * dt``: a pole beyond the Nyquist frequency ``pi/dt`` has no meaning
+#: for an observer sampled at ``dt``. Measured at 600 Hz on a ramp (relative error of the ESO's
+#: ``qd_hat``, exact discretisation): 4e-11 at 0.05 (the paper's PUMA gains, lambda_d = 50),
+#: 1.6e-6 at pi, 3e-4 at 10, NaN from about 1e4 (the matrix exponential of entries up to
+#: ``(lambda_d dt)^3`` loses every digit; the Kalman filter's ``qd_hat`` was -0.92 for a true
+#: 0.06 at ``lambda_d = 1e6``).
+MAX_LAMBDA_DT = math.pi
+
 
 @dataclass(frozen=True)
 class Estimate:
@@ -91,6 +99,24 @@ def per_joint(name: str, value: Any, n: int) -> np.ndarray:
     return arr.copy()
 
 
+def check_sampling(name: str, lambda_d: np.ndarray, dt: float) -> None:
+    """Refuse a ``lambda_d`` beyond the Nyquist frequency ``pi/dt`` (:data:`MAX_LAMBDA_DT`).
+
+    Raises:
+        ValueError: Naming the joint, ``lambda_d * dt`` and the largest ``lambda_d`` allowed.
+    """
+    products = lambda_d * dt
+    j = int(np.argmax(products))
+    if products[j] > MAX_LAMBDA_DT:
+        raise ValueError(
+            f"{name or 'the'} observer: lambda_d * dt = {products[j]:.4g} (joint {j}: lambda_d "
+            f"{lambda_d[j]:g} rad/s at dt {dt:g} s) exceeds pi: a pole beyond the Nyquist "
+            f"frequency pi/dt = {MAX_LAMBDA_DT / dt:.6g} rad/s cannot be represented by an "
+            "observer sampled at dt (its exact discretisation loses its accuracy there, and "
+            "overflows to NaN further on); lower lambda_d or the sampling period"
+        )
+
+
 def solve_small(a: list[list[float]], b: list[float]) -> list[float]:
     """``a^-1 b`` for a small dense matrix, by Gaussian elimination with partial pivoting.
 
@@ -143,6 +169,7 @@ class Observer:
         self.nominal_model = nominal_model
         self.dt = check_dt(dt)
         self.lambda_d = per_joint("lambda_d", lambda_d, self.n)
+        check_sampling(self.name, self.lambda_d, self.dt)
         self.omega = self.lambda_d.copy()
         self._y_prev: np.ndarray | None = None
 
