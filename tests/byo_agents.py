@@ -49,3 +49,23 @@ def no_predict(env: Any) -> object:
 
 
 NOT_CALLABLE = 42
+
+
+class _Bad:
+    """An agent whose torques are ``action`` (NaN, or the wrong shape)."""
+
+    def __init__(self, action: np.ndarray) -> None:
+        self.action = action
+
+    def predict(self, observation: np.ndarray, **kwargs: Any) -> tuple[np.ndarray, None]:
+        return self.action, None
+
+
+def nan_torques(env: Any) -> _Bad:
+    """A factory whose agent commands NaN torques."""
+    return _Bad(np.full(env.action_space.shape, np.nan))
+
+
+def wrong_shape(env: Any) -> _Bad:
+    """A factory whose agent commands one torque too many."""
+    return _Bad(np.zeros(env.action_space.shape[0] + 1))

@@ -260,6 +260,11 @@ def _run(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
         return _fail("interrupted; results.json not written", 130)
     written = [*(str(p) for p in results), f"{len(figures)} figures"]
     emit(f"wrote {', '.join(written)} in {time.perf_counter() - start:.1f} s")
+    if ev.errors:  # the finished agents are written above; say which did not finish
+        more = f" (and {len(ev.errors) - 1} more, see results.json)" if len(ev.errors) > 1 else ""
+        return _fail(
+            f"{ev.errors[0]['error']}{more}; the other agents' results are in {args.out}", 1
+        )
     return 0
 
 

@@ -227,6 +227,9 @@ class Evaluation:
     #: Measurements beyond the runs, by name: ``"eq47"``, the lambda_d sweep of
     #: :func:`smcspo_gym.evaluation.claims.eq47_sweep` (a list of ``Eq47Point``).
     sweeps: dict[str, Any] = field(default_factory=dict)
+    #: The runs whose agent raised during an episode (``{env, agent, nominal, seed, error}``),
+    #: left out of the tables; ``smcspo-eval`` writes the others and exits with status 1.
+    errors: list[dict[str, Any]] = field(default_factory=list)
 
     def summary(self, run: Run) -> Summary:
         """The metrics of a run."""

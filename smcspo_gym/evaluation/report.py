@@ -101,6 +101,8 @@ def to_json(ev: Evaluation, extra: Mapping[str, Any] | None = None) -> dict[str,
             }
             for c in ev.claims
         ],
+        # agents that raised mid-episode (left out of "envs"); absent when every one finished
+        **({"errors": list(ev.errors)} if getattr(ev, "errors", None) else {}),
         **(extra or {}),
     }
     return _clean(doc)

@@ -171,6 +171,8 @@ class Runner:
         self.feedforward_levels: dict[Run, np.ndarray] = {}
         self.traces: dict[Run, list[Trace]] = {}
         self.summaries: dict[Run, Summary] = {}
+        #: The runs whose agent raised during an episode: ``{env, agent, nominal, seed, error}``.
+        self.errors: dict[Run, dict[str, Any]] = {}
 
     def env(self, condition: Condition, velocity_sensor: bool = False) -> gym.Env:
         """The (cached) env of a condition; building it checks the options."""
@@ -195,10 +197,15 @@ class Runner:
         return self._predictors[run]
 
     def execute(self, runs: Iterable[Run], progress: bool = False) -> None:
-        """Prepare every run first (so bad input fails fast), then run the episodes."""
+        """Prepare every run first (so bad input fails fast), then run the episodes.
+
+        An agent that raises during an episode (a NaN or wrongly shaped action, an exception of
+        its own) fails its run only: the error, naming the agent, the env and the seed, goes to
+        :attr:`errors`, and the other runs go on, as a sweep keeps a failed row.
+        """
         from tqdm import tqdm
 
-        todo = [r for r in dict.fromkeys(runs) if r not in self.traces]
+        todo = [r for r in dict.fromkeys(runs) if r not in self.traces and r not in self.errors]
         for run in todo:
             self.prepare(run)
         with tqdm(
@@ -212,9 +219,16 @@ class Runner:
                 env, predictor = self._predictors[run]
                 bar.set_postfix_str(f"{run.condition.env_id} {run.key}", refresh=False)
                 traces = []
-                for seed in self.seeds:
-                    traces.append(run_episode(env, predictor, seed))
+                for k, seed in enumerate(self.seeds):
+                    try:
+                        traces.append(run_episode(env, predictor, seed))
+                    except Exception as exc:
+                        self.errors[run] = _run_error(run, seed, exc)
+                        bar.update(len(self.seeds) - k)
+                        break
                     bar.update()
+                if run in self.errors:
+                    continue
                 self.traces[run] = traces
                 self.summaries[run] = summarise(traces, self.window_start)
 
@@ -229,6 +243,20 @@ class Runner:
             env.close()
         self._envs.clear()
         self._predictors.clear()
+
+
+def _run_error(run: Run, seed: int, exc: Exception) -> dict[str, Any]:
+    """What :attr:`Runner.errors` records of a run whose episode raised."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    nominal = f" (nominal {run.nominal})" if run.nominal else ""
+    return {
+        "env": run.condition.env_id,
+        "agent": run.agent.label,
+        "nominal": run.nominal,
+        "seed": int(seed),
+        "error": f"agent {run.agent.label!r}{nominal} on {run.condition.env_id}, seed {seed}: "
+        f"{type(exc).__name__}: {text}",
+    }
 
 
 # ---------------------------------------------------------------------------------- evaluation
@@ -339,9 +367,17 @@ def evaluate(
                 if runs:
                     tables.append(Table(condition, nominal, runs))
         planned = [r for t in tables for r in t.runs]
-        if claims:
-            planned += claim_runs(tables)
-        runner.execute(planned, progress=progress)
+        needed = claim_runs(tables) if claims else []
+        runner.execute(planned + needed, progress=progress)
+        if runner.errors:  # keep what finished: the tables without the failed runs
+            tables = [
+                Table(t.condition, t.nominal, [r for r in t.runs if r not in runner.errors])
+                for t in tables
+            ]
+            tables = [t for t in tables if t.runs]
+            # the claims compare given runs: without one of them they cannot be measured
+            compared = [r for r in planned if r.agent.classical] + needed
+            claims = claims and not any(r in runner.errors for r in compared)
         result = Evaluation(
             tables=tables,
             claims=[],
@@ -350,6 +386,7 @@ def evaluate(
             seeds=list(runner.seeds),
             window_start=float(window_start),
             agents=[s.label for s in specs],
+            errors=list(runner.errors.values()),
         )
         if claims:
             result.sweeps["eq47"] = eq47_sweep(tables, runner.seeds[0], window_start)
