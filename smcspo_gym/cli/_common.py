@@ -61,6 +61,21 @@ def non_negative_float(text: str) -> float:
     return value
 
 
+def folder_name(text: str) -> str:
+    """An argparse type: an output folder's name; an empty one (the current folder) is refused."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(
+            f"expected a folder name, got {text!r} (it would write into the current folder; "
+            "give --out . for that)"
+        )
+    return text
+
+
+def folder_path(text: str) -> Path:
+    """:func:`folder_name` as a :class:`~pathlib.Path`."""
+    return Path(folder_name(text))
+
+
 def prepare_out_folder(folder: Path, prog: str) -> list[Path]:
     """Create ``folder`` (and its missing parents) and write and remove a probe file in it.
 

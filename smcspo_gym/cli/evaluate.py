@@ -34,6 +34,7 @@ from smcspo_gym.cli import positive_int
 from smcspo_gym.cli._common import (
     OneLineParser,
     emit,
+    folder_path,
     non_negative_float,
     non_negative_int,
     prepare_out_folder,
@@ -82,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=non_negative_int, default=0, help="first seed, >= 0 (default: 0)")
     p.add_argument(
-        "--out", type=Path, default=Path("results"), help="output folder (default: results/)"
+        "--out", type=folder_path, default=Path("results"), help="output folder (default: results/)"
     )
     p.add_argument(
         "--set",

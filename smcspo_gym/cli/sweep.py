@@ -31,6 +31,7 @@ from smcspo_gym.cli import positive_int
 from smcspo_gym.cli._common import (
     OneLineParser,
     emit,
+    folder_path,
     non_negative_float,
     non_negative_int,
     prepare_out_folder,
@@ -95,7 +96,9 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"local worker processes, or a local Ray's CPUs (default: {os.cpu_count()})",
     )
     p.add_argument("--address", default=None, help="a Ray cluster's address, e.g. auto")
-    p.add_argument("--out", type=Path, default=None, help=f"output folder (default: {DEFAULT_OUT})")
+    p.add_argument(
+        "--out", type=folder_path, default=None, help=f"output folder (default: {DEFAULT_OUT})"
+    )
     p.add_argument(
         "--baseline", default=None, help="the heatmap's reference agent (default: smcspo)"
     )
@@ -193,6 +196,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     except (ValueError, TypeError, FileNotFoundError, ImportError) as exc:
         return _fail(exc)
+    if not str(data.get("out", DEFAULT_OUT)).strip():
+        return _fail("out must be a folder name, got '' (it would write into the current folder)")
     out = Path(data.get("out", DEFAULT_OUT))
     if out.exists() and not out.is_dir():
         return _fail(f"--out {out} exists and is not a folder")
@@ -236,6 +241,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         close = getattr(backend, "close", None)
         if close is not None:
             close()
+    if not args.no_figures and result.heatmap_skipped:
+        print(f"{PROG}: note: no heatmap: {result.heatmap_skipped}", file=sys.stderr)
     emit(
         f"{len(cells)} cells: {result.new} run now, {result.skipped} already recorded, "
         f"{result.failed} failed; wrote {out / 'episodes.csv'}, "

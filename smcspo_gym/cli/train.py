@@ -18,6 +18,7 @@ from collections.abc import Sequence
 import gymnasium as gym
 
 from smcspo_gym.cli import positive_int as _positive_int
+from smcspo_gym.cli._common import folder_name
 from smcspo_gym.envs.options import parse_set_options
 
 
@@ -88,7 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
         default=d.seed,
         help=f"seed of the model, the training envs and the evaluation episodes (default {d.seed})",
     )
-    p.add_argument("--out", default=d.out, help=f"run directory (default {d.out})")
+    p.add_argument(
+        "--out", type=folder_name, default=d.out, help=f"run directory (default {d.out})"
+    )
     p.add_argument("--no-residual", action="store_true", help="pure RL: the policy is the torque")
     p.add_argument(
         "--n-envs",
@@ -105,9 +108,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--base",
-        default=d.base,
+        default=None,
         metavar="AGENT",
-        help="the controller the residual learns on top of: smcspo-ff (default: SMCSPO plus "
+        help="the controller the residual learns on top of (not with --no-residual, which has "
+        "none): smcspo-ff (default: SMCSPO plus "
         "the Coulomb feedforward it identifies in one calibration episode), smcspo, smc, ctm (both "
         "read the tachometer, which their env then gets), adrc, LAW:OBSERVER (smc:eso, ctm:dob, "
         "...) or package.module:factory (imports and runs that module: name only code you trust)",
@@ -178,6 +182,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
     except _UsageError as exc:
         return _error(exc)
+    if args.no_residual and args.base is not None:  # a pure-RL policy has no base
+        return _error(f"--base {args.base} is for a residual policy; --no-residual has no base")
     if os.path.exists(args.out) and not os.path.isdir(args.out):  # before any work
         return _error(f"--out {args.out} exists and is not a folder")
     try:
@@ -202,7 +208,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 n_envs=args.n_envs,
                 env_kwargs=parse_set_options(args.set),
                 scale=None if args.scale is None else tuple(args.scale),
-                base=args.base,
+                base=args.base or TrainConfig.base,
                 hold_steps=args.hold_steps,
                 checkpoint_freq=args.checkpoint_freq,
                 eval_freq=args.eval_freq,

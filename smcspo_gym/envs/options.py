@@ -564,10 +564,12 @@ def parse_set_options(items: Iterable[str] | None) -> dict[str, Any]:
     """Parse ``key=value`` strings into env options; keys are checked against :data:`OPTIONS`.
 
     Raises:
-        ValueError: For an item without ``=``, or an option the env does not have.
+        ValueError: For an item without ``=``, an option the env does not have, or an option
+            given twice (which of the two was meant is not for the parser to guess).
     """
     allowed = env_option_names()
     options: dict[str, Any] = {}
+    given: dict[str, str] = {}
     for item in items or ():
         key, sep, value = item.partition("=")
         key = key.strip()
@@ -575,6 +577,11 @@ def parse_set_options(items: Iterable[str] | None) -> dict[str, Any]:
             raise ValueError(f"--set expects key=value, got {item!r}")
         if key not in allowed:
             raise ValueError(f"unknown env option {key!r}; options are: {', '.join(allowed)}")
+        if key in given:
+            raise ValueError(
+                f"--set gives {key!r} twice ({given[key]!r} and {item!r}): give each option once"
+            )
+        given[key] = item
         options[key] = parse_value(value)
     return options
 

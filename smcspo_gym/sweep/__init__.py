@@ -66,6 +66,8 @@ class SweepResult:
     new: int
     skipped: int
     files: list[Path] = field(default_factory=list)
+    #: Why no heatmap was drawn although figures were asked for ("" if one was, or none asked).
+    heatmap_skipped: str = ""
 
     @property
     def failed(self) -> int:
@@ -173,6 +175,12 @@ def run_sweep(
             backend.run(todo, on_row)
     result = SweepResult(rows=list(log.rows), new=new, skipped=skipped)
     result.files.append(report.write_summary(out / SUMMARY, log.rows, group, metrics))
+    if figures and axes is None:
+        swept = ", ".join(spec.axes) or "none"
+        result.heatmap_skipped = (
+            f"it needs two grid axes (X by Y) and this sweep has {len(spec.axes)} ({swept}); "
+            "summary.csv holds every condition"
+        )
     if figures and axes is not None:
         values = {name: [value_text(v) for v in vals] for name, vals in spec.grid}
         result.files.append(
