@@ -194,6 +194,14 @@ class _Agent:
         A batch of one observation (shape ``(1, d)``, as from a one-env VecEnv) gives a batch of
         one action. ``episode_start[0]`` true resets the agent first; so does the first call.
 
+        ``predict`` before :meth:`reset` is therefore safe, and not refused as an observer's
+        ``update`` before ``reset(q0)`` is: an observer cannot start without the first measured
+        position, which ``update`` is not given, while an agent takes it from its first
+        observation and starts its observer there, exactly as after ``reset()`` (bit for bit;
+        ``tests/controllers/test_agent_api.py``). SB3's ``evaluate_policy`` relies on this: it
+        calls ``predict`` with ``episode_start`` and never ``reset``. What is not safe is a new
+        episode without either: call ``reset()`` or pass ``episode_start`` at its first step.
+
         Args:
             observation: The env's observation, shape ``(d,)`` or ``(1, d)``.
             state: Unused (the agent keeps its own state); returned as given.
@@ -375,8 +383,21 @@ class _ObserverLaw(_Agent):
         observer: str | Observer | None,
         robust_gain: Any,
         observer_kwargs: dict[str, Any] | None,
+        tuning: str | None = None,
     ) -> None:
         self.observer: Observer | None = None
+        if tuning is not None:
+            if not isinstance(observer, str):
+                raise TypeError(
+                    "tuning is for an observer given by name (observer='eso', ...); an observer "
+                    "instance, or none, has its tuning already"
+                )
+            given = (observer_kwargs or {}).get("tuning", tuning)
+            if given != tuning:
+                raise ValueError(
+                    f"tuning={tuning!r} and observer_kwargs={{'tuning': {given!r}}} disagree"
+                )
+            observer_kwargs = {**(observer_kwargs or {}), "tuning": tuning}
         if observer is None:
             if observer_kwargs:
                 raise TypeError("observer_kwargs needs an observer= to go to")
@@ -445,6 +466,9 @@ class SMC(_ObserverLaw):
         observer: ``None`` (measured velocity, eq. (53) as in the paper) or an observer.
         observer_kwargs: Options for :func:`agents.observers.make` (e.g. ``tuning``,
             ``lambda_d``; default: the law's ``lambda_d``).
+        tuning: The named observer's tuning rule, ``"poles"`` or ``"bandwidth"`` (see
+            :mod:`agents.observers`), so that ``from_env(env, observer="eso",
+            tuning="bandwidth")`` builds it; the same as ``observer_kwargs={"tuning": ...}``.
     """
 
     def __init__(
@@ -455,6 +479,7 @@ class SMC(_ObserverLaw):
         robust_gain: float | Sequence[float] | None = None,
         observer: str | Observer | None = None,
         observer_kwargs: dict[str, Any] | None = None,
+        tuning: str | None = None,
     ) -> None:
         self.needs_velocity = observer is None
         super().__init__(nominal_model, dt)
@@ -467,7 +492,7 @@ class SMC(_ObserverLaw):
             raise ValueError("lambda_d and robust_gain must be positive")
         self.lambda_d = lam.copy()
         self.gains = {"K": k.copy(), "eps": k / lam, "c": lam.copy()}
-        self._setup_observer(observer, k.copy(), observer_kwargs)
+        self._setup_observer(observer, k.copy(), observer_kwargs, tuning)
 
     def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
         n = self.n
@@ -524,6 +549,8 @@ class CTM(_ObserverLaw):
         lambda_d: Pole location, rad/s. Default: the paper's.
         observer: ``None`` (measured velocity, eq. (54) as in the paper) or an observer.
         observer_kwargs: Options for :func:`agents.observers.make`.
+        tuning: The named observer's tuning rule, ``"poles"`` or ``"bandwidth"``, as for
+            :class:`SMC`.
     """
 
     def __init__(
@@ -533,6 +560,7 @@ class CTM(_ObserverLaw):
         lambda_d: float | Sequence[float] | None = None,
         observer: str | Observer | None = None,
         observer_kwargs: dict[str, Any] | None = None,
+        tuning: str | None = None,
     ) -> None:
         self.needs_velocity = observer is None
         super().__init__(nominal_model, dt)
@@ -542,7 +570,7 @@ class CTM(_ObserverLaw):
             raise ValueError("lambda_d must be positive")
         self.lambda_d = lam
         self.gains = {"Kp": lam * lam, "Kv": 2.0 * lam}
-        self._setup_observer(observer, None, observer_kwargs)
+        self._setup_observer(observer, None, observer_kwargs, tuning)
 
     def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
         n = self.n

@@ -39,6 +39,7 @@ from agents.observers.linear import (
     KalmanObserver,
     SlidingProtocolObserver,
     TimeDelayEstimator,
+    TuningWarning,
 )
 from agents.observers.nonlinear import HighGainObserver, LevantDifferentiator
 from agents.observers.sliding import (
@@ -140,6 +141,7 @@ __all__ = [
     "SlidingPerturbationObserver",
     "SlidingProtocolObserver",
     "TimeDelayEstimator",
+    "TuningWarning",
     "expm",
     "make",
 ]

@@ -12,6 +12,7 @@ LinearObserver`), as the SPO's default ``"foh"``.
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -21,6 +22,20 @@ from agents.observers.base import ArrayLike, LinearObserver, Observer, per_joint
 from agents.observers.sliding import SlidingObserver, SlidingPerturbationObserver
 
 TUNINGS = ("poles", "bandwidth")
+
+
+class TuningWarning(UserWarning):
+    """``tuning="bandwidth"`` asked of an observer on which it changes nothing (SO, SPO, HGO)."""
+
+
+def warn_same_tuning(name: str, why: str) -> None:
+    """Warn that ``tuning="bandwidth"`` builds the same ``name`` observer as ``"poles"``."""
+    warnings.warn(
+        f"tuning='bandwidth' changes nothing for the {name!r} observer: {why}; it is the same "
+        "observer as tuning='poles'",
+        TuningWarning,
+        stacklevel=3,
+    )
 
 
 def check_tuning(tuning: Any) -> str:
@@ -63,14 +78,18 @@ class SlidingProtocolObserver(Observer):
     :func:`agents.design` (eq. (43): ``k1/eps_o = 3 lambda_d``, ``k2/k1 = lambda_d``,
     ``alpha3 = sqrt(lambda_d/3)``, every pole of eq. (42) at ``-lambda_d``). The core gets the
     same nominal accelerations and measurements as inside SMCSPO, so its estimates are the same.
-    ``tuning="bandwidth"`` changes nothing: the SPO is the reference bandwidth, and the SO has
-    no ``Psi^`` to equalise.
+    ``tuning="bandwidth"`` changes nothing, and says so in a :class:`TuningWarning` (accepted,
+    not refused, so that a table of every observer under both rules, as
+    :mod:`smcspo_gym.evaluation.observers` draws, has the SO and SPO rows): the SPO inside its
+    boundary layer is the ESO at ``w = lambda_d``, the reference bandwidth itself, and the SO
+    has no ``Psi^`` whose bandwidth could be equalised.
 
     Args:
         nominal_model: ``I(q)``, used for ``v = I^-1 u``.
         dt: Sampling period, s.
         lambda_d: Pole location, rad/s.
-        tuning: ``"poles"`` or ``"bandwidth"`` (no effect here).
+        tuning: ``"poles"`` or ``"bandwidth"`` (no effect here, with a
+            :class:`TuningWarning`).
         robust_gain: ``k2 = Gamma``, an upper bound of ``|Psi|`` (eq. (9)), rad/s^2. Default:
             the paper's for ``nominal_model.robot``.
         discretisation: The core's, ``"foh"`` (default), ``"zoh"`` or ``"euler"``.
@@ -88,8 +107,15 @@ class SlidingProtocolObserver(Observer):
         perturbation: bool = True,
     ) -> None:
         super().__init__(nominal_model, dt, lambda_d)
-        check_tuning(tuning)
         self.name = "spo" if perturbation else "so"
+        if check_tuning(tuning) == "bandwidth":
+            warn_same_tuning(
+                self.name,
+                "inside its boundary layer the SPO is the ESO at w = lambda_d, the reference "
+                "bandwidth itself"
+                if perturbation
+                else "the SO has no perturbation estimate whose bandwidth could be equalised",
+            )
         self.gains = design(self.lambda_d, paper_robust_gain(nominal_model, robust_gain, self.n))
         cls = SlidingPerturbationObserver if perturbation else SlidingObserver
         self.core: SlidingObserver = cls(self.gains, self.dt, discretisation)

@@ -8,7 +8,12 @@ from typing import Any
 import numpy as np
 
 from agents.observers.base import ArrayLike, Observer, per_joint
-from agents.observers.linear import ExtendedStateObserver, check_tuning, paper_robust_gain
+from agents.observers.linear import (
+    ExtendedStateObserver,
+    check_tuning,
+    paper_robust_gain,
+    warn_same_tuning,
+)
 
 #: A joint-speed bound for the HGO's saturation: the PUMA 560's velocity limit, rad/s.
 DEFAULT_QD_MAX = 20.0
@@ -39,7 +44,9 @@ class HighGainObserver(ExtendedStateObserver):
         nominal_model: ``I(q)``, for ``v = I^-1 u``.
         dt: Sampling period, s.
         lambda_d: ``1/eps``, rad/s.
-        tuning: ``"poles"`` or ``"bandwidth"`` (identical: the ESO's bandwidth).
+        tuning: ``"poles"`` or ``"bandwidth"`` (identical: inside the saturation bounds it is
+            the ESO at ``w = lambda_d``, the reference bandwidth itself; ``"bandwidth"`` is
+            accepted with a :class:`~agents.observers.linear.TuningWarning` saying so).
         psi_max: ``M_psi`` per joint, rad/s^2. Default: the paper's robust gain ``Gamma``, the
             bound of ``|Psi|`` that the SPO is designed on (eq. (9)).
         qd_max: ``M_v`` per joint, rad/s. Default :data:`DEFAULT_QD_MAX`.
@@ -57,6 +64,12 @@ class HighGainObserver(ExtendedStateObserver):
         qd_max: ArrayLike = DEFAULT_QD_MAX,
     ) -> None:
         super().__init__(nominal_model, dt, lambda_d, tuning)
+        if tuning == "bandwidth":
+            warn_same_tuning(
+                "hgo",
+                "inside its saturation bounds it is the ESO at w = lambda_d, the reference "
+                "bandwidth itself",
+            )
         self.psi_max = paper_robust_gain(nominal_model, psi_max, self.n)
         self.qd_max = per_joint("qd_max", qd_max, self.n)
         self.eps = 1.0 / self.omega

@@ -58,6 +58,7 @@ agents, so they do not share results.json's schema), and the figures of
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -192,7 +193,9 @@ def make_observer(name: str, stream: Stream, tuning: str) -> observers.Observer:
     kwargs: dict[str, Any] = {}
     if name == "kalman" and stream.resolution is not None:
         kwargs["resolution"] = stream.resolution
-    return observers.make(name, stream.model, stream.dt, stream.lambda_d, tuning, **kwargs)
+    with warnings.catch_warnings():  # the suite tabulates every observer under both rules
+        warnings.simplefilter("ignore", observers.TuningWarning)
+        return observers.make(name, stream.model, stream.dt, stream.lambda_d, tuning, **kwargs)
 
 
 def drive(ob: observers.Observer, stream: Stream) -> tuple[np.ndarray, np.ndarray]:
