@@ -1,9 +1,9 @@
-"""The import drawing of smcspo_gym: no circle, and the lower layers never import the higher ones.
+"""The import drawing of smcspo_gym and agents: no circle, the lower layers never import the higher.
 
-Every ``import`` of a ``smcspo_gym`` module in the package's source is an edge, also one inside a
-function (a lazy import is still a dependency). The deprecated aliases at the top of the package
-(``smcspo_gym/training.py``, ...) point at their new modules through ``importlib`` and are not
-edges.
+Every ``import`` of a ``smcspo_gym`` or ``agents`` module in the two packages' source is an edge,
+also one inside a function (a lazy import is still a dependency). The deprecated old paths
+(``smcspo_gym.training``, ...) are no files: ``smcspo_gym/_deprecated.py`` serves them from one
+table through ``importlib``, and they are not edges.
 """
 
 from __future__ import annotations
@@ -11,26 +11,30 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import agents
 import smcspo_gym
 
 ROOT = Path(smcspo_gym.__file__).parent
+#: The two top-level packages whose modules make the graph.
+ROOTS = (ROOT, Path(agents.__file__).parent)
+TOPS = tuple(root.name for root in ROOTS)
 #: Layers that must not import the higher ones.
 LOWER = ("smcspo_gym.sim", "smcspo_gym.envs", "smcspo_gym.episodes", "smcspo_gym.io")
 HIGHER = ("smcspo_gym.evaluation", "smcspo_gym.rl", "smcspo_gym.cli", "smcspo_gym.bench")
 
 
 def _modules() -> dict[str, Path]:
-    """The package's modules: its ``.py`` files and its compiled extensions (``_substeps``)."""
+    """The packages' modules: their ``.py`` files and compiled extensions (``_substeps``)."""
     found = {}
-    for path in [*ROOT.rglob("*.so"), *ROOT.rglob("*.c")]:  # built or not
-        found[".".join((*path.relative_to(ROOT.parent).parent.parts, path.name.split(".")[0]))] = (
-            path
-        )
-    for path in ROOT.rglob("*.py"):
-        parts = path.relative_to(ROOT.parent).with_suffix("").parts
-        if parts[-1] == "__init__":
-            parts = parts[:-1]
-        found[".".join(parts)] = path
+    for root in ROOTS:
+        for path in [*root.rglob("*.so"), *root.rglob("*.c")]:  # built or not
+            parts = (*path.relative_to(root.parent).parent.parts, path.name.split(".")[0])
+            found[".".join(parts)] = path
+        for path in root.rglob("*.py"):
+            parts = path.relative_to(root.parent).with_suffix("").parts
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            found[".".join(parts)] = path
     return found
 
 
@@ -41,30 +45,44 @@ def _target(name: str, modules: dict[str, Path]) -> str | None:
     return name or None
 
 
+def _imported_names(module: str, path: Path) -> list[str]:
+    """Every dotted name ``module`` imports, relative imports resolved, lazy ones included."""
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    found: list[str] = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join([*anchor, base] if base else anchor)
+            found += [f"{base}.{a.name}" for a in node.names]
+    return found
+
+
+def external_imports() -> dict[str, set[str]]:
+    """``module -> the top-level names of everything it imports`` (``numpy``, ``pybullet``...)."""
+    return {
+        module: {name.split(".")[0] for name in _imported_names(module, path)}
+        for module, path in _modules().items()
+        if path.suffix == ".py"
+    }
+
+
 def import_graph() -> dict[str, set[str]]:
-    """``module -> the smcspo_gym modules it imports``."""
+    """``module -> the smcspo_gym and agents modules it imports``."""
     modules = _modules()
     graph: dict[str, set[str]] = {m: set() for m in modules}
     for module, path in modules.items():
         if path.suffix != ".py":
             continue
-        package = module if path.name == "__init__.py" else module.rpartition(".")[0]
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            names: list[str] = []
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom):
-                base = node.module or ""
-                if node.level:
-                    anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
-                    base = ".".join([*anchor, base] if base else anchor)
-                names = [f"{base}.{a.name}" for a in node.names]
-            for name in names:
-                if name.split(".")[0] != "smcspo_gym":
-                    continue
-                target = _target(name, modules)
-                if target is not None and target != module:
-                    graph[module].add(target)
+        for name in _imported_names(module, path):
+            if name.split(".")[0] not in TOPS:
+                continue
+            target = _target(name, modules)
+            if target is not None and target != module:
+                graph[module].add(target)
     return graph
 
 
@@ -112,8 +130,36 @@ def test_the_cycle_finder_finds_a_circle() -> None:
     assert _cycle({"a": {"b"}, "b": set(), "c": {"a", "b"}}) is None
 
 
+def test_the_graph_covers_agents_and_its_lazy_imports() -> None:
+    graph = import_graph()
+    assert {"agents", "agents.controllers", "agents.observers.linear"} <= set(graph)
+    assert "agents.observers.base" in graph["agents.observers.analysis"]
+    assert "agents.observers" in graph["agents.controllers"]  # `from agents import observers`
+    assert "agents" in graph["smcspo_gym.envs.wrappers"]  # a lazy `from agents import SMCSPO`
+
+
 def test_the_package_has_no_import_circle() -> None:
     assert _cycle(import_graph()) is None
+
+
+def test_agents_has_no_import_circle_among_its_own_modules() -> None:
+    graph = import_graph()
+    own = {
+        m: {t for t in ts if _in(t, ("agents",))} for m, ts in graph.items() if _in(m, ("agents",))
+    }
+    assert len(own) >= 8
+    assert _cycle(own) is None
+
+
+def test_agents_imports_neither_pybullet_nor_smcspo_gym() -> None:
+    imports = external_imports()
+    agents_modules = [m for m in imports if _in(m, ("agents",))]
+    assert "agents.observers.sliding" in agents_modules
+    assert "numpy" in imports["agents.observers.sliding"]  # the scan sees third-party imports
+    wrong = sorted(
+        (m, top) for m in agents_modules for top in imports[m] & {"pybullet", "smcspo_gym"}
+    )
+    assert wrong == []
 
 
 def test_the_rl_modules_have_no_circle_among_them() -> None:

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from agents.observers.base import Observer
-from agents.observers.linear import kalman_unit_gains
+from agents.observers.kalman_gains import kalman_unit_gains
 
 #: Observers with a rational analytic transfer function.
 RATIONAL = ("so", "spo", "eso", "hgo", "dob", "kalman")

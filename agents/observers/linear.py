@@ -17,7 +17,9 @@ from typing import Any
 import numpy as np
 
 from agents.design import PAPER_GAINS, design
+from agents.observers.analysis import bandwidth_omega
 from agents.observers.base import ArrayLike, LinearObserver, Observer, per_joint
+from agents.observers.kalman_gains import kalman_unit_gains
 from agents.observers.sliding import SlidingObserver, SlidingPerturbationObserver
 
 TUNINGS = ("poles", "bandwidth")
@@ -47,8 +49,6 @@ def paper_robust_gain(nominal_model: Any, robust_gain: ArrayLike | None, n: int)
 def _omega(obs: Observer, tuning: str) -> np.ndarray:
     if check_tuning(tuning) == "poles":
         return obs.lambda_d.copy()
-    from agents.observers.analysis import bandwidth_omega
-
     return np.array([bandwidth_omega(obs.name, lam, obs.dt) for lam in obs.lambda_d])
 
 
@@ -223,29 +223,6 @@ class DisturbanceObserver(LinearObserver):
 
 
 # ---------------------------------------------------------------------------- Kalman
-
-
-def kalman_unit_gains() -> np.ndarray:
-    """Steady-state Kalman-Bucy gain of the triple integrator at unit noise ratio ``q/r = 1``.
-
-    Model: ``x = [q, qd, Psi]``, ``x' = A x + [0, v, 0] + [0, 0, 1] w_psi`` (``Psi`` a random
-    walk of intensity ``q``), ``y = x1 + n`` (intensity ``r``). The filter Riccati equation
-    ``A P + P A^T - P C^T C P / r + G q G^T = 0`` is solved through the stable invariant
-    subspace of its Hamiltonian (numpy only). The gain ``L = P C^T / r``.
-
-    Returns:
-        ``L`` at ``q/r = 1``: ``(2, 2, 1)`` (third-order Butterworth, poles on the unit circle).
-    """
-    a = np.diag([1.0, 1.0], 1)
-    c = np.array([[1.0, 0.0, 0.0]])
-    g = np.array([[0.0], [0.0], [1.0]])
-    # Dual control ARE: F^T X + X F - X B B^T X + Q = 0 with F = A^T, B = C^T, Q = G G^T.
-    f = a.T
-    ham = np.block([[f, -c.T @ c], [-(g @ g.T), -f.T]])
-    vals, vecs = np.linalg.eig(ham)
-    stable = vecs[:, vals.real < 0]
-    p = np.real(stable[3:] @ np.linalg.inv(stable[:3]))
-    return (p @ c.T).ravel()
 
 
 class KalmanObserver(ExtendedStateObserver):
