@@ -1,6 +1,8 @@
 """smcspo-gym: the SMCSPO paper's robot arms (Moura, Elmali and Olgac 1997) as Gymnasium envs.
 
-Importing the package registers ``SCARA-v0`` (Section 8) and ``PUMA560-v0`` (Section 9).
+Importing the package registers ``SCARA-v0`` (Section 8) and ``PUMA560-v0`` (Section 9), and
+serves the module paths that moved in 0.2 (``smcspo_gym.env``, ...) from one table,
+:data:`smcspo_gym._deprecated.MOVED`, with a ``DeprecationWarning``.
 """
 
 from __future__ import annotations
@@ -9,6 +11,8 @@ from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
 import gymnasium as gym
+
+from smcspo_gym import _deprecated
 
 try:
     __version__ = version("smcspo-gym")
@@ -51,5 +55,6 @@ def register() -> None:
 
 
 register()
+_deprecated.install()
 
 __all__ = ["ENV_IDS", "__version__", "make_tracking_env", "register"]

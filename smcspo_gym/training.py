@@ -1,5 +1,0 @@
-"""Deprecated: the old path of :mod:`smcspo_gym.rl.train`, kept for one release."""
-
-from smcspo_gym._deprecated import alias
-
-alias(__name__, "smcspo_gym.rl.train")
