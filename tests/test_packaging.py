@@ -19,3 +19,20 @@ def test_every_package_folder_is_listed_in_pyproject() -> None:
     assert found, "no package found: the test would pass vacuously"
     assert found <= listed, f"not in pyproject.toml's packages: {sorted(found - listed)}"
     assert "smcspo_gym.assets" in listed and config["package-dir"]["smcspo_gym.assets"] == "assets"
+
+
+def test_every_listed_package_is_a_folder_of_the_source_tree() -> None:
+    """No stale entry: a package listed in pyproject.toml but moved or deleted breaks the build."""
+    listed = set(
+        tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    )
+    stale = sorted(
+        name
+        for name in listed - {"smcspo_gym.assets"}
+        if not (ROOT.joinpath(*name.split(".")) / "__init__.py").is_file()
+    )
+    assert stale == []
+    # the split modules are packages now, and the deprecated paths no files (one alias table)
+    assert {"smcspo_gym.bench", "smcspo_gym.evaluation.observers"} <= listed
+    assert not (ROOT / "smcspo_gym" / "bench.py").exists()
+    assert not (ROOT / "smcspo_gym" / "evaluation" / "observers.py").exists()
