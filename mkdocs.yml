@@ -7,6 +7,9 @@ site_description: >-
   controllers of Moura, Elmali and Olgac (1997).
 docs_dir: docs
 strict: true
+# Offline: no web fonts (theme.font: false), no analytics, no CDN; pages link as .html files, so
+# the built site/ also reads from disk (the search needs a web server, e.g. mkdocs serve).
+use_directory_urls: false
 
 nav:
   - Home: index.md
@@ -54,7 +57,6 @@ theme:
         name: light mode
 
 plugins:
-  - offline
   - search
   - autorefs
   - mkdocstrings:

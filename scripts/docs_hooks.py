@@ -13,6 +13,8 @@ What they generate at build time, so that nothing is written twice:
   ``<!-- generated: options -->`` of a page is replaced by it.
 - **The envs table**, from every registered env whose entry point is in ``smcspo_gym``:
   ``<!-- generated: envs -->``.
+- **The home page** is README.md (``<!-- generated: readme -->``), its links into ``docs/``
+  rewritten for the site: one source for both.
 - **Cross-references in docstrings.** The docstrings use Sphinx roles (``:class:`X```); in the
   rendered HTML each becomes a link to X's API entry where mkdocs-autorefs knows it, else
   plain code.
@@ -95,10 +97,48 @@ def summary(path: str) -> str:
     return doc[0].strip() if doc else ""
 
 
+def defined_names(path: str) -> list[str]:
+    """The public names a module file defines itself (not those it imports), in source order.
+
+    Its API page documents only these, so that a name re-exported by a package (``from
+    agents.controllers import SMCSPO`` in ``agents/__init__.py``) is documented once, at home.
+    """
+    with open(path, encoding="utf-8") as f:
+        tree = ast.parse(f.read(), filename=path)
+    names: list[str] = []
+
+    def visit(body: list[ast.stmt]) -> None:
+        for node in body:
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                names.append(node.name)
+            elif isinstance(node, ast.Assign):
+                names.extend(t.id for t in node.targets if isinstance(t, ast.Name))
+            elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+                names.append(node.target.id)
+            elif isinstance(node, ast.If):
+                visit(node.body)
+                visit(node.orelse)
+            elif isinstance(node, ast.Try):
+                visit(node.body)
+                for handler in node.handlers:
+                    visit(handler.body)
+
+    visit(tree.body)
+    seen: dict[str, None] = {}
+    for name in names:
+        if not name.startswith("_"):
+            seen.setdefault(name, None)
+    return list(seen)
+
+
 def page_markdown(module: str, path: str) -> str:
     """The Markdown of one API page: a title and mkdocstrings' ``::: module``."""
-    options = "    options:\n      show_submodules: false\n"
-    return f"# `{module}`\n\n::: {module}\n{options}"
+    names = defined_names(path)
+    members = "".join(f"\n        - {n}" for n in names) if names else " false"
+    return (
+        f"# `{module}`\n\n::: {module}\n    options:\n      show_submodules: false\n"
+        f"      members:{members}\n"
+    )
 
 
 def index_markdown(modules: list[tuple[str, str]]) -> str:
@@ -240,7 +280,16 @@ def envs_table() -> str:
     return "\n".join(lines) + "\n"
 
 
-GENERATED = {"options": options_table, "envs": envs_table}
+def readme() -> str:
+    """README.md as the site's home page: its links into ``docs/`` made relative to ``docs/``."""
+    with open(os.path.join(_ROOT, "README.md"), encoding="utf-8") as f:
+        text = f.read()
+    text = re.sub(r"\]\(docs/", "](", text)
+    text = text.replace("](CHANGELOG.md)", "](changelog.md)")
+    return re.sub(r"\[([^\]]+)\]\(LICENSE\)", r"\1 (the `LICENSE` file)", text)
+
+
+GENERATED = {"options": options_table, "envs": envs_table, "readme": readme}
 _MARKER = re.compile(r"^<!-- generated: (\w+) -->$", re.M)
 
 
@@ -257,7 +306,9 @@ def expand_markers(markdown: str) -> str:
 
 
 # Sphinx roles in rendered docstrings: ":class:<code>~a.b.C</code>" and the like.
-_ROLE = re.compile(r":(?:py:)?(?:mod|class|func|meth|attr|data|exc|obj|const):<code>(~?)([\w.]+)</code>")
+_ROLE = re.compile(
+    r":(?:py:)?(?:mod|class|func|meth|attr|data|exc|obj|const):<code>(~?)([\w.]+)</code>"
+)
 
 
 def sphinx_roles_to_links(html: str) -> str:
@@ -299,7 +350,9 @@ def on_files(files: Any, config: Any) -> Any:
     modules = public_modules()
     files.append(File.generated(config, API_INDEX, content=index_markdown(modules)))
     for module, path in modules:
-        files.append(File.generated(config, page_uri(module, path), content=page_markdown(module, path)))
+        files.append(
+            File.generated(config, page_uri(module, path), content=page_markdown(module, path))
+        )
     return files
 
 
