@@ -163,7 +163,7 @@ def test_readme_test_command_is_what_ci_runs() -> None:
     assert any(c.split()[0] == "pytest" for c in ci)
     # and CI builds the site after the tests
     pytest_at = next(i for i, c in enumerate(ci) if c.split()[0] == "pytest")
-    assert any(c.startswith("mkdocs build --strict") for c in ci[pytest_at:])
+    assert any("mkdocs build --strict" in c for c in ci[pytest_at:])
 
 
 # --------------------------------------------------------------------------- cited paths

@@ -72,7 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
         "smcspo-ff, smcspo-ff-oracle (an oracle: the plant's true friction levels), "
         "residual:PATH, rl:PATH, or MODULE:FACTORY (bring your own) "
         f"(default: {' '.join(DEFAULT_AGENTS)}); a PATH's model.zip is partly pickled: it is "
-        "loaded without unpickling (see the README), but use only model files you trust",
+        "loaded without unpickling (see docs/residual-rl.md), but use only model files you "
+        "trust",
     )
     p.add_argument(
         "--episodes",

@@ -48,8 +48,8 @@ ALGOS = ("sac", "td3", "ppo")
 RL_HINT = 'stable-baselines3 is needed for trained policies: pip install ".[rl]"'
 #: What the help texts say where a model path is taken.
 UNTRUSTED_HINT = (
-    "model files are partly pickled: smcspo-gym loads them without unpickling (see the README), "
-    "but only use model files you trust"
+    "model files are partly pickled: smcspo-gym loads them without unpickling "
+    "(see docs/residual-rl.md), but only use model files you trust"
 )
 
 

@@ -5,9 +5,10 @@ A run folder ``OUT`` holds::
     OUT/config.json            everything needed to rebuild the env and the policy (CONFIG_NAME)
     OUT/model.zip              the trained SB3 model (MODEL_NAME)
     OUT/evaluation.json        the policy against SMCSPO (EVALUATION_NAME)
-    OUT/curve.csv              the learning curve (CURVE_NAME)
-    OUT/episodes.csv           the training episodes' returns (EPISODES_NAME)
-    OUT/training_curve.png     the plot of both (TRAINING_CURVE_NAME)
+    OUT/curve.csv              the learning curve (CURVE_NAME), only with eval_freq > 0
+    OUT/episodes.csv           the training episodes' returns (EPISODES_NAME), once one has ended
+    OUT/training_curve.png     the plot of both (TRAINING_CURVE_NAME), where curve.csv is written
+                               and matplotlib is installed
     OUT/checkpoints/           model_<steps>_steps.zip, replay_buffer_<steps>_steps.pkl
     OUT/pure-rl/               a pure-RL comparison run trained in the same call (PURE_RL_DIR)
     OUT/tensorboard/           TensorBoard logs, when tensorboard is installed

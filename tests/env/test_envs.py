@@ -967,7 +967,7 @@ def test_a_video_recorded_by_record_video_lasts_as_long_as_the_episode(
 
 
 # ----------------------------------------------------------------------------- pickling
-# A copy is the env as made, in a new world that was never reset (the README says why).
+# A copy is the env as made, in a new world that was never reset (docs/environments.md says why).
 def test_a_copy_made_mid_episode_is_a_new_env_that_must_be_reset(make_env: MakeEnv) -> None:
     env = make_env("PUMA560-v0", velocity_sensor=True, episode_seconds=0.5)
     env.reset(seed=5)
