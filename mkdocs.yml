@@ -65,6 +65,8 @@ plugins:
         python:
           paths: [.]
           options:
+            extensions:
+              - scripts/docs_hooks.py:UnitStars
             docstring_style: google
             show_source: false
             show_root_heading: false

@@ -15,6 +15,8 @@ What they generate at build time, so that nothing is written twice:
   ``<!-- generated: envs -->``.
 - **The home page** is README.md (``<!-- generated: readme -->``), its links into ``docs/``
   rewritten for the site: one source for both.
+- **Units in docstrings.** ``N*m`` renders as N·m, not as the start of italics
+  (:class:`UnitStars`, a griffe extension named in mkdocs.yml).
 - **Cross-references in docstrings.** The docstrings use Sphinx roles (``:class:`X```); in the
   rendered HTML each becomes a link to X's API entry where mkdocs-autorefs knows it, else
   plain code.
@@ -256,7 +258,7 @@ def envs_table() -> str:
             )
             limit = getattr(u, "torque_limit", None)
             rows["torque limits (N·m)"].append(
-                "±" + _fmt([float(x) for x in limit]) if limit is not None else "–"
+                ", ".join(f"±{float(x):g}" for x in limit) if limit is not None else "–"
             )
             rows["encoder (counts per motor rev)"].append(
                 _fmt(getattr(robot, "encoder_counts", None))
@@ -320,6 +322,38 @@ def sphinx_roles_to_links(html: str) -> str:
         return f'<autoref identifier="{target}" optional><code>{title}</code></autoref>'
 
     return _ROLE.sub(replace, html)
+
+
+# ------------------------------------------------------------------------------ griffe
+
+_UNIT = re.compile(r"(?<=\w)\*(?=\w)")
+_CODE_SPAN = re.compile(r"(`+).*?\1", re.S)
+
+
+def plain_unit_stars(text: str) -> str:
+    """``N*m`` -> ``N·m`` outside code spans: in Markdown two such stars would start italics."""
+    out, last = [], 0
+    for match in _CODE_SPAN.finditer(text):
+        out.append(_UNIT.sub("·", text[last : match.start()]))
+        out.append(match.group(0))
+        last = match.end()
+    out.append(_UNIT.sub("·", text[last:]))
+    return "".join(out)
+
+
+try:
+    import griffe
+except ImportError:  # pragma: no cover - only the build needs griffe
+    griffe = None  # type: ignore[assignment]
+else:
+
+    class UnitStars(griffe.Extension):
+        """A griffe extension (mkdocs.yml): the docstrings' units render as written."""
+
+        def on_instance(self, *, obj: Any, **kwargs: Any) -> None:
+            """Rewrite the unit stars of each object's docstring for rendering."""
+            if obj.docstring is not None:
+                obj.docstring.value = plain_unit_stars(obj.docstring.value)
 
 
 # ------------------------------------------------------------------------------ MkDocs events

@@ -409,3 +409,8 @@ def test_the_site_builds_strict_and_offline(tmp_path) -> None:
     environments = (site / "environments.html").read_text()
     assert "<!-- generated:" not in environments
     assert "reward_shape" in environments and "mass_scale" in environments
+
+
+def test_unit_stars_render_as_written_outside_code() -> None:
+    text = "a torque in N*m and kg*m^2, not `x*y` nor ``N*m``"
+    assert docs_hooks.plain_unit_stars(text) == "a torque in N·m and kg·m^2, not `x*y` nor ``N*m``"
