@@ -124,7 +124,11 @@ def stamp(shown: str, wall: float) -> str:
 
 
 def _demote(markdown: str, levels: int = 1) -> str:
-    """Headings one level down, so that a command's ``###`` sits under the page's ``##``."""
+    """Headings one level down, so that a command's ``###`` sits under the page's ``##``.
+
+    The command's last line, which names the temporary files it wrote, is left out.
+    """
+    markdown = re.sub(r"^wrote .*\n?", "", markdown, flags=re.M)
     return re.sub(r"^(#+) ", lambda m: "#" * (len(m.group(1)) + levels) + " ", markdown, flags=re.M)
 
 

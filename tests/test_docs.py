@@ -107,6 +107,7 @@ def test_every_shown_command_is_run_here_or_marked_illustrative(page: Path) -> N
         )
 
 
+@pytest.mark.slow  # a short smcspo-eval run: a few seconds on a quiet machine
 def test_the_first_smcspo_eval_of_getting_started_writes_the_files_it_lists(tmp_path) -> None:
     commands = shown_commands(GETTING_STARTED)
     assert commands, "Getting started shows no command that the tests run"
