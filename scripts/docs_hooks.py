@@ -204,14 +204,16 @@ def options_table() -> str:
     from smcspo_gym.envs.options import OPTIONS
 
     lines = [
-        "| option | type | default | unit | `reset(options=)` | `--set` | what it does |",
-        "|---|---|---|---|:-:|:-:|---|",
+        "| option | type | default | unit | range | `reset(options=)` | `--set` | what it does |",
+        "|---|---|---|---|---|:-:|:-:|---|",
     ]
     for o in OPTIONS.values():
         default = "the arm's (see the envs table)" if o.default == "robot" else f"`{o.default}`"
+        accepted = getattr(o, "range", "")  # the values accepted, where OPTIONS states them
         lines.append(
             f"| `{o.name}` | `{_cell(o.type)}` | {_cell(default)} | {_cell(o.unit)} | "
-            f"{'yes' if o.reset else ''} | {'yes' if o.cli else ''} | {_cell(o.doc)} |"
+            f"{_cell(accepted)} | {'yes' if o.reset else ''} | {'yes' if o.cli else ''} | "
+            f"{_cell(o.doc)} |"
         )
     return "\n".join(lines) + "\n"
 
