@@ -12,8 +12,9 @@ A TOML spec holds the same keys (``env``, ``agents``, ``seeds``, ``nominal``, ``
 
 Bad input (an unknown env, agent, option or backend, a bad value in any cell, a bad seed, a
 heatmap axis that is not swept, an output folder that cannot be written or that holds another
-sweep) prints one line on stderr and exits with status 2 before any episode runs. Exit status 1
-if any episode failed (each is a row with its error), 0 if all ran.
+sweep, a Ray ``--address`` where no cluster answers or that Ray cannot join) prints one line
+on stderr and exits with status 2 before any episode runs and before any file is written.
+Exit status 1 if any episode failed (each is a row with its error), 0 if all ran.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from smcspo_gym.cli import positive_int
 from smcspo_gym.cli._common import (
     OneLineParser,
     emit,
+    folder_path,
     non_negative_float,
     non_negative_int,
     prepare_out_folder,
@@ -94,7 +96,9 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"local worker processes, or a local Ray's CPUs (default: {os.cpu_count()})",
     )
     p.add_argument("--address", default=None, help="a Ray cluster's address, e.g. auto")
-    p.add_argument("--out", type=Path, default=None, help=f"output folder (default: {DEFAULT_OUT})")
+    p.add_argument(
+        "--out", type=folder_path, default=None, help=f"output folder (default: {DEFAULT_OUT})"
+    )
     p.add_argument(
         "--baseline", default=None, help="the heatmap's reference agent (default: smcspo)"
     )
@@ -192,6 +196,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     except (ValueError, TypeError, FileNotFoundError, ImportError) as exc:
         return _fail(exc)
+    if not str(data.get("out", DEFAULT_OUT)).strip():
+        return _fail("out must be a folder name, got '' (it would write into the current folder)")
     out = Path(data.get("out", DEFAULT_OUT))
     if out.exists() and not out.is_dir():
         return _fail(f"--out {out} exists and is not a folder")
@@ -207,6 +213,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     from smcspo_gym.sweep import run_sweep
     from smcspo_gym.sweep.store import SpecMismatchError
 
+    connect = getattr(backend, "connect", None)
+    if connect is not None:  # join Ray's cluster before sweep.json and episodes.csv exist
+        try:
+            connect()
+        except (ValueError, ImportError) as exc:
+            remove_folders(created)
+            return _fail(exc)
     try:
         result = run_sweep(
             spec,
@@ -224,6 +237,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail("interrupted; the rows written so far are kept, rerun to resume", 130)
     except OSError as exc:
         return _fail(f"cannot write to {out}: {exc}", 1)
+    finally:
+        close = getattr(backend, "close", None)
+        if close is not None:
+            close()
+    if not args.no_figures and result.heatmap_skipped:
+        print(f"{PROG}: note: no heatmap: {result.heatmap_skipped}", file=sys.stderr)
     emit(
         f"{len(cells)} cells: {result.new} run now, {result.skipped} already recorded, "
         f"{result.failed} failed; wrote {out / 'episodes.csv'}, "
