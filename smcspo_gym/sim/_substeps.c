@@ -9,15 +9,17 @@
  * and the argument building of the PyBullet calls. Build flags: -ffp-contract=off, so that no
  * compiler fuses a multiply and an add into an FMA, which would change the last bit.
  *
- * One function, run(); see its docstring. Arms of 1 to 3 joints (the closed-form inverse of
- * smcspo_gym.sim.linalg.inv); the Simulator uses the Python path for larger ones.
+ * One function, run(); see its docstring. Arms of 1 to 7 joints; with armature or Coulomb
+ * friction 1 to 3 (the closed-form inverse of smcspo_gym.sim.linalg.inv): the Simulator uses
+ * the Python path for larger ones.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
 #include <string.h>
 
-#define MAX_JOINTS 3
+#define MAX_JOINTS 7
+#define MAX_INVERSE 3
 #define PGS_ITERATIONS 100
 
 typedef struct {
@@ -217,6 +219,11 @@ static void matvec(const double *m, const double *v, int n, double *out) {
     }
 }
 
+/* smcspo_gym.sim.drive.sigmoid_torque: Gaz et al.'s friction, the torque against motion. */
+static inline double sigmoid(double a, double b, double c, double zero, double v) {
+    return a / (1.0 + exp(-b * (v + c))) - zero;
+}
+
 /* smcspo_gym.sim.solve_box_friction: projected Gauss-Seidel, the same sweep order. */
 static void solve_box(const double *w, const double *v_free, const double *lo, const double *hi,
                       double *f, int n) {
@@ -245,7 +252,7 @@ static void solve_box(const double *w, const double *v_free, const double *lo, c
 
 PyDoc_STRVAR(run_doc,
 "run(calls, body, joints, cid, torque_mode, zeros, tau, n_substeps, q, qd, viscous, armature,\n"
-"    coulomb_hi, coulomb_lo, dt, friction, lag_gain, lag_mean, lag) -> (q, qd)\n"
+"    coulomb_hi, coulomb_lo, dt, friction, lag_gain, lag_mean, lag, sigmoid) -> (q, qd)\n"
 "\n"
 "Hold the motor torque tau for n_substeps physics steps from the joint state (q, qd).\n"
 "\n"
@@ -255,20 +262,23 @@ PyDoc_STRVAR(run_doc,
 "last physics step (the solver's warm start), updated in place. lag_gain, lag_mean: the\n"
 "actuator lag's gains per physics step (drive.lag_gains), 0.0 for no lag; lag: the list of n\n"
 "lag states, updated in place (lag += lag_gain (tau - lag) per physics step, whose motor\n"
-"torque is lag + lag_mean (tau - lag)); untouched without lag. Returns the joint state after\n"
-"the last step as two lists. When no torque term depends on the state (no viscous, armature\n"
-"or Coulomb term), the joints are read once, after the last step, not at every step.");
+"torque is lag + lag_mean (tau - lag)); untouched without lag. sigmoid: None, or a tuple of\n"
+"four lists of n floats (p1, p2, p3 and the value at rest of drive.sigmoid_torque), whose\n"
+"torque is subtracted after the viscous term. Returns the joint state after\n"
+"the last step as two lists. When no torque term depends on the state (no viscous, sigmoid,\n"
+"armature or Coulomb term), the joints are read once, after the last step, not at every step.\n"
+"1 to 7 joints; 1 to 3 with armature or Coulomb friction.");
 
 static PyObject *run(PyObject *self, PyObject *args) {
     PyObject *calls, *body, *joints, *cid, *mode, *zeros, *tau_obj, *q_obj, *qd_obj;
-    PyObject *visc_obj, *arm_obj, *hi_obj, *lo_obj, *friction, *lag_obj;
+    PyObject *visc_obj, *arm_obj, *hi_obj, *lo_obj, *friction, *lag_obj, *sig_obj;
     int n_substeps;
     double dt, lag_gain, lag_mean;
-    if (!PyArg_ParseTuple(args, "O!OO!OOO!OiOOOOOOdO!ddO!:run", &PyTuple_Type, &calls, &body,
+    if (!PyArg_ParseTuple(args, "O!OO!OOO!OiOOOOOOdO!ddO!O:run", &PyTuple_Type, &calls, &body,
                           &PyList_Type, &joints, &cid, &mode, &PyList_Type, &zeros, &tau_obj,
                           &n_substeps, &q_obj, &qd_obj, &visc_obj, &arm_obj, &hi_obj, &lo_obj,
                           &dt, &PyList_Type, &friction, &lag_gain, &lag_mean, &PyList_Type,
-                          &lag_obj))
+                          &lag_obj, &sig_obj))
         return NULL;
     int n = (int)PyList_GET_SIZE(joints);
     if (n < 1 || n > MAX_JOINTS) {
@@ -283,7 +293,13 @@ static PyObject *run(PyObject *self, PyObject *args) {
     }
     double tau[MAX_JOINTS], q[MAX_JOINTS], qd[MAX_JOINTS], visc[MAX_JOINTS], arm[MAX_JOINTS];
     double hi[MAX_JOINTS], lo[MAX_JOINTS], fr[MAX_JOINTS], lag[MAX_JOINTS];
+    double sig_a[MAX_JOINTS], sig_b[MAX_JOINTS], sig_c[MAX_JOINTS], sig_z[MAX_JOINTS];
     int has_visc, has_arm, has_hi, has_lo;
+    const int has_sig = sig_obj != Py_None;
+    if (has_sig && (!PyTuple_Check(sig_obj) || PyTuple_GET_SIZE(sig_obj) != 4)) {
+        PyErr_SetString(PyExc_ValueError, "run: sigmoid must be None or a tuple of 4 lists");
+        return NULL;
+    }
     /* The actuator lag: off at a gain of exactly 0 (no arithmetic, so no change in any bit). */
     const int has_lag = lag_gain != 0.0;
     if (read_doubles(tau_obj, tau, n, "tau") || read_doubles(q_obj, q, n, "q") ||
@@ -294,8 +310,18 @@ static PyObject *run(PyObject *self, PyObject *args) {
         read_optional(hi_obj, hi, n, "coulomb_hi", &has_hi) ||
         read_optional(lo_obj, lo, n, "coulomb_lo", &has_lo))
         return NULL;
+    if (has_sig && (read_doubles(PyTuple_GET_ITEM(sig_obj, 0), sig_a, n, "sigmoid p1") ||
+                    read_doubles(PyTuple_GET_ITEM(sig_obj, 1), sig_b, n, "sigmoid p2") ||
+                    read_doubles(PyTuple_GET_ITEM(sig_obj, 2), sig_c, n, "sigmoid p3") ||
+                    read_doubles(PyTuple_GET_ITEM(sig_obj, 3), sig_z, n, "sigmoid zero")))
+        return NULL;
     if (has_hi != has_lo) {
         PyErr_SetString(PyExc_ValueError, "run: coulomb_hi and coulomb_lo go together");
+        return NULL;
+    }
+    if ((has_arm || has_hi) && n > MAX_INVERSE) {
+        PyErr_Format(PyExc_ValueError, "run: armature or Coulomb friction on %d joints (at most %d)",
+                     n, MAX_INVERSE);
         return NULL;
     }
 
@@ -324,9 +350,9 @@ static PyObject *run(PyObject *self, PyObject *args) {
     q_list = list_of_doubles(q, n);
     qd_list = list_of_doubles(qd, n);
     if (q_list == NULL || qd_list == NULL) goto done;
-    /* Without viscous, armature and Coulomb terms the torque is the motor torque whatever the
-     * state (the lag does not read the state either). */
-    const int state_free = !has_visc && !has_arm && !has_hi;
+    /* Without viscous, sigmoid, armature and Coulomb terms the torque is the motor torque
+     * whatever the state (the lag does not read the state either). */
+    const int state_free = !has_visc && !has_arm && !has_hi && !has_sig;
 
     for (int step = 0; step < n_substeps; step++) {
         double net[MAX_JOINTS], applied[MAX_JOINTS], h[MAX_JOINTS];
@@ -339,6 +365,9 @@ static PyObject *run(PyObject *self, PyObject *args) {
             motor = lagged;
         }
         for (int j = 0; j < n; j++) net[j] = has_visc ? motor[j] - visc[j] * qd[j] : motor[j];
+        if (has_sig)
+            for (int j = 0; j < n; j++)
+                net[j] = net[j] - sigmoid(sig_a[j], sig_b[j], sig_c[j], sig_z[j], qd[j]);
         if (!has_arm && !has_hi) {
             memcpy(applied, net, sizeof(net));
         } else {

@@ -18,6 +18,12 @@ agree bit for bit.
   opposes its motion. The box-constrained problem has a unique solution because ``W`` is
   positive definite; :func:`solve_box_friction` solves it by projected Gauss-Seidel. A joint at
   rest stays exactly at rest while the torque on it is below the breakaway level.
+- **Sigmoid friction** (Gaz et al. 2019's joint friction model, identified on the Franka Emika
+  Panda): per joint ``tau_f = p1 / (1 + exp(-p2 (qd + p3))) - p1 / (1 + exp(-p2 p3))``, the
+  torque the motor must supply on top of the rigid body's (zero at rest, smooth, increasing with
+  ``qd``, no stiction), so ``-tau_f(qd)`` acts on the link, like the viscous term, at every
+  physics step (:func:`sigmoid_torque`). The constant ``p1 / (1 + exp(-p2 p3))`` is computed
+  once (:meth:`Drive.of`), the same float for both substep loops.
 - **Payload**: a point mass at the arm's payload link, applied by the engine adapter at reset.
 - **Actuator lag** (optional): a first-order lag of time constant ``T`` between the commanded
   torque ``tau`` and the motor torque ``tau_a``, ``T tau_a' = tau - tau_a``, integrated exactly
@@ -45,7 +51,7 @@ from smcspo_gym.sim import linalg
 from smcspo_gym.sim.linalg import Matrix
 
 #: The drive's torque terms, each on or off (the payload is a mass, not a torque term).
-TERMS = ("viscous", "coulomb", "armature")
+TERMS = ("viscous", "coulomb", "armature", "sigmoid")
 
 
 def _per_joint(name: str, value: object, n: int, shape: tuple[int, ...]) -> np.ndarray | None:
@@ -73,6 +79,11 @@ class Drive:
         coulomb_lo: Coulomb level for ``qd < 0`` per joint, N*m, ``<= 0``.
         armature: Reflected rotor inertia ``Jm G^2`` per joint, kg*m^2, ``>= 0``.
         payload_kg: Point mass at the payload link, kg.
+        sigmoid_amplitude: Sigmoid friction ``p1`` per joint, N*m.
+        sigmoid_slope: Sigmoid friction ``p2`` per joint, s/rad, ``> 0``.
+        sigmoid_offset: Sigmoid friction ``p3`` per joint, rad/s.
+        sigmoid_zero: ``p1 / (1 + exp(-p2 p3))`` per joint, N*m: the model's value at rest,
+            subtracted so that the friction is zero there.
     """
 
     n: int
@@ -81,6 +92,10 @@ class Drive:
     coulomb_lo: tuple[float, ...] | None = None
     armature: tuple[float, ...] | None = None
     payload_kg: float = 0.0
+    sigmoid_amplitude: tuple[float, ...] | None = None
+    sigmoid_slope: tuple[float, ...] | None = None
+    sigmoid_offset: tuple[float, ...] | None = None
+    sigmoid_zero: tuple[float, ...] | None = None
 
     @classmethod
     def of(
@@ -91,6 +106,7 @@ class Drive:
         coulomb: Sequence[Sequence[float]] | np.ndarray | None = None,
         armature: Sequence[float] | np.ndarray | None = None,
         payload_kg: float = 0.0,
+        sigmoid: Sequence[Sequence[float]] | np.ndarray | None = None,
     ) -> Drive:
         """A validated drive from per-joint arrays.
 
@@ -100,10 +116,12 @@ class Drive:
             coulomb: Shape (n, 2): ``(Tc+ >= 0, Tc- <= 0)`` per joint, or ``None``.
             armature: Shape (n,), ``>= 0``, or ``None``.
             payload_kg: ``>= 0``.
+            sigmoid: Shape (n, 3): ``(p1, p2 > 0, p3)`` per joint of the sigmoid friction
+                model, or ``None``; all-zero amplitudes ``p1`` turn it off.
 
         Raises:
             ValueError: For a wrong shape, a non-finite value, a Coulomb level of the wrong sign,
-                a negative rotor inertia or payload.
+                a negative rotor inertia or payload, a sigmoid slope that is not positive.
         """
         v = _per_joint("viscous", viscous, n, (n,))
         c = _per_joint("coulomb", coulomb, n, (n, 2))
@@ -117,6 +135,24 @@ class Drive:
         payload = float(payload_kg)
         if not (math.isfinite(payload) and payload >= 0.0):
             raise ValueError(f"drive payload_kg must be finite and >= 0, got {payload_kg!r}")
+        sig = None if sigmoid is None else np.asarray(sigmoid, dtype=float)
+        if sig is not None:
+            if sig.shape != (n, 3):
+                raise ValueError(
+                    f"drive sigmoid must have shape {(n, 3)} for {n} joints (p1, p2, p3 per "
+                    f"joint), got {sig.shape}"
+                )
+            if not np.all(np.isfinite(sig)):
+                raise ValueError(f"drive sigmoid must be finite, got {sig.tolist()}")
+            if np.any(sig[:, 1] <= 0.0):
+                raise ValueError(f"drive sigmoid slopes p2 must be > 0, got {sig[:, 1].tolist()}")
+            if not np.any(sig[:, 0]):
+                sig = None
+        zero = None
+        if sig is not None:
+            zero = tuple(
+                p1 / (1.0 + math.exp(-p2 * p3)) for p1, p2, p3 in sig.tolist()
+            )
         return cls(
             n=int(n),
             viscous=None if v is None else tuple(v.tolist()),
@@ -124,12 +160,28 @@ class Drive:
             coulomb_lo=None if c is None else tuple(c[:, 1].tolist()),
             armature=None if a is None else tuple(a.tolist()),
             payload_kg=payload,
+            sigmoid_amplitude=None if sig is None else tuple(sig[:, 0].tolist()),
+            sigmoid_slope=None if sig is None else tuple(sig[:, 1].tolist()),
+            sigmoid_offset=None if sig is None else tuple(sig[:, 2].tolist()),
+            sigmoid_zero=zero,
         )
+
+    @property
+    def sigmoid(self) -> np.ndarray | None:
+        """The sigmoid friction parameters, shape (n, 3): ``(p1, p2, p3)`` per joint, or ``None``."""
+        if self.sigmoid_amplitude is None:
+            return None
+        return np.array([self.sigmoid_amplitude, self.sigmoid_slope, self.sigmoid_offset]).T
 
     @property
     def state_free(self) -> bool:
         """Whether no torque term depends on the state: the torque applied is the one commanded."""
-        return self.viscous is None and self.armature is None and self.coulomb_hi is None
+        return (
+            self.viscous is None
+            and self.armature is None
+            and self.coulomb_hi is None
+            and self.sigmoid_amplitude is None
+        )
 
     def terms(self) -> dict[str, bool]:
         """Which torque terms of :data:`TERMS` are on."""
@@ -137,6 +189,7 @@ class Drive:
             "viscous": self.viscous is not None,
             "coulomb": self.coulomb_hi is not None,
             "armature": self.armature is not None,
+            "sigmoid": self.sigmoid_amplitude is not None,
         }
 
 
@@ -173,6 +226,25 @@ def lag_step(
     """
     motor = [a + c * (t - a) for a, t in zip(lag, tau)]
     return [a + g * (t - a) for a, t in zip(lag, tau)], motor
+
+
+def sigmoid_torque(drive: Drive, qd: list[float]) -> list[float]:
+    """Gaz et al.'s friction per joint, ``p1 / (1 + exp(-p2 (qd + p3))) - p1 / (1 + exp(-p2 p3))``.
+
+    The torque the motor supplies against friction, N*m (zero at rest, the sign of ``qd`` away
+    from it); the link receives ``-tau_f``. ``_substeps.c`` repeats this operation for operation.
+    Only for a drive with the term on.
+    """
+    return [
+        a / (1.0 + math.exp(-b * (v + c))) - z
+        for a, b, c, z, v in zip(
+            drive.sigmoid_amplitude,  # type: ignore[arg-type]
+            drive.sigmoid_slope,  # type: ignore[arg-type]
+            drive.sigmoid_offset,  # type: ignore[arg-type]
+            drive.sigmoid_zero,  # type: ignore[arg-type]
+            qd,
+        )
+    ]
 
 
 def solve_box_friction(
@@ -226,7 +298,8 @@ def joint_torque(
 ) -> tuple[list[float], list[float]]:
     """The torque to hand the engine for one physics step, given the motor torque ``tau``.
 
-    Adds viscous and Coulomb friction and the rotor-inertia correction of the module docstring.
+    Adds viscous, sigmoid and Coulomb friction and the rotor-inertia correction of the module
+    docstring, in that order.
     With ``qdd = (M + A)^-1 (tau_net - h)``, the armature torque ``M (M + A)^-1 (tau_net - h) + h``
     equals ``tau_net - A qdd``, which is what is computed. Plain floats: this runs at every physics
     step, and ``_substeps.c`` repeats it operation for operation.
@@ -247,6 +320,8 @@ def joint_torque(
     """
     visc = drive.viscous
     net = list(tau) if visc is None else [t - b * v for t, b, v in zip(tau, visc, qd)]
+    if drive.sigmoid_amplitude is not None:
+        net = [t - f for t, f in zip(net, sigmoid_torque(drive, qd))]
     arm = drive.armature
     hi = drive.coulomb_hi
     if arm is None and hi is None:

@@ -31,8 +31,11 @@ from smcspo_gym.sim.drive import Drive, solve_box_friction
 
 GRAVITY = 9.81
 
-#: Largest arm the compiled substep loop serves (its closed-form inverse goes up to 3x3).
-NATIVE_MAX_JOINTS = 3
+#: Largest arm the compiled substep loop serves.
+NATIVE_MAX_JOINTS = 7
+#: Largest arm the compiled loop serves with armature or Coulomb friction (its closed-form
+#: inverse goes up to 3x3; larger arms with those terms run the Python loop).
+NATIVE_MAX_JOINTS_INVERSE = 3
 
 try:
     from smcspo_gym.sim import _substeps
@@ -127,15 +130,17 @@ class Simulator:
             each physics step ``h`` the lag state follows
             ``tau_a += (1 - exp(-h/T)) (tau - tau_a)``, and the motor torque of the step is the
             exact mean of ``tau_a`` over it. The state starts at 0 at every reset.
+        sigmoid_friction: Gaz et al.'s joint friction, shape (n, 3): ``(p1, p2, p3)`` per joint
+            (:mod:`~smcspo_gym.sim.drive`), or ``None``.
         mass_scale: Factor on the mass and the inertia diagonal of every link of the rigid body
             (the plant, not any nominal model), applied at reset after ``restore_inertia`` and
             before the payload (the payload mass is not scaled, nor is the rotor inertia
             ``armature``, which is drive data). 1: the URDF's values, untouched.
         gui: Connect with PyBullet's GUI instead of headless DIRECT mode.
         native: Run :meth:`step`'s physics loop in the compiled extension (bit-identical, a few
-            times faster): ``None`` (default) when it is built and the arm has at most three
-            joints, ``False`` never (the Python reference), ``True`` always (``RuntimeError``
-            if it cannot).
+            times faster): ``None`` (default) when it is built and serves the arm (at most
+            seven joints, at most three with armature or Coulomb friction), ``False`` never (the
+            Python reference), ``True`` always (``RuntimeError`` if it cannot).
     """
 
     def __init__(
@@ -149,6 +154,7 @@ class Simulator:
         armature: np.ndarray | None,
         payload_kg: float,
         actuator_time_constant: float = 0.0,
+        sigmoid_friction: np.ndarray | None = None,
         mass_scale: float = 1.0,
         gui: bool = False,
         native: bool | None = None,
@@ -159,7 +165,12 @@ class Simulator:
         self.gravity = gravity
         #: The drive model's parameters (:mod:`smcspo_gym.sim.drive`).
         self.drive = Drive.of(
-            self.n, viscous=viscous, coulomb=coulomb, armature=armature, payload_kg=payload_kg
+            self.n,
+            viscous=viscous,
+            coulomb=coulomb,
+            armature=armature,
+            payload_kg=payload_kg,
+            sigmoid=sigmoid_friction,
         )
         #: The actuator lag's time constant, s (0: none), and its gains per physics step.
         self.actuator_time_constant = drive_model.check_time_constant(actuator_time_constant)
@@ -177,15 +188,29 @@ class Simulator:
         self._armature = None if d.armature is None else list(d.armature)
         self._coulomb_hi = None if d.coulomb_hi is None else list(d.coulomb_hi)
         self._coulomb_lo = None if d.coulomb_lo is None else list(d.coulomb_lo)
+        self._sigmoid = (
+            None
+            if d.sigmoid_amplitude is None
+            else tuple(
+                list(x)  # type: ignore[arg-type]
+                for x in (d.sigmoid_amplitude, d.sigmoid_slope, d.sigmoid_offset, d.sigmoid_zero)
+            )
+        )
+        limit = (
+            NATIVE_MAX_JOINTS_INVERSE
+            if d.armature is not None or d.coulomb_hi is not None
+            else NATIVE_MAX_JOINTS
+        )
         if native and _substeps is None:
             raise RuntimeError(
                 "native=True, but the compiled extension smcspo_gym.sim._substeps is not built; "
                 "reinstall smcspo-gym where a C compiler is available, or pass native=None"
             )
-        if native and self.n > NATIVE_MAX_JOINTS:
+        if native and self.n > limit:
             raise RuntimeError(
-                f"native=True, but the compiled extension serves at most {NATIVE_MAX_JOINTS} "
-                f"joints and this arm has {self.n}; pass native=None"
+                f"native=True, but the compiled extension serves at most {limit} joints "
+                f"{'with armature or Coulomb friction ' if limit < NATIVE_MAX_JOINTS else ''}"
+                f"and this arm has {self.n}; pass native=None"
             )
         if native is None and _substeps is None:
             warnings.warn(
@@ -197,7 +222,7 @@ class Simulator:
             )
         #: Whether :meth:`step` runs in the compiled extension.
         self.native = (
-            _substeps is not None and self.n <= NATIVE_MAX_JOINTS if native is None else native
+            _substeps is not None and self.n <= limit if native is None else native
         )
         self._calls = (
             pybullet.getJointStates,
@@ -237,6 +262,11 @@ class Simulator:
         return None if d is None else np.array(d)
 
     @property
+    def sigmoid_friction(self) -> np.ndarray | None:
+        """Gaz et al.'s friction parameters, shape (n, 3): ``(p1, p2, p3)``, or ``None`` (off)."""
+        return self.drive.sigmoid
+
+    @property
     def payload_kg(self) -> float:
         """Point mass at the payload link, kg; a new value takes effect at the next reset."""
         return self.drive.payload_kg
@@ -250,6 +280,7 @@ class Simulator:
             coulomb=None if d.coulomb_hi is None else np.array([d.coulomb_hi, d.coulomb_lo]).T,
             armature=d.armature,
             payload_kg=value,
+            sigmoid=d.sigmoid,
         )
 
     @property
@@ -457,6 +488,7 @@ class Simulator:
                 self._lag_gain,
                 self._lag_mean,
                 self._lag,
+                self._sigmoid,
             )
         else:
             q, qd = self._step_python(tau_list, n_substeps)
@@ -470,8 +502,8 @@ class Simulator:
         pb, cid, body, joints = pybullet, self._cid, self._body, self._joints
         torque_mode = pybullet.TORQUE_CONTROL
         q, qd = self._q, self._qd
-        # Without viscous, armature and Coulomb terms the torque is tau whatever the state, and
-        # the joints need reading only after the last step.
+        # Without viscous, sigmoid, armature and Coulomb terms the torque is tau whatever the
+        # state, and the joints need reading only after the last step.
         state_free = self.drive.state_free
         gain, mean = self._lag_gain, self._lag_mean
         motor = tau

@@ -6,8 +6,8 @@ the same order: every test here asserts exact equality of the joint states (``==
 not a tolerance), over every combination of the drive terms and the branches of the Coulomb
 solve (slip, the projected Gauss-Seidel stick/slip solve, the exact at-rest hold).
 
-The grid of drive terms is read from ``Simulator``'s signature (gravity, viscous and Coulomb
-friction, armature, payload, actuator lag, mass scale), so a new term joins it or fails the
+The grid of drive terms is read from ``Simulator``'s signature (gravity, viscous, Coulomb and
+sigmoid friction, armature, payload, actuator lag, mass scale), so a new term joins it or fails the
 coverage test; each term is checked to change the motion, and each case to move the arm, so no
 case compares two still arms.
 The fallback test spies on both loops to show which one ran.
@@ -131,6 +131,7 @@ DRIVE_OFF: dict[str, Any] = {
     "armature": None,
     "payload_kg": 0.0,
     "actuator_time_constant": 0.0,
+    "sigmoid_friction": None,
     "mass_scale": 1.0,
 }
 #: Each term switched on, per robot: the spec's own data, or a value of ours where the spec has
@@ -143,6 +144,8 @@ DRIVE_ON: dict[str, dict[str, Any]] = {
         "armature": ROBOTS["PUMA560"].reflected_inertia,
         "payload_kg": 1.5,
         "actuator_time_constant": 1e-3,  # the paper's PUMA, about 1 ms
+        # Gaz et al.'s friction model with levels of the PUMA's Coulomb friction's order.
+        "sigmoid_friction": np.array([[20.0, 5.0, 0.04], [12.0, 9.0, -0.03], [6.0, 10.0, 0.01]]),
         "mass_scale": 1.3,
     },
     "SCARA": {
@@ -152,6 +155,7 @@ DRIVE_ON: dict[str, dict[str, Any]] = {
         "armature": np.array([0.05, 0.02]),
         "payload_kg": 1.5,
         "actuator_time_constant": 2e-3,
+        "sigmoid_friction": np.array([[2.0, 6.0, 0.02], [1.5, 17.0, -0.02]]),
         "mass_scale": 0.7,
     },
 }
