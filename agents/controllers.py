@@ -45,6 +45,8 @@ def _sat(x: float) -> float:
 def _paper_defaults(model: Any, lambda_d: Any, robust_gain: Any) -> tuple[Any, Any]:
     robot = getattr(model, "robot", None)
     paper = PAPER_GAINS.get(robot, {}) if isinstance(robot, str) else {}
+    if not paper:  # a model that carries its own design (an arm from a URDF)
+        paper = dict(getattr(model, "default_gains", None) or {})
     if lambda_d is None:
         lambda_d = paper.get("lambda_d")
     if robust_gain is None:

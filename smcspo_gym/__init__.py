@@ -1,6 +1,7 @@
 """smcspo-gym: the SMCSPO paper's robot arms (Moura, Elmali and Olgac 1997) as Gymnasium envs.
 
-Importing the package registers ``SCARA-v0`` (Section 8) and ``PUMA560-v0`` (Section 9).
+Importing the package registers ``SCARA-v0`` (Section 8) and ``PUMA560-v0`` (Section 9);
+:func:`register_arm` registers any other arm (``RobotSpec.from_urdf``, ``docs/arms.md``).
 """
 
 from __future__ import annotations
@@ -50,6 +51,55 @@ def register() -> None:
             )
 
 
+def register_arm(env_id: str, spec: Any, **options: Any) -> None:
+    """Register ``env_id`` for the arm ``spec`` so that ``gym.make(env_id)`` builds it.
+
+    The registration carries the spec itself in the env spec's kwargs (with the entry point
+    :func:`make_tracking_env`), so a vector env's workers rebuild the arm from the pickled env
+    spec, also in a fresh process (``AsyncVectorEnv`` with ``spawn`` or ``forkserver``, via
+    ``gym.make_vec`` or ``gym.make(env.spec)``). A worker that calls ``gym.make(env_id)`` by
+    name in a fresh process needs the id registered there too: register at import of a module
+    of yours and make it as ``gym.make("your_module:MyArm-v0")``. Registering an id again
+    replaces it.
+
+    Args:
+        env_id: The Gymnasium id, e.g. ``"MyArm-v0"``.
+        spec: A :class:`~smcspo_gym.envs.robots.RobotSpec` (``RobotSpec.from_urdf(...)``).
+        **options: Env options that become this id's defaults (``gym.make`` may override them).
+
+    Raises:
+        TypeError: If ``spec`` is not a RobotSpec.
+        ValueError: For an option that is not valid for the arm, or a spec that does not pickle
+            (a vector env could not rebuild it).
+    """
+    import pickle
+
+    from smcspo_gym.envs.episode import wrapper_spec
+    from smcspo_gym.envs.options import EnvOptions
+    from smcspo_gym.envs.robots import RobotSpec
+
+    if not isinstance(spec, RobotSpec):
+        raise TypeError(f"spec must be a RobotSpec (RobotSpec.from_urdf(...)), got {spec!r}")
+    if not isinstance(env_id, str) or not env_id:
+        raise ValueError(f"env_id must be a non-empty string, got {env_id!r}")
+    EnvOptions.create(spec, **options)  # a bad option fails here, naming it
+    try:
+        pickle.dumps(spec)
+    except Exception as err:  # noqa: BLE001 - any pickling failure is the user's spec
+        raise ValueError(
+            f"the spec of {env_id!r} does not pickle ({err}); vector envs could not rebuild it: "
+            "use module-level functions, not lambdas, for its reference and nominal models"
+        ) from None
+    gym.registry.pop(env_id, None)
+    gym.register(
+        id=env_id,
+        entry_point="smcspo_gym:make_tracking_env",
+        kwargs={"robot": spec, **options},
+        disable_env_checker=False,
+        additional_wrappers=(wrapper_spec(),),
+    )
+
+
 register()
 
-__all__ = ["ENV_IDS", "__version__", "make_tracking_env", "register"]
+__all__ = ["ENV_IDS", "__version__", "make_tracking_env", "register", "register_arm"]

@@ -11,15 +11,30 @@ gravity, Coriolis terms, the true mass distribution) is perturbation, eq. (2).
   re-derived here from the same geometry (see the class docstring).
 - :class:`AddedInertia` adds a constant diagonal, e.g. the catalogued reflected rotor inertia
   ``Jm G^2`` that the paper's PUMA model leaves out.
+
+For an arm built from any URDF (:meth:`~smcspo_gym.envs.robots.RobotSpec.from_urdf`):
+
+- :class:`RigidBodyInertia` (``"rigid"``): the URDF's rigid-body mass matrix ``M(q)``, no drive
+  terms, computed by :class:`~smcspo_gym.sim.urdf.RigidTree` (compiled composite-rigid-body
+  algorithm; no PyBullet);
+- :class:`ConstantInertia` (``"diagonal"``): a constant matrix, e.g. the diagonal of ``M`` at
+  the home pose, the crude decoupled model in the spirit of the paper's;
+- :class:`FunctionInertia`: a user's own ``q -> I(q)`` callable.
+
+Each of these may carry ``default_gains`` (``{"lambda_d": ..., "robust_gain": ...}``), the
+controllers' defaults designed for it (see ``RobotSpec.from_urdf``).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+
+from smcspo_gym.sim.urdf import RigidTree
 
 
 @dataclass(frozen=True)
@@ -244,3 +259,114 @@ class AddedInertia:
             [x + (diagonal[i] if i == j else 0.0) for j, x in enumerate(row)]
             for i, row in enumerate(self.base.inertia_rows(q))
         ]
+
+
+@dataclass(frozen=True)
+class RigidBodyInertia:
+    """The rigid-body mass matrix ``M(q)`` of a URDF's actuated chain, no drive terms.
+
+    What a user with a CAD model has: the links' masses and inertias, no rotor inertia, no
+    friction. It is exactly the mass matrix PyBullet computes for the same URDF at
+    ``mass_scale = 1`` without payload (``tests/sim/test_urdf.py``).
+
+    Attributes:
+        tree: The arm's :class:`~smcspo_gym.sim.urdf.RigidTree`.
+        robot: Robot name, for reports.
+        name: Label used in reports (``"rigid"``).
+        default_gains: The controllers' defaults for this model, or ``None``.
+    """
+
+    tree: RigidTree
+    robot: str = "urdf"
+    name: str = "rigid"
+    default_gains: Mapping[str, Any] | None = None
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints."""
+        return self.tree.n
+
+    def inertia(self, q: np.ndarray) -> np.ndarray:
+        """``M(q)`` at joint angles ``q`` (rad), kg*m^2, shape (n, n)."""
+        return self.tree.mass_matrix(q)
+
+    def inertia_rows(self, q: Sequence[float]) -> list[list[float]]:
+        """:meth:`inertia` as nested lists of plain floats."""
+        return self.tree.mass_matrix_rows(q)
+
+
+@dataclass(frozen=True)
+class ConstantInertia:
+    """A constant inertia matrix, e.g. the diagonal of ``M`` at the home pose (``"diagonal"``).
+
+    Attributes:
+        matrix: The matrix, rows of plain floats, kg*m^2.
+        robot: Robot name, for reports.
+        name: Label used in reports.
+        default_gains: The controllers' defaults for this model, or ``None``.
+    """
+
+    matrix: tuple[tuple[float, ...], ...]
+    robot: str = "urdf"
+    name: str = "diagonal"
+    default_gains: Mapping[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_array", np.array(self.matrix, dtype=float))
+
+    @classmethod
+    def diagonal_of(cls, matrix: np.ndarray, **kwargs: Any) -> ConstantInertia:
+        """The diagonal of ``matrix`` as a constant diagonal model."""
+        m = np.diag(np.diag(np.asarray(matrix, dtype=float)))
+        return cls(tuple(tuple(row) for row in m.tolist()), **kwargs)
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints."""
+        return len(self.matrix)
+
+    def inertia(self, q: np.ndarray) -> np.ndarray:
+        """The matrix (a copy), whatever ``q``, kg*m^2."""
+        return self._array.copy()
+
+    def inertia_rows(self, q: Sequence[float]) -> list[list[float]]:
+        """:meth:`inertia` as nested lists of plain floats."""
+        return [list(row) for row in self.matrix]
+
+
+@dataclass(frozen=True)
+class FunctionInertia:
+    """A user's own nominal model: any callable ``q -> I(q)``.
+
+    The callable gets ``q`` as a float array of shape (n,) and returns an (n, n) array-like; a
+    result of another shape, or a non-finite one, raises ``ValueError``. For use in a vector
+    env's workers it must pickle (a module-level function, not a lambda).
+
+    Attributes:
+        function: ``q -> I(q)``, kg*m^2.
+        n_joints: Number of joints.
+        robot: Robot name, for reports.
+        name: Label used in reports.
+        default_gains: The controllers' defaults for this model, or ``None``.
+    """
+
+    function: Callable[[np.ndarray], Any]
+    n_joints: int
+    robot: str = "urdf"
+    name: str = "custom"
+    default_gains: Mapping[str, Any] | None = None
+
+    def inertia(self, q: np.ndarray) -> np.ndarray:
+        """``function(q)`` as a checked float array, kg*m^2, shape (n, n)."""
+        n = self.n_joints
+        m = np.asarray(self.function(np.asarray(q, dtype=float)), dtype=float)
+        if m.shape != (n, n) or not np.all(np.isfinite(m)):
+            raise ValueError(
+                f"nominal model {self.name!r} must return a finite ({n}, {n}) inertia matrix, "
+                f"got {m.tolist() if m.size < 100 else m.shape}"
+            )
+        return m
+
+    def inertia_rows(self, q: Sequence[float]) -> list[list[float]]:
+        """:meth:`inertia` as nested lists of plain floats."""
+        return self.inertia(np.asarray(q, dtype=float)).tolist()

@@ -14,18 +14,27 @@ toolbox. They are converted to the link side here, once:
 - reflected rotor inertia ``Jm * G**2``;
 - viscous friction ``B * G**2``;
 - Coulomb friction ``|G| * Tc``, ordered ``(for qd > 0, for qd < 0)``.
+
+Any other arm is a :meth:`RobotSpec.from_urdf` away: its rigid-body data from its URDF, the rest
+from keyword fields with defaults (``docs/arms.md``), and ``smcspo_gym.register_arm`` makes it a
+Gymnasium id.
 """
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
-from collections.abc import Callable, Mapping
+import os
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from smcspo_gym.envs import nominal, trajectories
+from smcspo_gym.sim import drive as drive_model
+from smcspo_gym.sim import urdf as urdf_model
 
 
 @dataclass(frozen=True)
@@ -72,7 +81,9 @@ class RobotSpec:
         viscous_link: Link-side viscous coefficient override, N*m*s/rad (SCARA's 5.5 is given on
             the link side directly). ``None`` means ``B * G**2``.
         torque_limit: Symmetric link-side torque limit per joint, N*m (the action space).
-        velocity_limit: Joint speed beyond which the physics is declared unstable, rad/s.
+        velocity_limit: Joint speed beyond which the episode ends (the physics is declared
+            unstable, or the arm's rated speed is exceeded), rad/s: one for all joints, or one
+            per joint.
         control_hz: The paper's control rate.
         physics_hz: Default physics rate (see the env docstring for the accuracy measured).
         encoder_counts: Default encoder counts per motor revolution, ``None`` for ideal.
@@ -85,6 +96,15 @@ class RobotSpec:
         residual_scale: Residual-RL default: residual torque per unit action, N*m per joint.
         tachometer_ripple: Default relative tachometer ripple (the paper's 5 %).
         tachometer_segments: Ripple periods per motor revolution.
+        position_limits: ``(lower, upper)`` per joint, rad, or ``None`` for the URDF's as
+            PyBullet reads them. A continuous joint's are ``(-inf, inf)``.
+        fixed_joints: Movable URDF joints that are not actuated: the simulator loads a copy of
+            the URDF with these made ``fixed`` at their zero.
+        massless_links: Links without ``<inertial>``, massless by the URDF specification, which
+            the simulator sets to zero mass (PyBullet would give them 1 kg).
+        restore_inertia_links: Link name -> principal inertia that PyBullet zeroes on load,
+            like ``restore_inertia`` but by name.
+        home: The home pose, rad, or ``None`` (the start of the default reference).
     """
 
     name: str
@@ -97,7 +117,7 @@ class RobotSpec:
     viscous_motor: tuple[float, ...]
     coulomb_motor: tuple[tuple[float, float], ...]
     torque_limit: tuple[float, ...]
-    velocity_limit: float
+    velocity_limit: float | tuple[float, ...]
     control_hz: float
     physics_hz: float
     encoder_counts: float | None
@@ -110,11 +130,35 @@ class RobotSpec:
     viscous_link: tuple[float, ...] | None = None
     tachometer_ripple: float = 0.05
     tachometer_segments: int = field(default=7)
+    position_limits: tuple[tuple[float, float], ...] | None = None
+    fixed_joints: tuple[str, ...] = ()
+    massless_links: tuple[str, ...] = ()
+    restore_inertia_links: Mapping[str, tuple[float, float, float]] = field(default_factory=dict)
+    home: tuple[float, ...] | None = None
 
     @property
     def n_joints(self) -> int:
         """Number of actuated joints."""
         return len(self.joint_names)
+
+    @property
+    def velocity_limits(self) -> tuple[float, ...]:
+        """:attr:`velocity_limit` per joint, rad/s."""
+        v = self.velocity_limit
+        if isinstance(v, (int, float)):
+            return (float(v),) * self.n_joints
+        return tuple(float(x) for x in v)
+
+    @classmethod
+    def from_urdf(cls, path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
+        """The spec of any arm from its URDF, and what a URDF cannot hold as ``fields``.
+
+        The URDF is read and checked with the standard library (no PyBullet call); every field
+        is checked too, so bad input raises ``ValueError`` naming the problem before any
+        simulation starts. The fields, their defaults and the design rules are those of
+        :func:`urdf_spec` (and ``docs/arms.md``).
+        """
+        return urdf_spec(path, **fields)
 
     @property
     def reflected_inertia(self) -> np.ndarray:
@@ -204,3 +248,502 @@ SCARA = RobotSpec(
 )
 
 ROBOTS: dict[str, RobotSpec] = {spec.name: spec for spec in (PUMA560, SCARA)}
+
+
+# ---------------------------------------------------------------------------- any arm, from a URDF
+@dataclass(frozen=True)
+class NominalModels:
+    """A spec's ``nominal_models`` that hands out models built beforehand (picklable).
+
+    Attributes:
+        models: ``(name, model)`` pairs; the first is the default.
+    """
+
+    models: tuple[tuple[str, Any], ...]
+
+    def __call__(self, spec: RobotSpec) -> dict[str, Any]:
+        """The models by name, in order."""
+        return dict(self.models)
+
+
+@dataclass(frozen=True)
+class CopyOf:
+    """A spec's ``reference`` factory that hands out a fresh copy of one trajectory (picklable)."""
+
+    trajectory: Any
+
+    def __call__(self) -> Any:
+        """A deep copy of the trajectory (a stateful reference is never shared between envs)."""
+        return copy.deepcopy(self.trajectory)
+
+
+@dataclass(frozen=True)
+class DefaultReference:
+    """A spec's ``reference`` factory for :func:`default_reference` (picklable, comparable)."""
+
+    home: tuple[float, ...]
+    limits: tuple[tuple[float, float], ...]
+    velocity_limits: tuple[float, ...]
+    amplitude: float
+    omega: float
+
+    def __call__(self) -> trajectories.Harmonic:
+        """A new default reference."""
+        return default_reference(
+            self.home, self.limits, self.velocity_limits, self.amplitude, self.omega
+        )
+
+
+#: ``from_urdf``'s fields and their defaults (``None``: derived, see :func:`urdf_spec`).
+URDF_FIELDS: dict[str, Any] = {
+    "name": None,
+    "joints": None,
+    "torque_limit": None,
+    "position_limits": None,
+    "velocity_limit": None,
+    "viscous": None,
+    "coulomb": None,
+    "armature": None,
+    "gear_ratio": None,
+    "control_hz": 1000.0,
+    "physics_hz": None,
+    "encoder_counts": None,
+    "gravity": True,
+    "home": None,
+    "reference": None,
+    "reference_amplitude": 0.25,
+    "reference_omega": math.pi / 2,
+    "camera": None,
+    "payload_link": None,
+    "nominal_models": None,
+    "lambda_d": None,
+    "robust_gain": None,
+    "robust_gain_factor": 3.0,
+    "residual_scale": None,
+    "tachometer_ripple": 0.05,
+    "tachometer_segments": 7,
+}
+
+#: The least default robust gain, rad/s^2 (for a perturbation that vanishes along the reference).
+MIN_ROBUST_GAIN = 1.0
+
+
+def _per_joint_array(
+    name: str, value: Any, n: int, *, positive: bool = False, minimum: float | None = None
+) -> np.ndarray:
+    """``value`` (a number, or one per joint) as a finite float array of shape (n,)."""
+    if isinstance(value, (str, bytes, bool)):
+        raise ValueError(f"{name} must be a number or {n} numbers (one per joint), got {value!r}")
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number or {n} numbers, got {value!r}") from None
+    if array.ndim == 0:
+        array = np.full(n, float(array))
+    if array.shape != (n,):
+        raise ValueError(
+            f"{name} must be a number or {n} numbers (one per joint), got shape {array.shape}"
+        )
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite, got {array.tolist()}")
+    if positive and np.any(array <= 0.0):
+        raise ValueError(f"{name} must be positive, got {array.tolist()}")
+    if minimum is not None and np.any(array < minimum):
+        raise ValueError(f"{name} must be >= {minimum:g}, got {array.tolist()}")
+    return array
+
+
+def _coulomb_pairs(value: Any, n: int) -> np.ndarray:
+    """Coulomb levels as (n, 2) ``(Tc+ >= 0, Tc- <= 0)``: from one level, n levels or n pairs."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"coulomb must be numbers, got {value!r}") from None
+    if array.ndim <= 1:
+        levels = _per_joint_array("coulomb", value, n, minimum=0.0)
+        return np.stack([levels, -levels], axis=1)
+    if array.shape != (n, 2) or not np.all(np.isfinite(array)):
+        raise ValueError(
+            f"coulomb must be a level, {n} levels or {n} (Tc+, Tc-) pairs, got shape {array.shape}"
+        )
+    if np.any(array[:, 0] < 0.0) or np.any(array[:, 1] > 0.0):
+        raise ValueError(f"coulomb pairs must be (Tc+ >= 0, Tc- <= 0), got {array.tolist()}")
+    return array
+
+
+def default_reference(
+    home: Sequence[float],
+    limits: Sequence[tuple[float, float]],
+    velocity_limits: Sequence[float],
+    amplitude: float = 0.25,
+    omega: float = math.pi / 2,
+) -> trajectories.Harmonic:
+    """The default reference of an arm from a URDF: a cosine excursion from the home pose.
+
+    ``q_j(t) = home_j + a_j (1 - cos(omega t))``, eq. (57)'s form: it starts at rest at the home
+    pose and swings out to ``home_j + 2 a_j`` and back every ``2 pi / omega``. Each joint swings
+    to the side with more room, with ``|a_j| = min(amplitude, 0.4 room_j, 0.5 vmax_j / omega)``:
+    the far end stays within 80 % of the room to the limit, and the peak speed ``|a_j| omega``
+    within half the joint's velocity limit.
+    """
+    offsets, amplitudes = [], []
+    for h, (lo, hi), vmax in zip(home, limits, velocity_limits):
+        up, down = hi - h, h - lo
+        room = max(up, down)
+        a = min(amplitude, 0.4 * room, 0.5 * vmax / omega)
+        a = a if up >= down else -a
+        offsets.append(h + a)
+        amplitudes.append(a)
+    return trajectories.Harmonic(
+        offset=offsets, amplitude=amplitudes, omega=omega, phase=-math.pi / 2
+    )
+
+
+def peak_perturbation(
+    tree: urdf_model.RigidTree,
+    model: Any,
+    reference: Any,
+    drive: drive_model.Drive,
+    gravity: bool,
+    seconds: float,
+    samples: int = 201,
+) -> np.ndarray:
+    """The peak ``|Psi|`` per joint along a reference tracked exactly, rad/s^2.
+
+    At perfect tracking the plant moves as the reference, so the torque is the inverse dynamics
+    ``tau = M qdd + h + B qd + A qdd + f`` (:meth:`RigidTree.inverse_dynamics`,
+    :func:`~smcspo_gym.sim.drive.inverse_torque`) and eq. (2) gives
+    ``Psi = qdd - I_nom(q)^-1 tau`` for the nominal model ``I_nom``: everything the model leaves
+    out (gravity, Coriolis, the drive, the inertia error), sampled at ``samples`` instants over
+    ``seconds``.
+    """
+    g = (0.0, 0.0, -9.81 if gravity else 0.0)
+    peak = np.zeros(tree.n)
+    for t in np.linspace(0.0, seconds, samples):
+        q, qd, qdd = (np.asarray(x, dtype=float) for x in reference(float(t)))
+        tau = tree.inverse_dynamics(q, qd, qdd, g) + np.array(
+            drive_model.inverse_torque(drive, qd.tolist(), qdd.tolist())
+        )
+        psi = qdd - np.linalg.solve(np.asarray(model.inertia(q), dtype=float), tau)
+        peak = np.maximum(peak, np.abs(psi))
+    return peak
+
+
+def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
+    """A :class:`RobotSpec` from a URDF and the fields a URDF cannot hold (``from_urdf``).
+
+    Args:
+        path: The URDF file. Mesh files are found as PyBullet finds them (relative to it).
+        **fields: Each optional (defaults in :data:`URDF_FIELDS`):
+
+            - ``name``: robot name (default: the URDF's ``<robot name>``).
+            - ``joints``: the actuated joints, in the URDF's tree order (default: every
+              ``revolute`` joint). ``continuous`` joints may be listed (no position limits);
+              every other movable joint is fixed at its zero in the simulation.
+            - ``torque_limit``: N*m, one or one per joint (default: the URDF's ``effort``).
+            - ``position_limits``: ``(lower, upper)`` per joint, rad, within the URDF's
+              (default: the URDF's; a continuous joint's are unbounded).
+            - ``velocity_limit``: rad/s, one or per joint (default: the URDF's ``velocity``);
+              the episode ends when a joint goes faster.
+            - ``viscous``: link-side viscous friction, N*m*s/rad (default none).
+            - ``coulomb``: link-side Coulomb friction: a level, one per joint, or
+              ``(Tc+, Tc-)`` pairs, N*m (default none; the env's ``coulomb_friction`` option
+              defaults to on when given).
+            - ``armature``: link-side reflected rotor inertia ``Jm G^2``, kg*m^2 (default none).
+            - ``gear_ratio``: motor-to-link ratio per joint (default 1), used by the encoders
+              and the tachometer ripple only (the drive data above are link side).
+            - ``control_hz`` (default 1000), ``physics_hz`` (default 10 x ``control_hz``).
+            - ``encoder_counts``: counts per motor revolution, or ``None`` (ideal, default).
+            - ``gravity``: default of the env's ``gravity`` option (default True).
+            - ``home``: home pose, rad (default: 0, moved inside the limits if 0 is not).
+            - ``reference``: a trajectory ``t -> (q, qd, qdd)`` (default:
+              :func:`default_reference` with ``reference_amplitude`` (0.25 rad) and
+              ``reference_omega`` (pi/2 rad/s)).
+            - ``camera``: a :class:`Camera` (default: framed on the arm's reach).
+            - ``payload_link``: the link that carries ``payload_kg`` (default: the child link
+              of the last actuated joint).
+            - ``nominal_models``: extra models by name, each an object with ``inertia(q)`` or a
+              callable ``q -> I(q)`` (picklable for vector envs); ``"rigid"`` (the URDF's mass
+              matrix, the default) and ``"diagonal"`` (its diagonal at ``home``) always come
+              first.
+            - ``lambda_d``: the controllers' pole, rad/s (default: eq. (47) with the control
+              period as the dominant delay, ``control_hz / 15``).
+            - ``robust_gain``: rad/s^2, one or per joint, for every model (default, per model:
+              ``robust_gain_factor`` (3) times the peak ``|Psi|`` along the default reference
+              tracked exactly, :func:`peak_perturbation`, at least :data:`MIN_ROBUST_GAIN`).
+            - ``residual_scale``: residual-RL torque per unit action (default 0.1 x
+              ``torque_limit``).
+            - ``tachometer_ripple`` (0.05), ``tachometer_segments`` (7).
+
+    Raises:
+        ValueError: For a URDF that is missing or does not parse, a joint that is not in it or
+            cannot be actuated, a field of the wrong shape or sign, a limit the URDF lacks and
+            no field gives. No PyBullet call is made.
+    """
+    unknown = sorted(set(fields) - set(URDF_FIELDS))
+    if unknown:
+        raise ValueError(
+            f"unknown from_urdf field(s) {unknown}; the fields are {list(URDF_FIELDS)}"
+        )
+    f = {**URDF_FIELDS, **fields}
+    doc = urdf_model.parse(path)
+    by_name = {j.name: j for j in doc.joints}
+    if f["joints"] is None:
+        names = tuple(j.name for j in doc.joints if j.type == "revolute")
+        if not names:
+            raise ValueError(f"{doc.path} has no revolute joint to actuate; pass joints=")
+    else:
+        if isinstance(f["joints"], str):
+            raise ValueError(f"joints must be a sequence of joint names, got {f['joints']!r}")
+        names = tuple(f["joints"])
+        if not names:
+            raise ValueError("joints must name at least one joint")
+        for name in names:
+            joint = doc.joint(name)  # ValueError naming the joints there are
+            if joint.type not in urdf_model.ROTARY:
+                raise ValueError(
+                    f"joint {name!r} is {joint.type}; only revolute and continuous joints can "
+                    "be actuated (torque-driven)"
+                )
+        if len(set(names)) != len(names):
+            raise ValueError(f"joints lists a joint twice: {list(names)}")
+        order = [j.name for j in doc.joints if j.name in set(names)]
+        if list(names) != order:
+            raise ValueError(
+                f"list the joints in the URDF's tree order: {order}, not {list(names)}"
+            )
+    n = len(names)
+    joints = [by_name[name] for name in names]
+    fixed = tuple(
+        j.name for j in doc.joints if j.type not in ("fixed",) and j.name not in set(names)
+    )
+
+    # Limits.
+    if f["torque_limit"] is None:
+        missing = [j.name for j in joints if not j.effort]
+        if missing:
+            raise ValueError(f"joints {missing} have no <limit effort>: pass torque_limit=")
+        torque = np.array([float(j.effort) for j in joints])  # type: ignore[arg-type]
+    else:
+        torque = _per_joint_array("torque_limit", f["torque_limit"], n, positive=True)
+    if f["velocity_limit"] is None:
+        missing = [j.name for j in joints if not j.velocity]
+        if missing:
+            raise ValueError(f"joints {missing} have no <limit velocity>: pass velocity_limit=")
+        velocity = np.array([float(j.velocity) for j in joints])  # type: ignore[arg-type]
+    else:
+        velocity = _per_joint_array("velocity_limit", f["velocity_limit"], n, positive=True)
+    urdf_limits = [
+        (-math.inf, math.inf) if j.type == "continuous" else (float(j.lower), float(j.upper))  # type: ignore[arg-type]
+        for j in joints
+    ]
+    for j, (lo, hi) in zip(joints, urdf_limits):
+        if not lo < hi:
+            raise ValueError(
+                f"joint {j.name!r} has <limit lower={lo:g} upper={hi:g}>: no room to move"
+            )
+    if f["position_limits"] is None:
+        limits = urdf_limits
+    else:
+        try:
+            given = np.asarray(f["position_limits"], dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"position_limits must be {n} (lower, upper) pairs, got {f['position_limits']!r}"
+            ) from None
+        if given.shape != (n, 2) or np.any(np.isnan(given)):
+            raise ValueError(
+                f"position_limits must be {n} (lower, upper) pairs, got shape {given.shape}"
+            )
+        limits = []
+        for j, (lo, hi), (ulo, uhi) in zip(joints, given.tolist(), urdf_limits):
+            if not lo < hi:
+                raise ValueError(f"position_limits of {j.name!r}: lower {lo:g} >= upper {hi:g}")
+            if lo < ulo or hi > uhi:
+                raise ValueError(
+                    f"position_limits of {j.name!r} [{lo:g}, {hi:g}] reach beyond the URDF's "
+                    f"[{ulo:g}, {uhi:g}] (the engine stops the joint there)"
+                )
+            limits.append((lo, hi))
+
+    # Home pose and reference.
+    if f["home"] is None:
+        home = []
+        for lo, hi in limits:
+            margin = 0.1 * (hi - lo) if math.isfinite(hi - lo) else 0.0
+            home.append(min(max(0.0, lo + margin), hi - margin))
+        home_arr = np.array(home)
+    else:
+        home_arr = _per_joint_array("home", f["home"], n)
+    for j, h, (lo, hi) in zip(joints, home_arr.tolist(), limits):
+        if not lo < h < hi:
+            raise ValueError(
+                f"home of {j.name!r} is {h:g} rad, not inside its limits [{lo:g}, {hi:g}]"
+            )
+    amplitude = float(f["reference_amplitude"])
+    omega = float(f["reference_omega"])
+    if not (math.isfinite(amplitude) and amplitude > 0.0 and math.isfinite(omega) and omega > 0.0):
+        raise ValueError(
+            f"reference_amplitude and reference_omega must be positive, got {amplitude!r}, "
+            f"{omega!r}"
+        )
+    if f["reference"] is None:
+        reference: Callable[[], Any] = DefaultReference(
+            tuple(home_arr.tolist()), tuple(limits), tuple(velocity.tolist()), amplitude, omega
+        )
+    else:
+        if not callable(f["reference"]):
+            raise ValueError(
+                f"reference must be a callable t -> (q, qd, qdd), got {f['reference']!r}"
+            )
+        trajectories.evaluate(f["reference"], 0.0, n)  # ValueError naming a fault
+        reference = CopyOf(f["reference"])
+
+    # Drive.
+    gear = (
+        np.ones(n)
+        if f["gear_ratio"] is None
+        else _per_joint_array("gear_ratio", f["gear_ratio"], n)
+    )
+    if np.any(gear == 0.0):
+        raise ValueError(f"gear_ratio must be non-zero, got {gear.tolist()}")
+    viscous = (
+        None if f["viscous"] is None else _per_joint_array("viscous", f["viscous"], n, minimum=0.0)
+    )
+    armature = (
+        None
+        if f["armature"] is None
+        else _per_joint_array("armature", f["armature"], n, minimum=0.0)
+    )
+    coulomb = None if f["coulomb"] is None else _coulomb_pairs(f["coulomb"], n)
+    drive = drive_model.Drive.of(n, viscous=viscous, coulomb=coulomb, armature=armature)
+
+    control_hz = float(f["control_hz"])
+    physics_hz = 10.0 * control_hz if f["physics_hz"] is None else float(f["physics_hz"])
+    for key, value in (("control_hz", control_hz), ("physics_hz", physics_hz)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"{key} must be a positive rate in Hz, got {value!r}")
+
+    # Rigid body and nominal models.
+    for link in doc.triangle_violations():
+        if any(doc.links[link].inertia[k] for k in (1, 2, 4)):
+            raise ValueError(
+                f"link {link!r} has an inertia that breaks the triangle inequality and is not "
+                "diagonal: PyBullet would zero it; fix the URDF"
+            )
+    tree = urdf_model.RigidTree.build(doc, names)
+    m_home = tree.mass_matrix(home_arr)
+    if np.min(np.linalg.eigvalsh(m_home)) <= 0.0:
+        raise ValueError(
+            f"the URDF's mass matrix at home is singular: a joint moves no mass or inertia "
+            f"(diagonal {np.diag(m_home).tolist()})"
+        )
+    robot = str(f["name"] or doc.name or os.path.splitext(os.path.basename(doc.path))[0])
+    lambda_d = control_hz / 15.0 if f["lambda_d"] is None else float(f["lambda_d"])
+    if not (math.isfinite(lambda_d) and lambda_d > 0.0):
+        raise ValueError(f"lambda_d must be positive, got {f['lambda_d']!r}")
+    factor = float(f["robust_gain_factor"])
+    if not (math.isfinite(factor) and factor > 0.0):
+        raise ValueError(f"robust_gain_factor must be positive, got {f['robust_gain_factor']!r}")
+    fixed_gain = (
+        None
+        if f["robust_gain"] is None
+        else tuple(_per_joint_array("robust_gain", f["robust_gain"], n, positive=True).tolist())
+    )
+    candidates: list[tuple[str, Any]] = [
+        ("rigid", nominal.RigidBodyInertia(tree, robot=robot)),
+        ("diagonal", nominal.ConstantInertia.diagonal_of(m_home, robot=robot)),
+    ]
+    for key, model in dict(f["nominal_models"] or {}).items():
+        if key in ("rigid", "diagonal"):
+            raise ValueError(f"nominal_models may not replace {key!r}")
+        if not hasattr(model, "inertia"):
+            if not callable(model):
+                raise ValueError(f"nominal model {key!r} must have inertia(q) or be callable")
+            model = nominal.FunctionInertia(model, n, robot=robot, name=str(key))
+        elif getattr(model, "n_joints", n) != n:
+            raise ValueError(f"nominal model {key!r} has {model.n_joints} joints, the arm {n}")
+        candidates.append((str(key), model))
+    trajectory = reference()
+    seconds = 2.0 * math.pi / omega if f["reference"] is None else 8.0
+    models = []
+    for key, model in candidates:
+        if fixed_gain is None:
+            peak = peak_perturbation(tree, model, trajectory, drive, bool(f["gravity"]), seconds)
+            gain = tuple(np.maximum(factor * peak, MIN_ROBUST_GAIN).tolist())
+        else:
+            gain = fixed_gain
+        gains = {"lambda_d": lambda_d, "robust_gain": gain}
+        models.append((key, _with_gains(model, gains)))
+
+    # The rest.
+    payload = joints[-1].child if f["payload_link"] is None else str(f["payload_link"])
+    if payload not in doc.links:
+        raise ValueError(f"payload_link {payload!r} is not a link of {doc.path}")
+    if f["camera"] is None:
+        reach = sum(math.sqrt(sum(x * x for x in j.xyz)) for j in doc.joints) or 1.0
+        camera = Camera(target=(0.0, 0.0, 0.4 * reach), distance=2.2 * reach, yaw=50.0, pitch=-20.0)
+    elif isinstance(f["camera"], Camera):
+        camera = f["camera"]
+    else:
+        raise ValueError(f"camera must be a Camera, got {f['camera']!r}")
+    residual = (
+        0.1 * torque
+        if f["residual_scale"] is None
+        else _per_joint_array("residual_scale", f["residual_scale"], n, positive=True)
+    )
+    encoder = f["encoder_counts"]
+    if encoder is not None:
+        encoder = float(encoder)
+        if not (math.isfinite(encoder) and encoder >= 1.0):
+            raise ValueError(f"encoder_counts must be >= 1 (or None), got {f['encoder_counts']!r}")
+    coulomb_motor = (
+        tuple((0.0, 0.0) for _ in range(n))
+        if coulomb is None
+        else tuple(
+            (hi / abs(g), lo / abs(g)) for (hi, lo), g in zip(coulomb.tolist(), gear.tolist())
+        )
+    )
+    return RobotSpec(
+        name=robot,
+        urdf=doc.path,
+        joint_names=names,
+        payload_link=payload,
+        restore_inertia={},
+        gear_ratio=tuple(gear.tolist()),
+        rotor_inertia=tuple(
+            (0.0,) * n
+            if armature is None
+            else (a / (g * g) for a, g in zip(armature.tolist(), gear.tolist()))
+        ),
+        viscous_motor=(0.0,) * n,
+        coulomb_motor=coulomb_motor,
+        torque_limit=tuple(torque.tolist()),
+        velocity_limit=tuple(velocity.tolist()),
+        control_hz=control_hz,
+        physics_hz=physics_hz,
+        encoder_counts=encoder,
+        coulomb_default=coulomb is not None,
+        gravity_default=bool(f["gravity"]),
+        reference=reference,
+        nominal_models=NominalModels(tuple(models)),
+        camera=camera,
+        residual_scale=tuple(residual.tolist()),
+        viscous_link=(0.0,) * n if viscous is None else tuple(viscous.tolist()),
+        tachometer_ripple=float(f["tachometer_ripple"]),
+        tachometer_segments=int(f["tachometer_segments"]),
+        position_limits=tuple(limits),
+        fixed_joints=fixed,
+        massless_links=doc.massless_links,
+        restore_inertia_links=dict(doc.triangle_violations()),
+        home=tuple(home_arr.tolist()),
+    )
+
+
+def _with_gains(model: Any, gains: dict[str, Any]) -> Any:
+    """``model`` with ``default_gains`` set, if it is one of our dataclasses (else unchanged)."""
+    if dataclasses.is_dataclass(model) and "default_gains" in {
+        x.name for x in dataclasses.fields(model)
+    }:
+        return dataclasses.replace(model, default_gains=gains)  # type: ignore[type-var]
+    return model

@@ -209,6 +209,7 @@ class ArmTrackingEnv(gym.Env):
         self.nominal_models = dict(spec.nominal_models(spec))
         self.nominal_model = next(iter(self.nominal_models.values()))
 
+        self._vmax = list(spec.velocity_limits)
         self.torque_limit = np.array(spec.torque_limit, dtype=float)
         self._limit_list = self.torque_limit.tolist()
         self._action_shape = (n,)
@@ -295,8 +296,7 @@ class ArmTrackingEnv(gym.Env):
         """
         spec = self.spec_robot
         q_ref, qd_ref, _ = trajectories.evaluate(trajectory, 0.0, spec.n_joints)
-        vmax = spec.velocity_limit
-        for j, v in enumerate(qd_ref):
+        for j, (v, vmax) in enumerate(zip(qd_ref, spec.velocity_limits)):
             if abs(v) > vmax:
                 raise ValueError(
                     f"the reference starts {spec.joint_names[j]} at {v:.4g} rad/s, beyond the "
@@ -389,8 +389,7 @@ class ArmTrackingEnv(gym.Env):
         return info
 
     def _failure(self, ql: list[float], qdl: list[float]) -> str | None:
-        vmax = self.spec_robot.velocity_limit
-        for qj, qdj, lo, hi in zip(ql, qdl, self._lower, self._upper):
+        for qj, qdj, lo, hi, vmax in zip(ql, qdl, self._lower, self._upper, self._vmax):
             if not (lo <= qj <= hi and -vmax <= qdj <= vmax):  # also false for a NaN
                 break
         else:
@@ -398,7 +397,9 @@ class ArmTrackingEnv(gym.Env):
         if not math.isfinite(sum(ql) + sum(qdl)):
             return "non-finite state: the physics diverged"
         names = self.spec_robot.joint_names
-        for j, (qj, qdj, lo, hi) in enumerate(zip(ql, qdl, self._lower, self._upper)):
+        for j, (qj, qdj, lo, hi, vmax) in enumerate(
+            zip(ql, qdl, self._lower, self._upper, self._vmax)
+        ):
             if not lo <= qj <= hi:
                 return f"{names[j]} left its limits [{lo:.4g}, {hi:.4g}] rad: q = {qj:.4g}"
             if abs(qdj) > vmax:
@@ -562,6 +563,29 @@ class ArmTrackingEnv(gym.Env):
             False,
             info,
         )
+
+    def inverse_dynamics(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
+        """The joint torque the simulated plant needs for ``qdd`` at ``(q, qd)``, N*m, shape (n,).
+
+        From the model the physics runs, on this env's own PyBullet client: PyBullet's rigid
+        body as simulated (gravity if on, ``mass_scale``, the payload) plus the drive terms that
+        are on (viscous ``B qd``, reflected rotor inertia ``A qdd``, Coulomb friction opposing
+        the motion; at ``qd_j = 0`` the level opposing ``qdd_j``, and none at
+        ``qd_j = qdd_j = 0``): :meth:`Simulator.inverse_dynamics`. One physics step from
+        ``(q, qd)`` with this torque gives ``qdd`` (``tests/env/test_inverse_dynamics.py``).
+        It is the motor torque: with ``actuator_time_constant`` the command must lead it.
+
+        Args:
+            q: Joint positions, rad, (n,).
+            qd: Joint velocities, rad/s, (n,).
+            qdd: Joint accelerations, rad/s^2, (n,).
+
+        Raises:
+            ValueError: For an argument of the wrong shape or a non-finite one.
+        """
+        if self._closed:
+            raise RuntimeError("this env is closed; make a new one")
+        return self.sim.inverse_dynamics(q, qd, qdd)
 
     def render(self) -> np.ndarray | None:
         """An RGB frame (``"rgb_array"``), or nothing (``"human"``: the GUI shows the arm)."""

@@ -140,6 +140,33 @@ class Drive:
         }
 
 
+def inverse_torque(drive: Drive, qd: Sequence[float], qdd: Sequence[float]) -> list[float]:
+    """The drive's share of the motor torque that moves the joints at ``qd`` with ``qdd``, N*m.
+
+    ``B qd + A qdd + f`` per joint, the terms of :func:`joint_torque` solved for the motor torque:
+    the viscous ``B qd``, the armature ``A qdd`` and the Coulomb level ``f`` that opposes the
+    motion, ``Tc+`` for ``qd > 0`` and ``Tc-`` for ``qd < 0``. At ``qd = 0`` the joint is about to
+    move the way ``qdd`` points, so ``f`` is the level that opposes that (``Tc+`` for ``qdd > 0``,
+    ``Tc-`` for ``qdd < 0``), and at ``qd = qdd = 0`` it is 0: friction holds a joint at rest with
+    no help (any torque within ``[Tc-, Tc+]`` would do; 0 is the least). The rigid-body share
+    (``M qdd + h``, payload and mass scale included) is the engine's. Terms that are off add 0.
+    A new drive term adds its torque here too.
+    """
+    out = [0.0] * drive.n
+    if drive.viscous is not None:
+        out = [t + b * v for t, b, v in zip(out, drive.viscous, qd)]
+    if drive.armature is not None:
+        out = [t + a * x for t, a, x in zip(out, drive.armature, qdd)]
+    if drive.coulomb_hi is not None:
+        assert drive.coulomb_lo is not None
+        levels = []
+        for v, a, hi, lo in zip(qd, qdd, drive.coulomb_hi, drive.coulomb_lo):
+            way = v if v != 0.0 else a
+            levels.append(hi if way > 0.0 else lo if way < 0.0 else 0.0)
+        out = [t + f for t, f in zip(out, levels)]
+    return out
+
+
 def check_time_constant(value: object) -> float:
     """An actuator time constant as a float ``>= 0`` (s), or a ``ValueError`` naming it."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):

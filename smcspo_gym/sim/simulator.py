@@ -34,6 +34,9 @@ GRAVITY = 9.81
 #: Largest arm the compiled substep loop serves (its closed-form inverse goes up to 3x3).
 NATIVE_MAX_JOINTS = 3
 
+#: URDF copies with non-actuated joints fixed, per (path, joints), made once per process.
+_FIXED_COPIES: dict[tuple[str, tuple[str, ...]], str] = {}
+
 try:
     from smcspo_gym.sim import _substeps
 except ImportError:  # not built (no C compiler at install time): the Python loop is used
@@ -294,9 +297,13 @@ class Simulator:
             numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=cid
         )
         pb.setGravity(0.0, 0.0, -GRAVITY if self.gravity else 0.0, physicsClientId=cid)
+        path = asset_path(self.spec.urdf)
+        fixed = tuple(getattr(self.spec, "fixed_joints", ()))
+        if fixed:  # movable joints that are not actuated: a copy of the URDF with them fixed
+            path = self._fixed_urdf(path, fixed)
         with quiet_stdout():
             body = pb.loadURDF(
-                asset_path(self.spec.urdf),
+                path,
                 useFixedBase=True,
                 flags=pb.URDF_USE_INERTIA_FROM_FILE,
                 physicsClientId=cid,
@@ -308,12 +315,17 @@ class Simulator:
             names[info[1].decode()] = j
             names["link:" + info[12].decode()] = j
         self._joints = [names[name] for name in self.spec.joint_names]
-        self.lower = np.array(
-            [pb.getJointInfo(body, j, physicsClientId=cid)[8] for j in self._joints]
-        )
-        self.upper = np.array(
-            [pb.getJointInfo(body, j, physicsClientId=cid)[9] for j in self._joints]
-        )
+        limits = getattr(self.spec, "position_limits", None)
+        if limits is None:  # the URDF's, as PyBullet reads them
+            self.lower = np.array(
+                [pb.getJointInfo(body, j, physicsClientId=cid)[8] for j in self._joints]
+            )
+            self.upper = np.array(
+                [pb.getJointInfo(body, j, physicsClientId=cid)[9] for j in self._joints]
+            )
+        else:
+            self.lower = np.array([lo for lo, _ in limits], dtype=float)
+            self.upper = np.array([hi for _, hi in limits], dtype=float)
         for link in range(-1, pb.getNumJoints(body, physicsClientId=cid)):
             pb.changeDynamics(
                 body,
@@ -324,9 +336,28 @@ class Simulator:
                 maxJointVelocity=1e4,
                 physicsClientId=cid,
             )
+        # PyBullet keeps a URDF's <dynamics damping> when jointDamping is passed beside the other
+        # arguments above; friction is the drive model's, so zero it in a call of its own.
+        for j in range(pb.getNumJoints(body, physicsClientId=cid)):
+            if pb.getJointInfo(body, j, physicsClientId=cid)[6] != 0.0:
+                pb.changeDynamics(body, j, jointDamping=0.0, physicsClientId=cid)
         # In calls of their own: passed beside the damping arguments, they are silently dropped.
         for link, diagonal in self.spec.restore_inertia.items():
             pb.changeDynamics(body, link, localInertiaDiagonal=list(diagonal), physicsClientId=cid)
+        # Links without <inertial> are massless (URDF); PyBullet gives them 1 kg and unit inertia.
+        for link in getattr(self.spec, "massless_links", ()):
+            index = names.get("link:" + link)
+            if index is not None:
+                pb.changeDynamics(body, index, mass=0.0, physicsClientId=cid)
+                pb.changeDynamics(
+                    body, index, localInertiaDiagonal=[0.0, 0.0, 0.0], physicsClientId=cid
+                )
+        for link, diagonal in getattr(self.spec, "restore_inertia_links", {}).items():
+            index = names.get("link:" + link)
+            if index is not None:
+                pb.changeDynamics(
+                    body, index, localInertiaDiagonal=list(diagonal), physicsClientId=cid
+                )
         if self.mass_scale != 1.0:
             self._scale_masses(body)
         if self.payload_kg > 0.0:
@@ -346,6 +377,16 @@ class Simulator:
         self._friction = [0.0] * self.n
         self._lag = [0.0] * self.n
         self._q, self._qd = self.joint_state()
+
+    @staticmethod
+    def _fixed_urdf(path: str, fixed: tuple[str, ...]) -> str:
+        """The path of a copy of the URDF with the joints ``fixed`` made fixed (cached)."""
+        key = (path, fixed)
+        if key not in _FIXED_COPIES:
+            from smcspo_gym.sim import urdf
+
+            _FIXED_COPIES[key] = urdf.fixed_copy(path, fixed)
+        return _FIXED_COPIES[key]
 
     def _scale_masses(self, body: int) -> None:
         """Multiply every link's mass and inertia diagonal by :attr:`mass_scale` (at reset).
@@ -391,6 +432,32 @@ class Simulator:
                 physicsClientId=self._cid,
             )
         )
+
+    def inverse_dynamics(
+        self, q: Sequence[float], qd: Sequence[float], qdd: Sequence[float]
+    ) -> np.ndarray:
+        """The motor torque that gives the joints the acceleration ``qdd`` at ``(q, qd)``, N*m.
+
+        The same model the physics runs: PyBullet's ``calculateInverseDynamics`` on this
+        simulator's own body (gravity, the links' masses with ``mass_scale`` and the payload:
+        ``M qdd + h``) plus the drive's share, :func:`~smcspo_gym.sim.drive.inverse_torque`
+        (viscous ``B qd``, armature ``A qdd``, the Coulomb level opposing the motion; at
+        ``qd = 0`` the one opposing ``qdd``, and none at ``qd = qdd = 0``). The actuator lag
+        is not inverted: this is the torque the motor must produce, not the command that
+        leads it. Valid after :meth:`reset`.
+        """
+        n = self.n
+        parts = []
+        for name, x in (("q", q), ("qd", qd), ("qdd", qdd)):
+            a = np.asarray(x, dtype=float)
+            if a.shape != (n,) or not np.all(np.isfinite(a)):
+                raise ValueError(f"{name} must be {n} finite numbers, got {x!r}")
+            parts.append(a.tolist())
+        rigid = pybullet.calculateInverseDynamics(
+            self._body, parts[0], parts[1], parts[2], physicsClientId=self._cid
+        )
+        drive = drive_model.inverse_torque(self.drive, parts[1], parts[2])
+        return np.array([r + d for r, d in zip(rigid, drive)])
 
     def joint_torque(self, tau: list[float], q: list[float], qd: list[float]) -> list[float]:
         """The torque to hand PyBullet for one physics step: :func:`drive.joint_torque` here.

@@ -1,0 +1,665 @@
+"""A URDF read with the standard library, and the rigid-body dynamics of its actuated chain.
+
+Nothing here calls PyBullet: :func:`parse` reads the file with :mod:`xml.etree.ElementTree` and
+checks it, so that a bad file is refused with a ``ValueError`` naming the fault before any
+engine is started, and :class:`RigidTree` computes the rigid-body model of the arm with the
+actuated joints free and every other joint fixed at its zero:
+
+- :meth:`RigidTree.mass_matrix`: ``M(q)`` by the composite-rigid-body algorithm (Walker and Orin
+  1982; Featherstone, *Rigid Body Dynamics Algorithms*, 2008, ch. 6), in the compiled extension
+  ``smcspo_gym.sim._rigid`` when it is built, else in numpy (:meth:`RigidTree.mass_matrix_numpy`,
+  the reference implementation; ``tests/sim/test_urdf.py`` checks that both agree and that
+  they equal PyBullet's ``calculateMassMatrix``);
+- :meth:`RigidTree.inverse_dynamics`: ``M(q) qdd + C(q, qd) qd + g(q)`` by the recursive
+  Newton-Euler algorithm (Luh, Walker and Paul 1980), in numpy.
+
+The URDF conventions followed (ROS ``urdf`` specification): a joint's frame is its child link's
+frame, placed by ``<origin xyz rpy>`` (fixed axes roll-pitch-yaw, ``R = Rz(y) Ry(p) Rx(r)``) in the
+parent link's frame; a link's ``<inertial>`` gives its mass, its centre of mass and the inertia
+tensor about it in the ``<inertial><origin>`` frame. A link without ``<inertial>`` is massless, as
+the specification says (PyBullet would give it 1 kg: :class:`~smcspo_gym.sim.simulator.Simulator`
+sets such links to zero mass, see :attr:`Urdf.massless_links`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+#: Joint types of the URDF specification.
+JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+#: Joint types that can be actuated here (torque-driven rotations).
+ROTARY = ("revolute", "continuous")
+
+try:
+    from smcspo_gym.sim import _rigid
+except ImportError:  # not built: the numpy implementation serves
+    _rigid = None
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One ``<joint>`` of a URDF.
+
+    Attributes:
+        name: The joint's name.
+        type: One of :data:`JOINT_TYPES`.
+        parent: Parent link name.
+        child: Child link name.
+        xyz: ``<origin xyz>``, m.
+        rpy: ``<origin rpy>``, rad.
+        axis: Unit ``<axis xyz>`` in the joint frame (default ``(1, 0, 0)``).
+        lower: ``<limit lower>``, rad, or ``None``.
+        upper: ``<limit upper>``, rad, or ``None``.
+        effort: ``<limit effort>``, N*m, or ``None``.
+        velocity: ``<limit velocity>``, rad/s, or ``None``.
+        damping: ``<dynamics damping>``, N*m*s/rad (0 if absent; not used by the plant).
+        friction: ``<dynamics friction>``, N*m (0 if absent; not used by the plant).
+    """
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    lower: float | None = None
+    upper: float | None = None
+    effort: float | None = None
+    velocity: float | None = None
+    damping: float = 0.0
+    friction: float = 0.0
+
+
+@dataclass(frozen=True)
+class Link:
+    """One ``<link>``'s inertial data (all zero for a link without ``<inertial>``).
+
+    Attributes:
+        name: The link's name.
+        mass: kg.
+        com: Centre of mass in the link frame, m.
+        com_rpy: Orientation of the inertia frame in the link frame, rad.
+        inertia: ``(ixx, ixy, ixz, iyy, iyz, izz)`` about the centre of mass, kg*m^2.
+        has_inertial: Whether the URDF gives an ``<inertial>``.
+    """
+
+    name: str
+    mass: float = 0.0
+    com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    com_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    inertia: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    has_inertial: bool = False
+
+    def inertia_matrix(self) -> np.ndarray:
+        """The inertia tensor about the centre of mass in the link frame, kg*m^2, (3, 3)."""
+        ixx, ixy, ixz, iyy, iyz, izz = self.inertia
+        tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        r = rpy_matrix(self.com_rpy)
+        return r @ tensor @ r.T
+
+
+@dataclass(frozen=True)
+class Urdf:
+    """A parsed, checked URDF: its links and joints, and the tree they form.
+
+    Attributes:
+        path: Absolute path of the file.
+        name: ``<robot name>``.
+        links: Link name -> :class:`Link`.
+        joints: The joints, in depth-first tree order from the root (children in file order).
+        root: The root link's name.
+    """
+
+    path: str
+    name: str
+    links: dict[str, Link]
+    joints: tuple[Joint, ...]
+    root: str
+
+    def joint(self, name: str) -> Joint:
+        """The joint called ``name``, or a ``ValueError`` listing the joints there are."""
+        for j in self.joints:
+            if j.name == name:
+                return j
+        raise ValueError(
+            f"joint {name!r} is not in {self.path}; its joints are {[j.name for j in self.joints]}"
+        )
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """All joint names, in tree order."""
+        return tuple(j.name for j in self.joints)
+
+    @property
+    def massless_links(self) -> tuple[str, ...]:
+        """Links without ``<inertial>`` below the root (massless; PyBullet would give them 1 kg)."""
+        return tuple(
+            name for name, link in self.links.items() if not link.has_inertial and name != self.root
+        )
+
+    def triangle_violations(self) -> dict[str, tuple[float, float, float]]:
+        """Links whose principal inertias break the triangle inequality, and those inertias.
+
+        PyBullet zeroes such an inertia on load ("Bad inertia tensor"); the simulator restores
+        it. Only diagonal tensors can be restored that way; others are refused by
+        :func:`parse` with a ``ValueError``.
+        """
+        out = {}
+        for name, link in self.links.items():
+            ixx, ixy, ixz, iyy, iyz, izz = link.inertia
+            if not link.has_inertial or not any(link.inertia):
+                continue
+            eig = np.linalg.eigvalsh(link.inertia_matrix())
+            tol = 1e-12 * max(1e-300, float(np.max(np.abs(eig))))
+            if eig[0] + eig[1] < eig[2] - tol:
+                out[name] = (ixx, iyy, izz)
+        return out
+
+
+def rpy_matrix(rpy: tuple[float, float, float] | np.ndarray) -> np.ndarray:
+    """Rotation matrix of URDF roll-pitch-yaw angles: ``Rz(yaw) Ry(pitch) Rx(roll)``."""
+    r, p, y = (float(a) for a in rpy)
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation by ``angle`` (rad) about the unit vector ``axis`` (Rodrigues' formula)."""
+    x, y, z = (float(a) for a in axis)
+    c, s = math.cos(angle), math.sin(angle)
+    t = 1.0 - c
+    return np.array(
+        [
+            [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
+            [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
+            [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
+        ]
+    )
+
+
+def _floats(
+    text: str | None, count: int, what: str, default: tuple[float, ...]
+) -> tuple[float, ...]:
+    if text is None:
+        return default
+    parts = text.split()
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise ValueError(f"{what} must be {count} numbers, got {text!r}") from None
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise ValueError(f"{what} must be {count} finite numbers, got {text!r}")
+    return values
+
+
+def _number(element: ET.Element | None, key: str, what: str) -> float | None:
+    if element is None or element.get(key) is None:
+        return None
+    text = element.get(key)
+    try:
+        value = float(text)  # type: ignore[arg-type]
+    except ValueError:
+        raise ValueError(f"{what} {key}={text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise ValueError(f"{what} {key}={text!r} is not finite")
+    return value
+
+
+def _origin(element: ET.Element, what: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    origin = element.find("origin")
+    if origin is None:
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    xyz = _floats(origin.get("xyz"), 3, f"{what} <origin xyz>", (0.0, 0.0, 0.0))
+    rpy = _floats(origin.get("rpy"), 3, f"{what} <origin rpy>", (0.0, 0.0, 0.0))
+    return xyz, rpy
+
+
+def _parse_link(element: ET.Element) -> Link:
+    name = element.get("name")
+    if not name:
+        raise ValueError("a <link> has no name")
+    inertial = element.find("inertial")
+    if inertial is None:
+        return Link(name=name)
+    what = f"link {name!r}"
+    mass = _number(inertial.find("mass"), "value", f"{what} <mass>") or 0.0
+    if mass < 0.0:
+        raise ValueError(f"{what} has a negative mass {mass}")
+    com, com_rpy = _origin(inertial, f"{what} <inertial>")
+    tensor = inertial.find("inertia")
+    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    values = tuple(_number(tensor, k, f"{what} <inertia>") or 0.0 for k in keys)
+    link = Link(name, mass, com, com_rpy, values, True)  # type: ignore[arg-type]
+    eig = np.linalg.eigvalsh(link.inertia_matrix())
+    if eig[0] < -1e-12 * max(1.0, float(np.max(np.abs(eig)))):
+        raise ValueError(
+            f"{what} has an inertia tensor that is not positive semi-definite: {values}"
+        )
+    return link
+
+
+def _parse_joint(element: ET.Element) -> Joint:
+    name = element.get("name")
+    if not name:
+        raise ValueError("a <joint> has no name")
+    what = f"joint {name!r}"
+    kind = element.get("type")
+    if kind not in JOINT_TYPES:
+        raise ValueError(f"{what} has type {kind!r}; URDF joint types are {list(JOINT_TYPES)}")
+    parent, child = element.find("parent"), element.find("child")
+    if parent is None or not parent.get("link") or child is None or not child.get("link"):
+        raise ValueError(f"{what} needs <parent link=...> and <child link=...>")
+    xyz, rpy = _origin(element, what)
+    axis = _floats(
+        None if element.find("axis") is None else element.find("axis").get("xyz"),  # type: ignore[union-attr]
+        3,
+        f"{what} <axis xyz>",
+        (1.0, 0.0, 0.0),
+    )
+    norm = math.sqrt(sum(a * a for a in axis))
+    if kind in ROTARY + ("prismatic",) and norm == 0.0:
+        raise ValueError(f"{what} has a zero <axis>")
+    if norm:
+        axis = tuple(a / norm for a in axis)
+    limit = element.find("limit")
+    lower = _number(limit, "lower", f"{what} <limit>")
+    upper = _number(limit, "upper", f"{what} <limit>")
+    effort = _number(limit, "effort", f"{what} <limit>")
+    velocity = _number(limit, "velocity", f"{what} <limit>")
+    if kind == "revolute":
+        if limit is None:
+            raise ValueError(f"{what} is revolute but has no <limit> (the URDF needs one)")
+        lower = 0.0 if lower is None else lower
+        upper = 0.0 if upper is None else upper
+    if lower is not None and upper is not None and kind != "continuous" and lower > upper:
+        raise ValueError(f"{what} has <limit lower={lower}> above upper={upper}")
+    dynamics = element.find("dynamics")
+    damping = _number(dynamics, "damping", f"{what} <dynamics>") or 0.0
+    friction = _number(dynamics, "friction", f"{what} <dynamics>") or 0.0
+    return Joint(
+        name=name,
+        type=kind,
+        parent=parent.get("link"),  # type: ignore[arg-type]
+        child=child.get("link"),  # type: ignore[arg-type]
+        xyz=xyz,  # type: ignore[arg-type]
+        rpy=rpy,  # type: ignore[arg-type]
+        axis=axis,  # type: ignore[arg-type]
+        lower=lower,
+        upper=upper,
+        effort=effort,
+        velocity=velocity,
+        damping=damping,
+        friction=friction,
+    )
+
+
+def parse(path: str | os.PathLike[str]) -> Urdf:
+    """Read and check a URDF file.
+
+    Raises:
+        ValueError: If the file does not exist or does not parse, or is not a tree of links
+            and joints with valid numbers, naming the fault.
+    """
+    file = Path(path).expanduser()
+    if not file.is_file():
+        raise ValueError(f"URDF file {str(path)!r} does not exist")
+    try:
+        root = ET.parse(file).getroot()
+    except ET.ParseError as err:
+        raise ValueError(f"URDF file {str(path)!r} does not parse as XML: {err}") from None
+    if root.tag != "robot":
+        raise ValueError(f"URDF file {str(path)!r} has <{root.tag}> at its root, not <robot>")
+    links: dict[str, Link] = {}
+    for element in root.findall("link"):
+        link = _parse_link(element)
+        if link.name in links:
+            raise ValueError(f"URDF file {str(path)!r} has two links called {link.name!r}")
+        links[link.name] = link
+    if not links:
+        raise ValueError(f"URDF file {str(path)!r} has no <link>")
+    joints: list[Joint] = []
+    seen: set[str] = set()
+    parent_of: dict[str, str] = {}
+    for element in root.findall("joint"):
+        joint = _parse_joint(element)
+        if joint.name in seen:
+            raise ValueError(f"URDF file {str(path)!r} has two joints called {joint.name!r}")
+        seen.add(joint.name)
+        for end in (joint.parent, joint.child):
+            if end not in links:
+                raise ValueError(f"joint {joint.name!r} names the link {end!r}, which is not there")
+        if joint.child in parent_of:
+            raise ValueError(f"link {joint.child!r} is the child of two joints: not a tree")
+        parent_of[joint.child] = joint.name
+        joints.append(joint)
+    roots = [name for name in links if name not in parent_of]
+    if len(roots) != 1:
+        raise ValueError(f"URDF file {str(path)!r} must have one root link, has {roots}")
+    children: dict[str, list[Joint]] = {}
+    for joint in joints:
+        children.setdefault(joint.parent, []).append(joint)
+    ordered: list[Joint] = []
+
+    def visit(link: str) -> None:
+        for joint in children.get(link, []):
+            ordered.append(joint)
+            visit(joint.child)
+
+    visit(roots[0])
+    if len(ordered) != len(joints):
+        raise ValueError(f"URDF file {str(path)!r} has joints in a loop: not a tree")
+    base = file.resolve().parent
+    for mesh in root.iter("mesh"):
+        name = mesh.get("filename", "")
+        if name and "://" not in name and not (base / name).is_file():
+            raise ValueError(
+                f"URDF file {str(path)!r} names the mesh {name!r}, which is not there "
+                "(PyBullet would refuse to load it)"
+            )
+    return Urdf(
+        path=str(file.resolve()),
+        name=root.get("name", ""),
+        links=links,
+        joints=tuple(ordered),
+        root=roots[0],
+    )
+
+
+def fixed_copy(path: str, joints: tuple[str, ...]) -> str:
+    """A copy of the URDF at ``path`` with ``joints`` made ``fixed`` (at their zero), for PyBullet.
+
+    Mesh file names relative to the URDF are made absolute, so that the copy finds them. The
+    copy is written once per content into a folder of the temporary directory (atomically, so
+    that vector-env workers may race) and its path returned.
+    """
+    from smcspo_gym import io  # the one atomic writer
+
+    tree = ET.parse(path)
+    base = os.path.dirname(os.path.abspath(path))
+    names = set(joints)
+    for element in tree.getroot().iter("joint"):
+        if element.get("name") in names:
+            element.set("type", "fixed")
+    for mesh in tree.getroot().iter("mesh"):
+        filename = mesh.get("filename", "")
+        if filename and "://" not in filename and not os.path.isabs(filename):
+            mesh.set("filename", os.path.join(base, filename))
+    text = ET.tostring(tree.getroot(), encoding="unicode")
+    digest = hashlib.sha256((os.path.abspath(path) + "\n" + text).encode()).hexdigest()[:16]
+    folder = (
+        Path(tempfile.gettempdir())
+        / f"smcspo-gym-urdf-{os.getuid() if hasattr(os, 'getuid') else 0}"
+    )
+    folder.mkdir(parents=True, exist_ok=True)
+    target = folder / f"{Path(path).stem}-{digest}.urdf"
+    if not target.is_file():
+        io.write_text(target, '<?xml version="1.0"?>\n' + text)
+    return str(target)
+
+
+@dataclass(frozen=True)
+class RigidTree:
+    """The rigid-body model of a URDF with some rotary joints actuated and the rest fixed.
+
+    Each actuated joint moves one *body*: its child link and every link attached to it by joints
+    that are not actuated (fixed at their zero). Body ``k``'s joint frame sits at ``origins[k]``
+    (rotation, translation) in its parent body's frame (the root link's for ``parent[k] = -1``),
+    turns about ``axes[k]``, and carries ``masses[k]`` at ``coms[k]`` with ``inertias[k]``
+    about that centre, all in body ``k``'s frame. Plain numbers: a tree pickles and compares.
+
+    Attributes:
+        joint_names: The actuated joints, in tree order.
+        parent: Parent body index per body (-1: the root).
+        rotations: The fixed rotation of each joint frame in its parent body frame, row-major 9.
+        translations: The fixed translation, 3 per body.
+        axes: The unit joint axes, 3 per body.
+        masses: Body masses, kg.
+        coms: Body centres of mass in the body frame, 3 per body.
+        inertias: Body inertia tensors about the centre of mass, body frame, row-major 9.
+    """
+
+    joint_names: tuple[str, ...]
+    parent: tuple[int, ...]
+    rotations: tuple[tuple[float, ...], ...]
+    translations: tuple[tuple[float, ...], ...]
+    axes: tuple[tuple[float, ...], ...]
+    masses: tuple[float, ...]
+    coms: tuple[tuple[float, ...], ...]
+    inertias: tuple[tuple[float, ...], ...]
+    _packed: bytes | None = field(default=None, init=False, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        packed = None
+        if _rigid is not None and 0 < len(self.parent) <= 64:
+            packed = _rigid.pack(
+                [float(b) for b in self.parent],
+                [x for r in self.rotations for x in r],
+                [x for t in self.translations for x in t],
+                [x for a in self.axes for x in a],
+                list(self.masses),
+                [x for c in self.coms for x in c],
+                [x for i in self.inertias for x in i],
+            )
+        object.__setattr__(self, "_packed", packed)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether :meth:`mass_matrix` runs in the compiled extension ``_rigid``."""
+        return self._packed is not None
+
+    @property
+    def n(self) -> int:
+        """Number of actuated joints."""
+        return len(self.joint_names)
+
+    @classmethod
+    def build(cls, urdf: Urdf, actuated: tuple[str, ...]) -> RigidTree:
+        """The tree of ``urdf`` with ``actuated`` (rotary, in tree order) free, the rest fixed."""
+        names = set(actuated)
+        body_of: dict[str, int] = {urdf.root: -1}
+        # Pose of each link in its body's frame.
+        pose: dict[str, tuple[np.ndarray, np.ndarray]] = {urdf.root: (np.eye(3), np.zeros(3))}
+        parent, rots, trans, axes = [], [], [], []
+        for joint in urdf.joints:  # tree order: a joint's parent link is placed before it
+            b_parent = body_of[joint.parent]
+            r_parent, p_parent = pose[joint.parent]
+            r_joint = r_parent @ rpy_matrix(joint.rpy)
+            p_joint = p_parent + r_parent @ np.array(joint.xyz)
+            if joint.name in names:
+                parent.append(b_parent)
+                rots.append(tuple(r_joint.ravel().tolist()))
+                trans.append(tuple(p_joint.tolist()))
+                axes.append(tuple(float(a) for a in joint.axis))
+                body_of[joint.child] = len(parent) - 1
+                pose[joint.child] = (np.eye(3), np.zeros(3))
+            else:
+                body_of[joint.child] = b_parent
+                pose[joint.child] = (r_joint, p_joint)
+        n = len(parent)
+        mass = np.zeros(n)
+        first = np.zeros((n, 3))
+        second = np.zeros((n, 3, 3))  # inertia about the body origin
+        for name, link in urdf.links.items():
+            b = body_of[name]
+            if b < 0 or link.mass == 0.0 and not any(link.inertia):
+                continue
+            r, p = pose[name]
+            c = p + r @ np.array(link.com)
+            inertia = r @ link.inertia_matrix() @ r.T
+            mass[b] += link.mass
+            first[b] += link.mass * c
+            second[b] += inertia + link.mass * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+        coms, inertias = [], []
+        for b in range(n):
+            c = first[b] / mass[b] if mass[b] > 0.0 else np.zeros(3)
+            about_com = second[b] - mass[b] * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+            coms.append(tuple(c.tolist()))
+            inertias.append(tuple(about_com.ravel().tolist()))
+        return cls(
+            joint_names=tuple(actuated),
+            parent=tuple(parent),
+            rotations=tuple(rots),
+            translations=tuple(trans),
+            axes=tuple(axes),
+            masses=tuple(mass.tolist()),
+            coms=tuple(coms),
+            inertias=tuple(inertias),
+        )
+
+    # ------------------------------------------------------------------ kinematics
+    def _poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World rotation (n, 3, 3) and origin (n, 3) of every body frame at ``q``."""
+        n = self.n
+        rot = np.zeros((n, 3, 3))
+        pos = np.zeros((n, 3))
+        for k in range(n):
+            r0 = np.array(self.rotations[k]).reshape(3, 3)
+            p0 = np.array(self.translations[k])
+            r_joint = r0 @ axis_rotation(np.array(self.axes[k]), float(q[k]))
+            b = self.parent[k]
+            if b < 0:
+                rot[k], pos[k] = r_joint, p0
+            else:
+                rot[k], pos[k] = rot[b] @ r_joint, pos[b] + rot[b] @ p0
+        return rot, pos
+
+    def mass_matrix_numpy(self, q: np.ndarray) -> np.ndarray:
+        """``M(q)`` by the composite-rigid-body algorithm, in numpy (the reference), (n, n).
+
+        For each body ``i``, the composite of ``i`` and its descendants (mass ``m``, centre
+        ``c``, inertia ``I`` about ``c``, world frame); the momentum it gets from a unit rate of
+        joint ``i`` is ``m z_i x (c - p_i)`` (linear) and ``I z_i + (c - p_j) x m z_i x (c - p_i)``
+        (angular, about ``p_j``); ``M_ji`` is its component along ``z_j`` for every ancestor
+        ``j`` of ``i`` (and ``j = i``).
+        """
+        n = self.n
+        rot, pos = self._poses(np.asarray(q, dtype=float))
+        axis = np.array([rot[k] @ np.array(self.axes[k]) for k in range(n)])
+        m = np.array(self.masses)
+        c = np.array([pos[k] + rot[k] @ np.array(self.coms[k]) for k in range(n)])
+        inertia = np.array(
+            [rot[k] @ np.array(self.inertias[k]).reshape(3, 3) @ rot[k].T for k in range(n)]
+        )
+        # Composite bodies, leaves first (parents have smaller indices than their children).
+        cm, cc, ci = m.copy(), c.copy(), inertia.copy()
+        for k in range(n - 1, -1, -1):
+            b = self.parent[k]
+            if b < 0:
+                continue
+            total = cm[b] + cm[k]
+            centre = (cm[b] * cc[b] + cm[k] * cc[k]) / total if total > 0.0 else cc[b]
+            ci[b] = ci[b] + _shift(cm[b], cc[b] - centre) + ci[k] + _shift(cm[k], cc[k] - centre)
+            cm[b], cc[b] = total, centre
+        out = np.zeros((n, n))
+        for i in range(n):
+            linear = cm[i] * np.cross(axis[i], cc[i] - pos[i])
+            j = i
+            while j >= 0:
+                angular = ci[i] @ axis[i] + np.cross(cc[i] - pos[j], linear)
+                out[j, i] = out[i, j] = float(axis[j] @ angular)
+                j = self.parent[j]
+        return out
+
+    def mass_matrix(self, q: np.ndarray | list[float]) -> np.ndarray:
+        """``M(q)``, kg*m^2, (n, n): compiled when ``_rigid`` is built, else numpy."""
+        packed = self._packed
+        if packed is None:
+            return self.mass_matrix_numpy(np.asarray(q, dtype=float))
+        out = np.empty((self.n, self.n))
+        _rigid.mass_matrix_into(packed, q, out)
+        return out
+
+    def mass_matrix_rows(self, q: list[float] | np.ndarray) -> list[list[float]]:
+        """:meth:`mass_matrix` as nested lists of plain floats."""
+        packed = self._packed
+        if packed is None:
+            return self.mass_matrix_numpy(np.asarray(q, dtype=float)).tolist()
+        return _rigid.mass_matrix(packed, q)
+
+    def __getstate__(self) -> dict[str, object]:
+        state = dict(self.__dict__)
+        state.pop("_packed", None)  # rebuilt where it is unpickled (the extension may differ)
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        for key, value in state.items():
+            object.__setattr__(self, key, value)
+        self.__post_init__()
+
+    def inverse_dynamics(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        qdd: np.ndarray,
+        gravity: tuple[float, float, float] = (0.0, 0.0, -9.81),
+    ) -> np.ndarray:
+        """``M(q) qdd + C(q, qd) qd + g(q)`` by recursive Newton-Euler, N*m, (n,).
+
+        World-frame vectors: the base accelerates at ``-gravity``; each body's angular velocity
+        and acceleration, and its centre's acceleration, are propagated out from the root, and
+        the forces and moments back in; the joint torque is the moment about the joint axis.
+        """
+        n = self.n
+        q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+        rot, pos = self._poses(q)
+        axis = np.array([rot[k] @ np.array(self.axes[k]) for k in range(n)])
+        omega = np.zeros((n, 3))
+        alpha = np.zeros((n, 3))
+        acc = np.zeros((n, 3))  # acceleration of the body-frame origin
+        base_acc = -np.array(gravity, dtype=float)
+        for k in range(n):
+            b = self.parent[k]
+            w_p = np.zeros(3) if b < 0 else omega[b]
+            a_p = np.zeros(3) if b < 0 else alpha[b]
+            o_p = np.zeros(3) if b < 0 else pos[b]
+            v_p = base_acc if b < 0 else acc[b]
+            r = pos[k] - o_p
+            acc[k] = v_p + np.cross(a_p, r) + np.cross(w_p, np.cross(w_p, r))
+            omega[k] = w_p + axis[k] * qd[k]
+            alpha[k] = a_p + axis[k] * qdd[k] + np.cross(w_p, axis[k] * qd[k])
+        force = np.zeros((n, 3))
+        moment = np.zeros((n, 3))  # about the body-frame origin
+        for k in range(n):
+            m = self.masses[k]
+            d = rot[k] @ np.array(self.coms[k])
+            inertia = rot[k] @ np.array(self.inertias[k]).reshape(3, 3) @ rot[k].T
+            a_c = acc[k] + np.cross(alpha[k], d) + np.cross(omega[k], np.cross(omega[k], d))
+            force[k] = m * a_c
+            moment[k] = (
+                inertia @ alpha[k] + np.cross(omega[k], inertia @ omega[k]) + np.cross(d, m * a_c)
+            )
+        tau = np.zeros(n)
+        for k in range(n - 1, -1, -1):
+            tau[k] = float(axis[k] @ moment[k])
+            b = self.parent[k]
+            if b >= 0:
+                force[b] += force[k]
+                moment[b] += moment[k] + np.cross(pos[k] - pos[b], force[k])
+        return tau
+
+
+def _shift(mass: float, d: np.ndarray) -> np.ndarray:
+    """Parallel-axis term ``m (|d|^2 E - d d^T)``."""
+    return mass * (float(d @ d) * np.eye(3) - np.outer(d, d))
