@@ -73,11 +73,17 @@ def _check_single_env(env: Any, agent: str) -> None:
 
 
 def _env_parts(
-    env: Any, nominal: str | NominalModel, agent: str = "agent"
+    env: Any, nominal: str | NominalModel | None, agent: str = "agent"
 ) -> tuple[NominalModel, float, int]:
-    """Read the nominal model, control period and observation size of an env, by name only."""
+    """Read the nominal model, control period and observation size of an env, by name only.
+
+    ``nominal=None`` is the env's default model, ``env.unwrapped.nominal_model`` (the paper's
+    on its arms, ``"rigid"`` on an arm from a URDF).
+    """
     _check_single_env(env, agent)
     base = env.unwrapped
+    if nominal is None:
+        nominal = base.nominal_model
     if isinstance(nominal, str):
         models = getattr(base, "nominal_models", {"paper": base.nominal_model})
         if nominal not in models:
@@ -142,13 +148,15 @@ class _Agent:
         self._shapes = tuple((size,) for size in self._sizes)
 
     @classmethod
-    def from_env(cls, env: Any, nominal: str | NominalModel = "paper", **kwargs: Any) -> Self:
+    def from_env(cls, env: Any, nominal: str | NominalModel | None = None, **kwargs: Any) -> Self:
         """Build from ``env.unwrapped.nominal_model`` (or ``nominal_models[nominal]``) and ``dt``.
 
         Args:
             env: A smcspo-gym env (or any env exposing those attributes).
-            nominal: ``"paper"``, ``"paper+motor"`` (PUMA: plus reflected rotor inertia), or a
-                nominal model.
+            nominal: ``None`` (default): the env's default model (``"paper"`` on the paper's
+                arms, ``"rigid"`` on an arm from a URDF such as the Panda); or a name of
+                ``env.unwrapped.nominal_models`` (``"paper"``, ``"paper+motor"`` (PUMA: plus
+                reflected rotor inertia), ``"rigid"``, ``"diagonal"``), or a nominal model.
             **kwargs: Passed to the constructor (``lambda_d``, ``robust_gain``, ...).
 
         Raises:

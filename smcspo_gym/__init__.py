@@ -1,6 +1,7 @@
 """smcspo-gym: the SMCSPO paper's robot arms (Moura, Elmali and Olgac 1997) as Gymnasium envs.
 
-Importing the package registers ``SCARA-v0`` (Section 8) and ``PUMA560-v0`` (Section 9);
+Importing the package registers ``SCARA-v0`` (Section 8), ``PUMA560-v0`` (Section 9) and
+``Panda-v0`` (the Franka Emika Panda, ``docs/panda.md``);
 :func:`register_arm` registers any other arm (``RobotSpec.from_urdf``, ``docs/arms.md``).
 """
 
@@ -16,7 +17,17 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree without install
     __version__ = "0.0.0+unknown"
 
+#: The paper's envs: the default set of smcspo-eval, smcspo-sweep and smcspo-bench.
 ENV_IDS: tuple[str, ...] = ("SCARA-v0", "PUMA560-v0")
+#: Every env id this package registers: the paper's and ``Panda-v0`` (the Franka Emika Panda
+#: with Gaz et al. 2019's identified dynamics, ``docs/panda.md``).
+ALL_ENV_IDS: tuple[str, ...] = (*ENV_IDS, "Panda-v0")
+#: The RobotSpec name behind each id of :data:`ALL_ENV_IDS`.
+ENV_ROBOT_NAMES: dict[str, str] = {
+    "SCARA-v0": "SCARA",
+    "PUMA560-v0": "PUMA560",
+    "Panda-v0": "Panda",
+}
 
 
 def make_tracking_env(robot: str, **kwargs: Any) -> gym.Env:
@@ -40,7 +51,7 @@ def register() -> None:
     """
     from smcspo_gym.envs.episode import wrapper_spec
 
-    for env_id, robot in zip(ENV_IDS, ("SCARA", "PUMA560")):
+    for env_id, robot in ENV_ROBOT_NAMES.items():
         if env_id not in gym.registry:
             gym.register(
                 id=env_id,
@@ -102,4 +113,12 @@ def register_arm(env_id: str, spec: Any, **options: Any) -> None:
 
 register()
 
-__all__ = ["ENV_IDS", "__version__", "make_tracking_env", "register", "register_arm"]
+__all__ = [
+    "ALL_ENV_IDS",
+    "ENV_IDS",
+    "ENV_ROBOT_NAMES",
+    "__version__",
+    "make_tracking_env",
+    "register",
+    "register_arm",
+]

@@ -83,6 +83,13 @@ OPTIONS: dict[str, Option] = {
         Option("viscous_friction", "bool", "True", "", "link-side viscous friction B G^2 on"),
         Option("armature", "bool", "True", "", "exact reflected rotor inertia Jm G^2 on"),
         Option(
+            "sigmoid_friction",
+            "bool",
+            "True",
+            "",
+            "the arm's sigmoid joint friction (Gaz et al. 2019; Panda) on, where it has one",
+        ),
+        Option(
             "coulomb_friction",
             "bool | float | per joint",
             "robot",
@@ -294,6 +301,7 @@ class EnvOptions:
     measurement_delay: int = 0
     encoder_noise: float = 0.0
     mass_scale: float = 1.0
+    sigmoid_friction: bool = True
 
     @classmethod
     def create(cls, spec: RobotSpec, **kwargs: Any) -> EnvOptions:
@@ -367,6 +375,7 @@ class EnvOptions:
             gravity=_flag("gravity", given("gravity", spec.gravity_default)),
             viscous_friction=_flag("viscous_friction", given("viscous_friction", True)),
             armature=_flag("armature", given("armature", True)),
+            sigmoid_friction=_flag("sigmoid_friction", given("sigmoid_friction", True)),
             coulomb_friction=coulomb,
             velocity_sensor=_flag("velocity_sensor", given("velocity_sensor", False)),
             encoder_counts=encoder,

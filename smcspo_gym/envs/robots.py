@@ -105,6 +105,9 @@ class RobotSpec:
         restore_inertia_links: Link name -> principal inertia that PyBullet zeroes on load,
             like ``restore_inertia`` but by name.
         home: The home pose, rad, or ``None`` (the start of the default reference).
+        sigmoid_friction: Gaz et al. 2019's joint friction model, ``(p1, p2, p3)`` per joint
+            (:mod:`smcspo_gym.sim.drive`), link side, or ``None``; the env's
+            ``sigmoid_friction`` option switches it.
     """
 
     name: str
@@ -135,6 +138,7 @@ class RobotSpec:
     massless_links: tuple[str, ...] = ()
     restore_inertia_links: Mapping[str, tuple[float, float, float]] = field(default_factory=dict)
     home: tuple[float, ...] | None = None
+    sigmoid_friction: tuple[tuple[float, float, float], ...] | None = None
 
     @property
     def n_joints(self) -> int:
@@ -304,6 +308,7 @@ URDF_FIELDS: dict[str, Any] = {
     "viscous": None,
     "coulomb": None,
     "armature": None,
+    "sigmoid_friction": None,
     "gear_ratio": None,
     "control_hz": 1000.0,
     "physics_hz": None,
@@ -450,6 +455,9 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
               ``(Tc+, Tc-)`` pairs, N*m (default none; the env's ``coulomb_friction`` option
               defaults to on when given).
             - ``armature``: link-side reflected rotor inertia ``Jm G^2``, kg*m^2 (default none).
+            - ``sigmoid_friction``: Gaz et al. 2019's joint friction model, ``(p1, p2, p3)`` per
+              joint, ``tau_f = p1 / (1 + exp(-p2 (qd + p3))) - p1 / (1 + exp(-p2 p3))`` N*m
+              (:mod:`smcspo_gym.sim.drive`; default none).
             - ``gear_ratio``: motor-to-link ratio per joint (default 1), used by the encoders
               and the tachometer ripple only (the drive data above are link side).
             - ``control_hz`` (default 1000), ``physics_hz`` (default 10 x ``control_hz``).
@@ -616,7 +624,17 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
         else _per_joint_array("armature", f["armature"], n, minimum=0.0)
     )
     coulomb = None if f["coulomb"] is None else _coulomb_pairs(f["coulomb"], n)
-    drive = drive_model.Drive.of(n, viscous=viscous, coulomb=coulomb, armature=armature)
+    sigmoid = None
+    if f["sigmoid_friction"] is not None:
+        try:
+            sigmoid = np.asarray(f["sigmoid_friction"], dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"sigmoid_friction must be {n} (p1, p2, p3) triples, got {f['sigmoid_friction']!r}"
+            ) from None
+    drive = drive_model.Drive.of(
+        n, viscous=viscous, coulomb=coulomb, armature=armature, sigmoid=sigmoid
+    )
 
     control_hz = float(f["control_hz"])
     physics_hz = 10.0 * control_hz if f["physics_hz"] is None else float(f["physics_hz"])
@@ -737,6 +755,9 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
         massless_links=doc.massless_links,
         restore_inertia_links=dict(doc.triangle_violations()),
         home=tuple(home_arr.tolist()),
+        sigmoid_friction=(
+            None if drive.sigmoid is None else tuple(tuple(r) for r in drive.sigmoid.tolist())
+        ),
     )
 
 
@@ -747,3 +768,80 @@ def _with_gains(model: Any, gains: dict[str, Any]) -> Any:
     }:
         return dataclasses.replace(model, default_gains=gains)  # type: ignore[type-var]
     return model
+
+
+# -------------------------------------------------------------------------- the Franka Emika Panda
+#: Gaz et al. 2019's joint friction parameters of the Panda, ``(p1 [N*m], p2 [s/rad],
+#: p3 [rad/s])`` per joint: supplementary material Table I of C. Gaz, M. Cognetti, A. Oliva,
+#: P. Robuffo Giordano, A. De Luca, "Dynamic Identification of the Franka Emika Panda Robot With
+#: Retrieval of Feasible Parameters Using Penalty-Based Optimization", IEEE RA-L 4(4), 2019
+#: (repository marcocognetti/FrankaEmikaPandaDynModel, GPL-3.0; the published values are used,
+#: none of its code).
+PANDA_FRICTION: tuple[tuple[float, float, float], ...] = (
+    (0.54615, 5.1181, 0.039533),
+    (0.87224, 9.0657, 0.025882),
+    (0.64068, 10.136, -0.04607),
+    (1.2794, 5.5903, 0.036194),
+    (0.83904, 8.3469, 0.026226),
+    (0.30301, 17.133, -0.021047),
+    (0.56489, 10.336, 0.0035526),
+)
+
+#: Franka's "ready" pose, the Panda's home pose and the start of its default reference, rad.
+PANDA_HOME: tuple[float, ...] = (
+    0.0,
+    -math.pi / 4,
+    0.0,
+    -3 * math.pi / 4,
+    0.0,
+    math.pi / 2,
+    math.pi / 4,
+)
+
+#: The Panda's default controller gains, by the paper's own procedure (as for the SCARA): the
+#: pole ``lambda_d`` by eq. (47) with the 1 ms control period as the dominant delay
+#: (``1 / (15 * 1 ms) = 66.7`` rad/s), and robust gains of three times the peak ``|Psi|`` of
+#: eq. (2) for the ``"rigid"`` nominal model along the default reference tracked exactly
+#: (:func:`peak_perturbation`: gravity, Coriolis terms and Gaz et al.'s friction through
+#: ``M^-1``): peaks 5.66, 14.8, 6.99, 46.9, 132, 89.2, 412 rad/s^2 on joints 1-7, gains 17, 45,
+#: 21, 141, 396, 268, 1236 rad/s^2. The closed loop's measured peak ``|Psi|`` on Panda-v0 stays
+#: below these (``tests/env/test_panda.py``). The ``"diagonal"`` model's peaks (1.39, 8.54,
+#: 5.25, 24.5, 76.0, 82.5, 183 rad/s^2) are below a third of them too.
+PANDA_GAINS: dict[str, Any] = {
+    "lambda_d": 1000.0 / 15.0,
+    "robust_gain": (17.0, 45.0, 21.0, 141.0, 396.0, 268.0, 1236.0),
+}
+
+
+def _panda() -> RobotSpec:
+    """The Panda's spec: ``assets/panda.urdf`` and the data of :data:`PANDA_FRICTION` & co."""
+    from smcspo_gym.sim.simulator import asset_path
+
+    return urdf_spec(
+        asset_path("panda.urdf"),
+        name="Panda",
+        joints=tuple(f"panda_joint{i}" for i in range(1, 8)),
+        sigmoid_friction=PANDA_FRICTION,
+        control_hz=1000.0,
+        physics_hz=4000.0,
+        encoder_counts=None,
+        gravity=True,
+        home=PANDA_HOME,
+        payload_link="panda_link8",
+        camera=Camera(target=(0.0, 0.0, 0.5), distance=2.0, yaw=50.0, pitch=-20.0),
+        lambda_d=PANDA_GAINS["lambda_d"],
+        robust_gain=PANDA_GAINS["robust_gain"],
+        # About the peak of Gaz et al.'s friction plus a tenth of the torque limits.
+        residual_scale=(8.7, 8.7, 8.7, 8.7, 1.2, 1.2, 1.2),
+    )
+
+
+#: The Franka Emika Panda (``Panda-v0``): ``assets/panda.urdf`` (``scripts/generate_panda_urdf.py``,
+#: Gaz et al. 2019's identified dynamics), the datasheet's limits (torque 87, 87, 87, 87, 12, 12,
+#: 12 N*m; positions; speeds 2.175 rad/s on joints 1-4 and 2.61 on 5-7), Gaz et al.'s friction,
+#: control at 1 kHz (Franka's torque interface), physics at 4 kHz, gravity on. Sensing: ideal
+#: positions (Franka publishes no encoder resolution), no gear ratios (Franka publishes none:
+#: 1, so the tachometer ripple has ``tachometer_segments`` periods per joint revolution).
+PANDA = _panda()
+
+ROBOTS[PANDA.name] = PANDA

@@ -124,6 +124,9 @@ class ArmTrackingEnv(gym.Env):
         gravity: Gravity on (PUMA default True; SCARA's joints are vertical, so it has no effect).
         viscous_friction: Link-side viscous friction on (default True).
         armature: Exact reflected rotor inertia ``Jm G^2`` on (default True; SCARA has none).
+        sigmoid_friction: The arm's sigmoid joint friction on (Gaz et al. 2019's model,
+            ``RobotSpec.sigmoid_friction``; default True). Only the Panda has one; on the other
+            arms the option changes nothing.
         coulomb_friction: ``True`` for the Corke measured levels (asymmetric, link side: PUMA
             24.7/-27.2, 13.6/-7.7, 7.1/-5.6 N*m), ``False`` for none, or a number (or one per
             joint) for a symmetric link-side level in N*m. PUMA default True; SCARA default False
@@ -225,6 +228,11 @@ class ArmTrackingEnv(gym.Env):
             viscous=spec.viscous if opts.viscous_friction else None,
             coulomb=self.coulomb,
             armature=spec.reflected_inertia if opts.armature else None,
+            sigmoid_friction=(
+                None
+                if spec.sigmoid_friction is None or not opts.sigmoid_friction
+                else np.array(spec.sigmoid_friction)
+            ),
             payload_kg=self.payload_kg,
             actuator_time_constant=opts.actuator_time_constant,
             mass_scale=opts.mass_scale,

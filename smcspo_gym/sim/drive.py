@@ -150,9 +150,7 @@ class Drive:
                 sig = None
         zero = None
         if sig is not None:
-            zero = tuple(
-                p1 / (1.0 + math.exp(-p2 * p3)) for p1, p2, p3 in sig.tolist()
-            )
+            zero = tuple(p1 / (1.0 + math.exp(-p2 * p3)) for p1, p2, p3 in sig.tolist())
         return cls(
             n=int(n),
             viscous=None if v is None else tuple(v.tolist()),
@@ -168,7 +166,7 @@ class Drive:
 
     @property
     def sigmoid(self) -> np.ndarray | None:
-        """The sigmoid friction parameters, shape (n, 3): ``(p1, p2, p3)`` per joint, or ``None``."""
+        """The sigmoid friction parameters, shape (n, 3): ``(p1, p2, p3)`` per joint, or None."""
         if self.sigmoid_amplitude is None:
             return None
         return np.array([self.sigmoid_amplitude, self.sigmoid_slope, self.sigmoid_offset]).T
@@ -196,8 +194,9 @@ class Drive:
 def inverse_torque(drive: Drive, qd: Sequence[float], qdd: Sequence[float]) -> list[float]:
     """The drive's share of the motor torque that moves the joints at ``qd`` with ``qdd``, N*m.
 
-    ``B qd + A qdd + f`` per joint, the terms of :func:`joint_torque` solved for the motor torque:
-    the viscous ``B qd``, the armature ``A qdd`` and the Coulomb level ``f`` that opposes the
+    ``B qd + A qdd + s + f`` per joint, the terms of :func:`joint_torque` solved for the motor
+    torque: the viscous ``B qd``, the armature ``A qdd``, the sigmoid friction
+    ``s = tau_f(qd)`` (:func:`sigmoid_torque`) and the Coulomb level ``f`` that opposes the
     motion, ``Tc+`` for ``qd > 0`` and ``Tc-`` for ``qd < 0``. At ``qd = 0`` the joint is about to
     move the way ``qdd`` points, so ``f`` is the level that opposes that (``Tc+`` for ``qdd > 0``,
     ``Tc-`` for ``qdd < 0``), and at ``qd = qdd = 0`` it is 0: friction holds a joint at rest with
@@ -210,6 +209,8 @@ def inverse_torque(drive: Drive, qd: Sequence[float], qdd: Sequence[float]) -> l
         out = [t + b * v for t, b, v in zip(out, drive.viscous, qd)]
     if drive.armature is not None:
         out = [t + a * x for t, a, x in zip(out, drive.armature, qdd)]
+    if drive.sigmoid_amplitude is not None:
+        out = [t + f for t, f in zip(out, sigmoid_torque(drive, list(qd)))]
     if drive.coulomb_hi is not None:
         assert drive.coulomb_lo is not None
         levels = []

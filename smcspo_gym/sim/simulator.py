@@ -224,9 +224,7 @@ class Simulator:
                 stacklevel=2,
             )
         #: Whether :meth:`step` runs in the compiled extension.
-        self.native = (
-            _substeps is not None and self.n <= limit if native is None else native
-        )
+        self.native = _substeps is not None and self.n <= limit if native is None else native
         self._calls = (
             pybullet.getJointStates,
             pybullet.setJointMotorControlArray,
