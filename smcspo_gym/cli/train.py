@@ -41,7 +41,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``smcspo-train``."""
-    from smcspo_gym import ENV_IDS
+    from smcspo_gym import ALL_ENV_IDS
     from smcspo_gym.rl.config import TrainConfig, default_hyperparameters, robot_defaults
     from smcspo_gym.rl.policies import UNTRUSTED_HINT
 
@@ -49,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     ppo_rollout = default_hyperparameters("ppo")["n_steps"]
     scales = "; ".join(
         f"{env_id}: {','.join(f'{s:g}' for s in robot_defaults(env_id)['scale'])}"
-        for env_id in ENV_IDS
+        for env_id in ALL_ENV_IDS
     )
     p = _Parser(
         prog="smcspo-train",

@@ -24,7 +24,7 @@ import numpy as np
 
 from agents import CTM, SMC, SMCSPO
 from agents.observers import NAMES as OBSERVER_NAMES
-from smcspo_gym import ENV_IDS
+from smcspo_gym import ALL_ENV_IDS
 from smcspo_gym.envs.robots import ROBOTS
 from smcspo_gym.episodes import Summary, Trace, rms, window_mask
 
@@ -131,10 +131,10 @@ class Condition:
         """The canonical condition: unset or ``None`` ``coulomb_friction`` is the robot's default.
 
         Raises:
-            ValueError: For an env id that is not one of :data:`smcspo_gym.ENV_IDS`.
+            ValueError: For an env id that is not one of :data:`smcspo_gym.ALL_ENV_IDS`.
         """
-        if env_id not in ENV_IDS:
-            raise ValueError(f"unknown env {env_id!r}; envs are: {', '.join(ENV_IDS)}")
+        if env_id not in ALL_ENV_IDS:
+            raise ValueError(f"unknown env {env_id!r}; envs are: {', '.join(ALL_ENV_IDS)}")
         opts = dict(options or {})
         if opts.get("coulomb_friction") is None:
             robot = gym.spec(env_id).kwargs["robot"]

@@ -56,9 +56,9 @@ def robot_spec(env_id: str) -> RobotSpec:
     try:
         spec = gym.spec(env_id)
     except gym.error.Error:
-        from smcspo_gym import ENV_IDS
+        from smcspo_gym import ALL_ENV_IDS
 
-        raise ValueError(f"unknown env {env_id!r}; envs are: {', '.join(ENV_IDS)}") from None
+        raise ValueError(f"unknown env {env_id!r}; envs are: {', '.join(ALL_ENV_IDS)}") from None
     robot = (spec.kwargs or {}).get("robot")
     if robot not in ROBOTS:
         raise ValueError(f"{env_id} is not a smcspo-gym arm (no robot in its registration)")

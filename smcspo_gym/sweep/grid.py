@@ -27,7 +27,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from smcspo_gym import ENV_IDS, __version__
+from smcspo_gym import ALL_ENV_IDS, __version__
 from smcspo_gym.envs.options import EnvOptions, env_option_names, parse_value
 from smcspo_gym.envs.robots import ROBOTS, RobotSpec
 from smcspo_gym.evaluation.run import DEFAULT_WINDOW_START
@@ -203,8 +203,8 @@ class SweepSpec:
         if not self.envs:
             raise ValueError("no envs given")
         for env_id in self.envs:
-            if env_id not in ENV_IDS:
-                raise ValueError(f"unknown env {env_id!r}; envs are: {', '.join(ENV_IDS)}")
+            if env_id not in ALL_ENV_IDS:
+                raise ValueError(f"unknown env {env_id!r}; envs are: {', '.join(ALL_ENV_IDS)}")
         if not self.agents:
             raise ValueError("no agents given")
         if len(set(self.agents)) != len(self.agents):
