@@ -1,8 +1,10 @@
 """smcspo-gym: the SMCSPO paper's robot arms (Moura, Elmali and Olgac 1997) as Gymnasium envs.
 
 Importing the package registers ``SCARA-v0`` (Section 8), ``PUMA560-v0`` (Section 9) and
-``Panda-v0`` (the Franka Emika Panda, ``docs/panda.md``);
-:func:`register_arm` registers any other arm (``RobotSpec.from_urdf``, ``docs/arms.md``).
+``Panda-v0`` (the Franka Emika Panda, ``docs/panda.md``); :func:`register_arm` registers any
+other arm (``RobotSpec.from_urdf``, ``docs/arms.md``). It also serves the module paths that
+moved in 0.2 (``smcspo_gym.env``, ...) from one table, :data:`smcspo_gym._deprecated.MOVED`,
+with a ``DeprecationWarning``.
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
 import gymnasium as gym
+
+from smcspo_gym import _deprecated
 
 try:
     __version__ = version("smcspo-gym")
@@ -112,6 +116,7 @@ def register_arm(env_id: str, spec: Any, **options: Any) -> None:
 
 
 register()
+_deprecated.install()
 
 __all__ = [
     "ALL_ENV_IDS",
