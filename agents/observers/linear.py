@@ -33,10 +33,16 @@ def check_tuning(tuning: Any) -> str:
 
 
 def paper_robust_gain(nominal_model: Any, robust_gain: ArrayLike | None, n: int) -> np.ndarray:
-    """``robust_gain`` per joint, defaulting to the paper's for ``nominal_model.robot``."""
+    """``robust_gain`` per joint, defaulting to the paper's for ``nominal_model.robot``.
+
+    An arm without paper gains uses its nominal model's ``default_gains`` (the Panda's, by the
+    paper's procedure: ``smcspo_gym.envs.robots.PANDA_GAINS``).
+    """
     if robust_gain is None:
         robot = getattr(nominal_model, "robot", None)
         paper = PAPER_GAINS.get(robot, {}) if isinstance(robot, str) else {}
+        if not paper:  # a model that carries its own design (an arm from a URDF, the Panda)
+            paper = dict(getattr(nominal_model, "default_gains", None) or {})
         robust_gain = paper.get("robust_gain")
         if robust_gain is None:
             raise ValueError(

@@ -15,16 +15,22 @@ import gymnasium as gym
 
 import smcspo_gym
 
-#: Env ids benchmarked by default, and the RobotSpec name behind each.
+#: Env ids benchmarked by default, and the RobotSpec name behind each: the paper's two, then
+#: the Panda (``docs/panda.md``).
 ENV_ROBOTS: dict[str, str] = {
-    env_id: gym.spec(env_id).kwargs["robot"] for env_id in reversed(smcspo_gym.ENV_IDS)
+    env_id: gym.spec(env_id).kwargs["robot"]
+    for env_id in (
+        *reversed(smcspo_gym.ENV_IDS),
+        *smcspo_gym.ALL_ENV_IDS[len(smcspo_gym.ENV_IDS) :],
+    )
 }
 
-#: The options of row 2b: friction (viscous and Coulomb), armature and encoders off. What is
-#: left is PyBullet's own physics, the raw loop's.
+#: The options of row 2b: friction (viscous, Coulomb and the Panda's sigmoid), armature and
+#: encoders off. What is left is PyBullet's own physics, the raw loop's.
 EXTRAS_OFF: dict[str, Any] = {
     "viscous_friction": False,
     "coulomb_friction": False,
+    "sigmoid_friction": False,
     "armature": False,
     "encoder_counts": None,
 }

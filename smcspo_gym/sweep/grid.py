@@ -131,7 +131,9 @@ class SweepSpec:
         grid: Grid axes in order: ``(option, values)``.
         fixed: Options applied to every cell (``--set``).
         seeds: Reset seeds.
-        nominal: The classical agents' nominal model.
+        nominal: The classical agents' nominal model (the default, ``"paper"``, means an arm's
+            own first model on an arm that has no ``"paper"`` model, such as the Panda's
+            ``"rigid"``).
         window_start: Start of the metrics window, s.
     """
 
@@ -261,9 +263,13 @@ class SweepSpec:
         cells: list[Cell] = []
         for env_id in self.envs:
             spec = robot_of(env_id)
+            env_nominal = self.nominal
             if any(a.classical for a in agents.values()):
                 models = list(spec.nominal_models(spec))
-                if self.nominal not in models:
+                if env_nominal == DEFAULT_NOMINAL and env_nominal not in models:
+                    # An arm without the paper's model (the Panda): its own default, the first.
+                    env_nominal = models[0]
+                if env_nominal not in models:
                     raise ValueError(
                         f"{env_id} has no nominal model {self.nominal!r}; it has: "
                         f"{', '.join(models)}"
@@ -275,7 +281,7 @@ class SweepSpec:
                 }
                 for agent in agents.values():
                     env_options = resolved[agent.velocity_sensor]
-                    nominal = self.nominal if agent.classical else None
+                    nominal = env_nominal if agent.classical else None
                     for seed in self.seeds:
                         key = cell_key(
                             __version__,

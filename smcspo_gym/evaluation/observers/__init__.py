@@ -2,7 +2,8 @@
 
 Every observer of :data:`agents.observers.NAMES` is scored against the true lumped perturbation
 ``Psi`` of eq. (13) that the env reports (``info["perturbation"]``), position-only, on
-SCARA-v0 and on PUMA560-v0 with and without the Corke Coulomb friction (:data:`CONDITIONS`).
+SCARA-v0, on PUMA560-v0 with and without the Corke Coulomb friction, and on Panda-v0
+(:data:`CONDITIONS`).
 
 **Passive scoring** (:func:`passive_scores`). One SMCSPO closed-loop episode is recorded by
 :func:`smcspo_gym.episodes.run_episode` (the one episode loop) with the measured positions taken

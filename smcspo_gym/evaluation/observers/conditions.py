@@ -12,6 +12,7 @@ CONDITIONS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("SCARA", "SCARA-v0", {}),
     ("PUMA Corke Coulomb", "PUMA560-v0", {"coulomb_friction": True}),
     ("PUMA no Coulomb", "PUMA560-v0", {"coulomb_friction": False}),
+    ("Panda", "Panda-v0", {}),
 )
 #: The encoder-sensitivity condition (passive scoring only).
 SENSITIVITY: tuple[str, str, dict[str, Any]] = (
