@@ -20,7 +20,7 @@ from typing import Any, Protocol, Self
 import numpy as np
 
 from agents import observers as _observers
-from agents.design import PAPER_GAINS, Gains, design, per_joint_gain
+from agents.design import Gains, design, model_gains, per_joint_gain
 from agents.observers import Estimate, Observer, SlidingObserver, SlidingPerturbationObserver
 
 
@@ -44,9 +44,7 @@ def _sat(x: float) -> float:
 
 def _paper_defaults(model: Any, lambda_d: Any, robust_gain: Any) -> tuple[Any, Any]:
     robot = getattr(model, "robot", None)
-    paper = PAPER_GAINS.get(robot, {}) if isinstance(robot, str) else {}
-    if not paper:  # a model that carries its own design (an arm from a URDF)
-        paper = dict(getattr(model, "default_gains", None) or {})
+    paper = model_gains(model)  # the paper's, or those a URDF arm's model carries
     if lambda_d is None:
         lambda_d = paper.get("lambda_d")
     if robust_gain is None:

@@ -142,3 +142,16 @@ PAPER_GAINS: dict[str, dict[str, object]] = {
     "PUMA560": {"lambda_d": 50.0, "robust_gain": (500.0, 1000.0, 2000.0)},
     "SCARA": {"lambda_d": lambda_from_delay(1e-3), "robust_gain": (50.0, 150.0)},
 }
+
+
+def model_gains(model: object) -> dict[str, object]:
+    """The default gains for a nominal model: the paper's for its ``robot``, else its own.
+
+    ``PAPER_GAINS[model.robot]`` for the paper's arms; otherwise the model's ``default_gains``
+    (an arm built from a URDF carries the gains designed for it), else nothing.
+    """
+    robot = getattr(model, "robot", None)
+    paper = PAPER_GAINS.get(robot, {}) if isinstance(robot, str) else {}
+    if not paper:
+        paper = dict(getattr(model, "default_gains", None) or {})
+    return paper

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.design import PAPER_GAINS, design
+from agents.design import design, model_gains
 from agents.observers.base import ArrayLike, LinearObserver, Observer, per_joint
 from agents.observers.sliding import SlidingObserver, SlidingPerturbationObserver
 
@@ -34,8 +34,7 @@ def paper_robust_gain(nominal_model: Any, robust_gain: ArrayLike | None, n: int)
     """``robust_gain`` per joint, defaulting to the paper's for ``nominal_model.robot``."""
     if robust_gain is None:
         robot = getattr(nominal_model, "robot", None)
-        paper = PAPER_GAINS.get(robot, {}) if isinstance(robot, str) else {}
-        robust_gain = paper.get("robust_gain")
+        robust_gain = model_gains(nominal_model).get("robust_gain")
         if robust_gain is None:
             raise ValueError(
                 f"no paper robust gain (bound of |Psi|, eq. (9)) for robot {robot!r}: pass "
