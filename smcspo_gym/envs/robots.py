@@ -399,31 +399,42 @@ def default_reference(
     )
 
 
-def peak_perturbation(
+def reference_torques(
     tree: urdf_model.RigidTree,
-    model: Any,
     reference: Any,
     drive: drive_model.Drive,
     gravity: bool,
     seconds: float,
-    samples: int = 201,
-) -> np.ndarray:
-    """The peak ``|Psi|`` per joint along a reference tracked exactly, rad/s^2.
+    samples: int = 101,
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``(q, qdd, tau)`` at ``samples`` instants of a reference tracked exactly over ``seconds``.
 
-    At perfect tracking the plant moves as the reference, so the torque is the inverse dynamics
+    At perfect tracking the plant moves as the reference, so its torque is the inverse dynamics
     ``tau = M qdd + h + B qd + A qdd + f`` (:meth:`RigidTree.inverse_dynamics`,
-    :func:`~smcspo_gym.sim.drive.inverse_torque`) and eq. (2) gives
-    ``Psi = qdd - I_nom(q)^-1 tau`` for the nominal model ``I_nom``: everything the model leaves
-    out (gravity, Coriolis, the drive, the inertia error), sampled at ``samples`` instants over
-    ``seconds``.
+    :func:`~smcspo_gym.sim.drive.inverse_torque`).
     """
     g = (0.0, 0.0, -9.81 if gravity else 0.0)
-    peak = np.zeros(tree.n)
+    out = []
     for t in np.linspace(0.0, seconds, samples):
         q, qd, qdd = (np.asarray(x, dtype=float) for x in reference(float(t)))
         tau = tree.inverse_dynamics(q, qd, qdd, g) + np.array(
             drive_model.inverse_torque(drive, qd.tolist(), qdd.tolist())
         )
+        out.append((q, qdd, tau))
+    return out
+
+
+def peak_perturbation(
+    model: Any, samples: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+) -> np.ndarray:
+    """The peak ``|Psi|`` per joint along a reference tracked exactly, rad/s^2.
+
+    Eq. (2) at each sample ``(q, qdd, tau)`` of :func:`reference_torques`:
+    ``Psi = qdd - I_nom(q)^-1 tau`` for the nominal model ``I_nom``, everything the model leaves
+    out (gravity, Coriolis, the drive, the inertia error).
+    """
+    peak = np.zeros(len(samples[0][0]))
+    for q, qdd, tau in samples:
         psi = qdd - np.linalg.solve(np.asarray(model.inertia(q), dtype=float), tau)
         peak = np.maximum(peak, np.abs(psi))
     return peak
@@ -470,7 +481,8 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
               period as the dominant delay, ``control_hz / 15``).
             - ``robust_gain``: rad/s^2, one or per joint, for every model (default, per model:
               ``robust_gain_factor`` (3) times the peak ``|Psi|`` along the default reference
-              tracked exactly, :func:`peak_perturbation`, at least :data:`MIN_ROBUST_GAIN`).
+              tracked exactly (:func:`peak_perturbation`, over one period of the default
+              reference, or the first 8 s of one given), at least :data:`MIN_ROBUST_GAIN`).
             - ``residual_scale``: residual-RL torque per unit action (default 0.1 x
               ``torque_limit``).
             - ``tachometer_ripple`` (0.05), ``tachometer_segments`` (7).
@@ -664,12 +676,16 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
         elif getattr(model, "n_joints", n) != n:
             raise ValueError(f"nominal model {key!r} has {model.n_joints} joints, the arm {n}")
         candidates.append((str(key), model))
-    trajectory = reference()
     seconds = 2.0 * math.pi / omega if f["reference"] is None else 8.0
+    samples = (
+        None
+        if fixed_gain is not None
+        else reference_torques(tree, reference(), drive, bool(f["gravity"]), seconds)
+    )
     models = []
     for key, model in candidates:
-        if fixed_gain is None:
-            peak = peak_perturbation(tree, model, trajectory, drive, bool(f["gravity"]), seconds)
+        if samples is not None:
+            peak = peak_perturbation(model, samples)
             gain = tuple(np.maximum(factor * peak, MIN_ROBUST_GAIN).tolist())
         else:
             gain = fixed_gain
