@@ -1,7 +1,9 @@
 """smcspo-gym: the SMCSPO paper's robot arms (Moura, Elmali and Olgac 1997) as Gymnasium envs.
 
-Importing the package registers ``SCARA-v0`` (Section 8) and ``PUMA560-v0`` (Section 9);
-:func:`register_arm` registers any other arm (``RobotSpec.from_urdf``, ``docs/arms.md``).
+Importing the package registers ``SCARA-v0`` (Section 8) and ``PUMA560-v0`` (Section 9), and
+serves the module paths that moved in 0.2 (``smcspo_gym.env``, ...) from one table,
+:data:`smcspo_gym._deprecated.MOVED`, with a ``DeprecationWarning``. :func:`register_arm`
+registers any other arm (``RobotSpec.from_urdf``, ``docs/arms.md``).
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
 import gymnasium as gym
+
+from smcspo_gym import _deprecated
 
 try:
     __version__ = version("smcspo-gym")
@@ -101,5 +105,6 @@ def register_arm(env_id: str, spec: Any, **options: Any) -> None:
 
 
 register()
+_deprecated.install()
 
 __all__ = ["ENV_IDS", "__version__", "make_tracking_env", "register", "register_arm"]
