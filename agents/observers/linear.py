@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.design import PAPER_GAINS, design
+from agents.design import design, model_gains
 from agents.observers.analysis import bandwidth_omega
 from agents.observers.base import ArrayLike, LinearObserver, Observer, per_joint
 from agents.observers.kalman_gains import kalman_unit_gains
@@ -40,10 +40,7 @@ def paper_robust_gain(nominal_model: Any, robust_gain: ArrayLike | None, n: int)
     """
     if robust_gain is None:
         robot = getattr(nominal_model, "robot", None)
-        paper = PAPER_GAINS.get(robot, {}) if isinstance(robot, str) else {}
-        if not paper:  # a model that carries its own design (an arm from a URDF, the Panda)
-            paper = dict(getattr(nominal_model, "default_gains", None) or {})
-        robust_gain = paper.get("robust_gain")
+        robust_gain = model_gains(nominal_model).get("robust_gain")
         if robust_gain is None:
             raise ValueError(
                 f"no paper robust gain (bound of |Psi|, eq. (9)) for robot {robot!r}: pass "
