@@ -34,6 +34,7 @@ from smcspo_gym.cli import positive_int
 from smcspo_gym.cli._common import (
     OneLineParser,
     emit,
+    folder_path,
     non_negative_float,
     non_negative_int,
     prepare_out_folder,
@@ -82,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=non_negative_int, default=0, help="first seed, >= 0 (default: 0)")
     p.add_argument(
-        "--out", type=Path, default=Path("results"), help="output folder (default: results/)"
+        "--out", type=folder_path, default=Path("results"), help="output folder (default: results/)"
     )
     p.add_argument(
         "--set",
@@ -260,6 +261,11 @@ def _run(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
         return _fail("interrupted; results.json not written", 130)
     written = [*(str(p) for p in results), f"{len(figures)} figures"]
     emit(f"wrote {', '.join(written)} in {time.perf_counter() - start:.1f} s")
+    if ev.errors:  # the finished agents are written above; say which did not finish
+        more = f" (and {len(ev.errors) - 1} more, see results.json)" if len(ev.errors) > 1 else ""
+        return _fail(
+            f"{ev.errors[0]['error']}{more}; the other agents' results are in {args.out}", 1
+        )
     return 0
 
 
