@@ -59,6 +59,9 @@ class ArmTrackingEnv(gym.Env):
       5000 counts per motor revolution, control at 600 Hz, reference eq. (57) on the toolbox's
       joint angles from ``q = 0`` (see :func:`smcspo_gym.envs.trajectories.paper_puma`).
 
+    Any other arm is a spec from its URDF, ``RobotSpec.from_urdf`` (``docs/arms.md``), made into an
+    id by ``smcspo_gym.register_arm``: the same class, the same API.
+
     Each control step holds the torque for ``physics_hz / control_hz`` physics steps. The default
     physics rates were chosen from measured accuracy (``tests/sim/test_physics_accuracy.py``):
     against a DOP853 integration of the same model over a 1 s open-loop run at constant torque,
@@ -106,6 +109,11 @@ class ArmTrackingEnv(gym.Env):
     ``(qd[k+1] - qd[k]) / dt - (I(q[k])^-1 + I(q[k+1])^-1) u / 2`` (trapezoid in q, exact for the
     velocity change). It is everything the controllers' nominal model leaves out.
 
+    ## Inverse dynamics
+    ``env.unwrapped.inverse_dynamics(q, qd, qdd)``: the torque the simulated plant needs, from the
+    model the physics runs (drive terms, payload and mass scale included); see
+    :meth:`inverse_dynamics`.
+
     ## Episode End
     ``truncated`` after ``episode_seconds``, or after ``gym.make``'s ``max_episode_steps`` if it
     is given (both given must agree): one ``TimeLimit`` added by ``gym.make``, see
@@ -116,7 +124,7 @@ class ArmTrackingEnv(gym.Env):
 
     ## Arguments
     Args:
-        robot: ``"PUMA560"`` or ``"SCARA"`` (or a RobotSpec).
+        robot: ``"PUMA560"`` or ``"SCARA"``, or a RobotSpec (e.g. ``RobotSpec.from_urdf(path)``).
         control_hz: Control rate, Hz. Default: the paper's (PUMA 600, SCARA 1000).
         physics_hz: Physics rate, Hz; must be a whole multiple of ``control_hz``, else
             ``ValueError``. Default: PUMA 6000, SCARA 10000.
