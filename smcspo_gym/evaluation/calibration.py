@@ -208,7 +208,7 @@ def fit_coulomb(
 def identify_coulomb(
     env: gym.Env,
     seed: int = CALIBRATION_SEED,
-    nominal: str = "paper",
+    nominal: str | None = None,
     span: int = 6,
     min_speed: float = 0.05,
 ) -> CoulombCalibration:
@@ -221,7 +221,8 @@ def identify_coulomb(
     Args:
         env: A position-only smcspo-gym env (one, not a vector env).
         seed: The calibration episode's reset seed.
-        nominal: The nominal model of the calibration's SMCSPO.
+        nominal: The nominal model of the calibration's SMCSPO (``None``: the env's default,
+            ``"paper"`` on the paper's arms).
         span: Half-width of the central differences, samples.
         min_speed: The speed above which a joint slides, rad/s.
 
@@ -284,7 +285,7 @@ def default_length_env(env: gym.Env) -> gym.Env | None:
 def feedforward_agent(
     kind: str,
     env: gym.Env,
-    nominal: str = "paper",
+    nominal: str | None = None,
     calibration_env: gym.Env | None = None,
     levels: np.ndarray | None = None,
 ) -> FeedforwardSMCSPO:
@@ -293,7 +294,8 @@ def feedforward_agent(
     Args:
         kind: One of :data:`FEEDFORWARD_KINDS`.
         env: The env the agent will run on.
-        nominal: The nominal model (of the agent and of its calibration).
+        nominal: The nominal model (of the agent and of its calibration; ``None``: the env's
+            default, ``"paper"`` on the paper's arms).
         calibration_env: Where ``smcspo-ff`` calibrates (default ``env``, or a fresh env like
             it of the default length if ``env``'s episodes are shorter,
             :func:`default_length_env`; the episode is reset with :data:`CALIBRATION_SEED`, so
