@@ -107,7 +107,7 @@ def test_json_has_every_row_with_positive_finite_figures(quick_run: Any) -> None
 def test_ratios_and_real_time_factor_are_consistent(quick_run: Any) -> None:
     _, _, data, _ = quick_run
     rows = _rows(data)
-    dt = {"PUMA560-v0": 1 / 600, "SCARA-v0": 1 / 1000}
+    dt = {"PUMA560-v0": 1 / 600, "SCARA-v0": 1 / 1000, "Panda-v0": 1 / 1000}
     for env in bench.ENV_ROBOTS:
         # The reference rows' own ratio (1 by construction) tells nothing; what can go wrong is
         # the reference the others are divided by (checked with known figures below, too).
