@@ -15,7 +15,9 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Environments: environments.md
+  - Panda-v0: panda.md
   - Agents and observers: agents.md
+  - Your own arm: arms.md
   - Results:
       - Reproducing the paper: paper.md
       - Observer benchmark: observer-benchmark.md

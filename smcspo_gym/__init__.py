@@ -1,8 +1,10 @@
 """smcspo-gym: the SMCSPO paper's robot arms (Moura, Elmali and Olgac 1997) as Gymnasium envs.
 
-Importing the package registers ``SCARA-v0`` (Section 8) and ``PUMA560-v0`` (Section 9), and
-serves the module paths that moved in 0.2 (``smcspo_gym.env``, ...) from one table,
-:data:`smcspo_gym._deprecated.MOVED`, with a ``DeprecationWarning``.
+Importing the package registers ``SCARA-v0`` (Section 8), ``PUMA560-v0`` (Section 9) and
+``Panda-v0`` (the Franka Emika Panda, ``docs/panda.md``); :func:`register_arm` registers any
+other arm (``RobotSpec.from_urdf``, ``docs/arms.md``). It also serves the module paths that
+moved in 0.2 (``smcspo_gym.env``, ...) from one table, :data:`smcspo_gym._deprecated.MOVED`,
+with a ``DeprecationWarning``.
 """
 
 from __future__ import annotations
@@ -19,7 +21,17 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree without install
     __version__ = "0.0.0+unknown"
 
+#: The paper's envs: the default set of smcspo-eval, smcspo-sweep and smcspo-bench.
 ENV_IDS: tuple[str, ...] = ("SCARA-v0", "PUMA560-v0")
+#: Every env id this package registers: the paper's and ``Panda-v0`` (the Franka Emika Panda
+#: with Gaz et al. 2019's identified dynamics, ``docs/panda.md``).
+ALL_ENV_IDS: tuple[str, ...] = (*ENV_IDS, "Panda-v0")
+#: The RobotSpec name behind each id of :data:`ALL_ENV_IDS`.
+ENV_ROBOT_NAMES: dict[str, str] = {
+    "SCARA-v0": "SCARA",
+    "PUMA560-v0": "PUMA560",
+    "Panda-v0": "Panda",
+}
 
 
 def make_tracking_env(robot: str, **kwargs: Any) -> gym.Env:
@@ -43,7 +55,7 @@ def register() -> None:
     """
     from smcspo_gym.envs.episode import wrapper_spec
 
-    for env_id, robot in zip(ENV_IDS, ("SCARA", "PUMA560")):
+    for env_id, robot in ENV_ROBOT_NAMES.items():
         if env_id not in gym.registry:
             gym.register(
                 id=env_id,
@@ -54,7 +66,64 @@ def register() -> None:
             )
 
 
+def register_arm(env_id: str, spec: Any, **options: Any) -> None:
+    """Register ``env_id`` for the arm ``spec`` so that ``gym.make(env_id)`` builds it.
+
+    The registration carries the spec itself in the env spec's kwargs (with the entry point
+    :func:`make_tracking_env`), so a vector env's workers rebuild the arm from the pickled env
+    spec, also in a fresh process (``AsyncVectorEnv`` with ``spawn`` or ``forkserver``, via
+    ``gym.make_vec`` or ``gym.make(env.spec)``). A worker that calls ``gym.make(env_id)`` by
+    name in a fresh process needs the id registered there too: register at import of a module
+    of yours and make it as ``gym.make("your_module:MyArm-v0")``. Registering an id again
+    replaces it.
+
+    Args:
+        env_id: The Gymnasium id, e.g. ``"MyArm-v0"``.
+        spec: A :class:`~smcspo_gym.envs.robots.RobotSpec` (``RobotSpec.from_urdf(...)``).
+        **options: Env options that become this id's defaults (``gym.make`` may override them).
+
+    Raises:
+        TypeError: If ``spec`` is not a RobotSpec.
+        ValueError: For an option that is not valid for the arm, or a spec that does not pickle
+            (a vector env could not rebuild it).
+    """
+    import pickle
+
+    from smcspo_gym.envs.episode import wrapper_spec
+    from smcspo_gym.envs.options import EnvOptions
+    from smcspo_gym.envs.robots import RobotSpec
+
+    if not isinstance(spec, RobotSpec):
+        raise TypeError(f"spec must be a RobotSpec (RobotSpec.from_urdf(...)), got {spec!r}")
+    if not isinstance(env_id, str) or not env_id:
+        raise ValueError(f"env_id must be a non-empty string, got {env_id!r}")
+    EnvOptions.create(spec, **options)  # a bad option fails here, naming it
+    try:
+        pickle.dumps(spec)
+    except Exception as err:  # noqa: BLE001 - any pickling failure is the user's spec
+        raise ValueError(
+            f"the spec of {env_id!r} does not pickle ({err}); vector envs could not rebuild it: "
+            "use module-level functions, not lambdas, for its reference and nominal models"
+        ) from None
+    gym.registry.pop(env_id, None)
+    gym.register(
+        id=env_id,
+        entry_point="smcspo_gym:make_tracking_env",
+        kwargs={"robot": spec, **options},
+        disable_env_checker=False,
+        additional_wrappers=(wrapper_spec(),),
+    )
+
+
 register()
 _deprecated.install()
 
-__all__ = ["ENV_IDS", "__version__", "make_tracking_env", "register"]
+__all__ = [
+    "ALL_ENV_IDS",
+    "ENV_IDS",
+    "ENV_ROBOT_NAMES",
+    "__version__",
+    "make_tracking_env",
+    "register",
+    "register_arm",
+]

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.design import PAPER_GAINS, design
+from agents.design import design, model_gains
 from agents.observers.analysis import bandwidth_omega
 from agents.observers.base import ArrayLike, LinearObserver, Observer, per_joint
 from agents.observers.kalman_gains import kalman_unit_gains
@@ -48,11 +48,14 @@ def check_tuning(tuning: Any) -> str:
 
 
 def paper_robust_gain(nominal_model: Any, robust_gain: ArrayLike | None, n: int) -> np.ndarray:
-    """``robust_gain`` per joint, defaulting to the paper's for ``nominal_model.robot``."""
+    """``robust_gain`` per joint, defaulting to the paper's for ``nominal_model.robot``.
+
+    An arm without paper gains uses its nominal model's ``default_gains`` (the Panda's, by the
+    paper's procedure: ``smcspo_gym.envs.robots.PANDA_GAINS``).
+    """
     if robust_gain is None:
         robot = getattr(nominal_model, "robot", None)
-        paper = PAPER_GAINS.get(robot, {}) if isinstance(robot, str) else {}
-        robust_gain = paper.get("robust_gain")
+        robust_gain = model_gains(nominal_model).get("robust_gain")
         if robust_gain is None:
             raise ValueError(
                 f"no paper robust gain (bound of |Psi|, eq. (9)) for robot {robot!r}: pass "

@@ -59,6 +59,9 @@ class ArmTrackingEnv(gym.Env):
       5000 counts per motor revolution, control at 600 Hz, reference eq. (57) on the toolbox's
       joint angles from ``q = 0`` (see :func:`smcspo_gym.envs.trajectories.paper_puma`).
 
+    Any other arm is a spec from its URDF, ``RobotSpec.from_urdf`` (``docs/arms.md``), made into an
+    id by ``smcspo_gym.register_arm``: the same class, the same API.
+
     Each control step holds the torque for ``physics_hz / control_hz`` physics steps. The default
     physics rates were chosen from measured accuracy (``tests/sim/test_physics_accuracy.py``):
     against a DOP853 integration of the same model over a 1 s open-loop run at constant torque,
@@ -106,6 +109,11 @@ class ArmTrackingEnv(gym.Env):
     ``(qd[k+1] - qd[k]) / dt - (I(q[k])^-1 + I(q[k+1])^-1) u / 2`` (trapezoid in q, exact for the
     velocity change). It is everything the controllers' nominal model leaves out.
 
+    ## Inverse dynamics
+    ``env.unwrapped.inverse_dynamics(q, qd, qdd)``: the torque the simulated plant needs, from the
+    model the physics runs (drive terms, payload and mass scale included); see
+    :meth:`inverse_dynamics`.
+
     ## Episode End
     ``truncated`` after ``episode_seconds``, or after ``gym.make``'s ``max_episode_steps`` if it
     is given (both given must agree): one ``TimeLimit`` added by ``gym.make``, see
@@ -116,7 +124,7 @@ class ArmTrackingEnv(gym.Env):
 
     ## Arguments
     Args:
-        robot: ``"PUMA560"`` or ``"SCARA"`` (or a RobotSpec).
+        robot: ``"PUMA560"`` or ``"SCARA"``, or a RobotSpec (e.g. ``RobotSpec.from_urdf(path)``).
         control_hz: Control rate, Hz. Default: the paper's (PUMA 600, SCARA 1000).
         physics_hz: Physics rate, Hz; must be a whole multiple of ``control_hz``, else
             ``ValueError``. Default: PUMA 6000, SCARA 10000.
@@ -124,6 +132,9 @@ class ArmTrackingEnv(gym.Env):
         gravity: Gravity on (PUMA default True; SCARA's joints are vertical, so it has no effect).
         viscous_friction: Link-side viscous friction on (default True).
         armature: Exact reflected rotor inertia ``Jm G^2`` on (default True; SCARA has none).
+        sigmoid_friction: The arm's sigmoid joint friction on (Gaz et al. 2019's model,
+            ``RobotSpec.sigmoid_friction``; default True). Only the Panda has one; on the other
+            arms the option changes nothing.
         coulomb_friction: ``True`` for the Corke measured levels (asymmetric, link side: PUMA
             24.7/-27.2, 13.6/-7.7, 7.1/-5.6 N*m), ``False`` for none, or a number (or one per
             joint) for a symmetric link-side level in N*m. PUMA default True; SCARA default False
@@ -209,6 +220,7 @@ class ArmTrackingEnv(gym.Env):
         self.nominal_models = dict(spec.nominal_models(spec))
         self.nominal_model = next(iter(self.nominal_models.values()))
 
+        self._vmax = list(spec.velocity_limits)
         self.torque_limit = np.array(spec.torque_limit, dtype=float)
         self._limit_list = self.torque_limit.tolist()
         self._action_shape = (n,)
@@ -224,6 +236,11 @@ class ArmTrackingEnv(gym.Env):
             viscous=spec.viscous if opts.viscous_friction else None,
             coulomb=self.coulomb,
             armature=spec.reflected_inertia if opts.armature else None,
+            sigmoid_friction=(
+                None
+                if spec.sigmoid_friction is None or not opts.sigmoid_friction
+                else np.array(spec.sigmoid_friction)
+            ),
             payload_kg=self.payload_kg,
             actuator_time_constant=opts.actuator_time_constant,
             mass_scale=opts.mass_scale,
@@ -295,8 +312,7 @@ class ArmTrackingEnv(gym.Env):
         """
         spec = self.spec_robot
         q_ref, qd_ref, _ = trajectories.evaluate(trajectory, 0.0, spec.n_joints)
-        vmax = spec.velocity_limit
-        for j, v in enumerate(qd_ref):
+        for j, (v, vmax) in enumerate(zip(qd_ref, spec.velocity_limits)):
             if abs(v) > vmax:
                 raise ValueError(
                     f"the reference starts {spec.joint_names[j]} at {v:.4g} rad/s, beyond the "
@@ -389,8 +405,7 @@ class ArmTrackingEnv(gym.Env):
         return info
 
     def _failure(self, ql: list[float], qdl: list[float]) -> str | None:
-        vmax = self.spec_robot.velocity_limit
-        for qj, qdj, lo, hi in zip(ql, qdl, self._lower, self._upper):
+        for qj, qdj, lo, hi, vmax in zip(ql, qdl, self._lower, self._upper, self._vmax):
             if not (lo <= qj <= hi and -vmax <= qdj <= vmax):  # also false for a NaN
                 break
         else:
@@ -398,7 +413,9 @@ class ArmTrackingEnv(gym.Env):
         if not math.isfinite(sum(ql) + sum(qdl)):
             return "non-finite state: the physics diverged"
         names = self.spec_robot.joint_names
-        for j, (qj, qdj, lo, hi) in enumerate(zip(ql, qdl, self._lower, self._upper)):
+        for j, (qj, qdj, lo, hi, vmax) in enumerate(
+            zip(ql, qdl, self._lower, self._upper, self._vmax)
+        ):
             if not lo <= qj <= hi:
                 return f"{names[j]} left its limits [{lo:.4g}, {hi:.4g}] rad: q = {qj:.4g}"
             if abs(qdj) > vmax:
@@ -562,6 +579,29 @@ class ArmTrackingEnv(gym.Env):
             False,
             info,
         )
+
+    def inverse_dynamics(self, q: Any, qd: Any, qdd: Any) -> np.ndarray:
+        """The joint torque the simulated plant needs for ``qdd`` at ``(q, qd)``, N*m, shape (n,).
+
+        From the model the physics runs, on this env's own PyBullet client: PyBullet's rigid
+        body as simulated (gravity if on, ``mass_scale``, the payload) plus the drive terms that
+        are on (viscous ``B qd``, reflected rotor inertia ``A qdd``, Coulomb friction opposing
+        the motion; at ``qd_j = 0`` the level opposing ``qdd_j``, and none at
+        ``qd_j = qdd_j = 0``): :meth:`Simulator.inverse_dynamics`. One physics step from
+        ``(q, qd)`` with this torque gives ``qdd`` (``tests/env/test_inverse_dynamics.py``).
+        It is the motor torque: with ``actuator_time_constant`` the command must lead it.
+
+        Args:
+            q: Joint positions, rad, (n,).
+            qd: Joint velocities, rad/s, (n,).
+            qdd: Joint accelerations, rad/s^2, (n,).
+
+        Raises:
+            ValueError: For an argument of the wrong shape or a non-finite one.
+        """
+        if self._closed:
+            raise RuntimeError("this env is closed; make a new one")
+        return self.sim.inverse_dynamics(q, qd, qdd)
 
     def render(self) -> np.ndarray | None:
         """An RGB frame (``"rgb_array"``), or nothing (``"human"``: the GUI shows the arm)."""

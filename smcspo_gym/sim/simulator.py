@@ -31,8 +31,14 @@ from smcspo_gym.sim.drive import Drive, solve_box_friction
 
 GRAVITY = 9.81
 
-#: Largest arm the compiled substep loop serves (its closed-form inverse goes up to 3x3).
-NATIVE_MAX_JOINTS = 3
+#: Largest arm the compiled substep loop serves.
+NATIVE_MAX_JOINTS = 7
+#: Largest arm the compiled loop serves with armature or Coulomb friction (its closed-form
+#: inverse goes up to 3x3; larger arms with those terms run the Python loop).
+NATIVE_MAX_JOINTS_INVERSE = 3
+
+#: URDF copies with non-actuated joints fixed, per (path, joints), made once per process.
+_FIXED_COPIES: dict[tuple[str, tuple[str, ...]], str] = {}
 
 try:
     from smcspo_gym.sim import _substeps
@@ -127,15 +133,17 @@ class Simulator:
             each physics step ``h`` the lag state follows
             ``tau_a += (1 - exp(-h/T)) (tau - tau_a)``, and the motor torque of the step is the
             exact mean of ``tau_a`` over it. The state starts at 0 at every reset.
+        sigmoid_friction: Gaz et al.'s joint friction, shape (n, 3): ``(p1, p2, p3)`` per joint
+            (:mod:`~smcspo_gym.sim.drive`), or ``None``.
         mass_scale: Factor on the mass and the inertia diagonal of every link of the rigid body
             (the plant, not any nominal model), applied at reset after ``restore_inertia`` and
             before the payload (the payload mass is not scaled, nor is the rotor inertia
             ``armature``, which is drive data). 1: the URDF's values, untouched.
         gui: Connect with PyBullet's GUI instead of headless DIRECT mode.
         native: Run :meth:`step`'s physics loop in the compiled extension (bit-identical, a few
-            times faster): ``None`` (default) when it is built and the arm has at most three
-            joints, ``False`` never (the Python reference), ``True`` always (``RuntimeError``
-            if it cannot).
+            times faster): ``None`` (default) when it is built and serves the arm (at most
+            seven joints, at most three with armature or Coulomb friction), ``False`` never (the
+            Python reference), ``True`` always (``RuntimeError`` if it cannot).
     """
 
     def __init__(
@@ -149,6 +157,7 @@ class Simulator:
         armature: np.ndarray | None,
         payload_kg: float,
         actuator_time_constant: float = 0.0,
+        sigmoid_friction: np.ndarray | None = None,
         mass_scale: float = 1.0,
         gui: bool = False,
         native: bool | None = None,
@@ -159,7 +168,12 @@ class Simulator:
         self.gravity = gravity
         #: The drive model's parameters (:mod:`smcspo_gym.sim.drive`).
         self.drive = Drive.of(
-            self.n, viscous=viscous, coulomb=coulomb, armature=armature, payload_kg=payload_kg
+            self.n,
+            viscous=viscous,
+            coulomb=coulomb,
+            armature=armature,
+            payload_kg=payload_kg,
+            sigmoid=sigmoid_friction,
         )
         #: The actuator lag's time constant, s (0: none), and its gains per physics step.
         self.actuator_time_constant = drive_model.check_time_constant(actuator_time_constant)
@@ -177,15 +191,29 @@ class Simulator:
         self._armature = None if d.armature is None else list(d.armature)
         self._coulomb_hi = None if d.coulomb_hi is None else list(d.coulomb_hi)
         self._coulomb_lo = None if d.coulomb_lo is None else list(d.coulomb_lo)
+        self._sigmoid = (
+            None
+            if d.sigmoid_amplitude is None
+            else tuple(
+                list(x)  # type: ignore[arg-type]
+                for x in (d.sigmoid_amplitude, d.sigmoid_slope, d.sigmoid_offset, d.sigmoid_zero)
+            )
+        )
+        limit = (
+            NATIVE_MAX_JOINTS_INVERSE
+            if d.armature is not None or d.coulomb_hi is not None
+            else NATIVE_MAX_JOINTS
+        )
         if native and _substeps is None:
             raise RuntimeError(
                 "native=True, but the compiled extension smcspo_gym.sim._substeps is not built; "
                 "reinstall smcspo-gym where a C compiler is available, or pass native=None"
             )
-        if native and self.n > NATIVE_MAX_JOINTS:
+        if native and self.n > limit:
             raise RuntimeError(
-                f"native=True, but the compiled extension serves at most {NATIVE_MAX_JOINTS} "
-                f"joints and this arm has {self.n}; pass native=None"
+                f"native=True, but the compiled extension serves at most {limit} joints "
+                f"{'with armature or Coulomb friction ' if limit < NATIVE_MAX_JOINTS else ''}"
+                f"and this arm has {self.n}; pass native=None"
             )
         if native is None and _substeps is None:
             warnings.warn(
@@ -196,9 +224,7 @@ class Simulator:
                 stacklevel=2,
             )
         #: Whether :meth:`step` runs in the compiled extension.
-        self.native = (
-            _substeps is not None and self.n <= NATIVE_MAX_JOINTS if native is None else native
-        )
+        self.native = _substeps is not None and self.n <= limit if native is None else native
         self._calls = (
             pybullet.getJointStates,
             pybullet.setJointMotorControlArray,
@@ -237,6 +263,11 @@ class Simulator:
         return None if d is None else np.array(d)
 
     @property
+    def sigmoid_friction(self) -> np.ndarray | None:
+        """Gaz et al.'s friction parameters, shape (n, 3): ``(p1, p2, p3)``, or ``None`` (off)."""
+        return self.drive.sigmoid
+
+    @property
     def payload_kg(self) -> float:
         """Point mass at the payload link, kg; a new value takes effect at the next reset."""
         return self.drive.payload_kg
@@ -250,6 +281,7 @@ class Simulator:
             coulomb=None if d.coulomb_hi is None else np.array([d.coulomb_hi, d.coulomb_lo]).T,
             armature=d.armature,
             payload_kg=value,
+            sigmoid=d.sigmoid,
         )
 
     @property
@@ -294,9 +326,13 @@ class Simulator:
             numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=cid
         )
         pb.setGravity(0.0, 0.0, -GRAVITY if self.gravity else 0.0, physicsClientId=cid)
+        path = asset_path(self.spec.urdf)
+        fixed = tuple(getattr(self.spec, "fixed_joints", ()))
+        if fixed:  # movable joints that are not actuated: a copy of the URDF with them fixed
+            path = self._fixed_urdf(path, fixed)
         with quiet_stdout():
             body = pb.loadURDF(
-                asset_path(self.spec.urdf),
+                path,
                 useFixedBase=True,
                 flags=pb.URDF_USE_INERTIA_FROM_FILE,
                 physicsClientId=cid,
@@ -308,12 +344,17 @@ class Simulator:
             names[info[1].decode()] = j
             names["link:" + info[12].decode()] = j
         self._joints = [names[name] for name in self.spec.joint_names]
-        self.lower = np.array(
-            [pb.getJointInfo(body, j, physicsClientId=cid)[8] for j in self._joints]
-        )
-        self.upper = np.array(
-            [pb.getJointInfo(body, j, physicsClientId=cid)[9] for j in self._joints]
-        )
+        limits = getattr(self.spec, "position_limits", None)
+        if limits is None:  # the URDF's, as PyBullet reads them
+            self.lower = np.array(
+                [pb.getJointInfo(body, j, physicsClientId=cid)[8] for j in self._joints]
+            )
+            self.upper = np.array(
+                [pb.getJointInfo(body, j, physicsClientId=cid)[9] for j in self._joints]
+            )
+        else:
+            self.lower = np.array([lo for lo, _ in limits], dtype=float)
+            self.upper = np.array([hi for _, hi in limits], dtype=float)
         for link in range(-1, pb.getNumJoints(body, physicsClientId=cid)):
             pb.changeDynamics(
                 body,
@@ -324,9 +365,28 @@ class Simulator:
                 maxJointVelocity=1e4,
                 physicsClientId=cid,
             )
+        # PyBullet keeps a URDF's <dynamics damping> when jointDamping is passed beside the other
+        # arguments above; friction is the drive model's, so zero it in a call of its own.
+        for j in range(pb.getNumJoints(body, physicsClientId=cid)):
+            if pb.getJointInfo(body, j, physicsClientId=cid)[6] != 0.0:
+                pb.changeDynamics(body, j, jointDamping=0.0, physicsClientId=cid)
         # In calls of their own: passed beside the damping arguments, they are silently dropped.
         for link, diagonal in self.spec.restore_inertia.items():
             pb.changeDynamics(body, link, localInertiaDiagonal=list(diagonal), physicsClientId=cid)
+        # Links without <inertial> are massless (URDF); PyBullet gives them 1 kg and unit inertia.
+        for link in getattr(self.spec, "massless_links", ()):
+            index = names.get("link:" + link)
+            if index is not None:
+                pb.changeDynamics(body, index, mass=0.0, physicsClientId=cid)
+                pb.changeDynamics(
+                    body, index, localInertiaDiagonal=[0.0, 0.0, 0.0], physicsClientId=cid
+                )
+        for link, diagonal in getattr(self.spec, "restore_inertia_links", {}).items():
+            index = names.get("link:" + link)
+            if index is not None:
+                pb.changeDynamics(
+                    body, index, localInertiaDiagonal=list(diagonal), physicsClientId=cid
+                )
         if self.mass_scale != 1.0:
             self._scale_masses(body)
         if self.payload_kg > 0.0:
@@ -346,6 +406,16 @@ class Simulator:
         self._friction = [0.0] * self.n
         self._lag = [0.0] * self.n
         self._q, self._qd = self.joint_state()
+
+    @staticmethod
+    def _fixed_urdf(path: str, fixed: tuple[str, ...]) -> str:
+        """The path of a copy of the URDF with the joints ``fixed`` made fixed (cached)."""
+        key = (path, fixed)
+        if key not in _FIXED_COPIES:
+            from smcspo_gym.sim import urdf
+
+            _FIXED_COPIES[key] = urdf.fixed_copy(path, fixed)
+        return _FIXED_COPIES[key]
 
     def _scale_masses(self, body: int) -> None:
         """Multiply every link's mass and inertia diagonal by :attr:`mass_scale` (at reset).
@@ -391,6 +461,32 @@ class Simulator:
                 physicsClientId=self._cid,
             )
         )
+
+    def inverse_dynamics(
+        self, q: Sequence[float], qd: Sequence[float], qdd: Sequence[float]
+    ) -> np.ndarray:
+        """The motor torque that gives the joints the acceleration ``qdd`` at ``(q, qd)``, N*m.
+
+        The same model the physics runs: PyBullet's ``calculateInverseDynamics`` on this
+        simulator's own body (gravity, the links' masses with ``mass_scale`` and the payload:
+        ``M qdd + h``) plus the drive's share, :func:`~smcspo_gym.sim.drive.inverse_torque`
+        (viscous ``B qd``, armature ``A qdd``, the Coulomb level opposing the motion; at
+        ``qd = 0`` the one opposing ``qdd``, and none at ``qd = qdd = 0``). The actuator lag
+        is not inverted: this is the torque the motor must produce, not the command that
+        leads it. Valid after :meth:`reset`.
+        """
+        n = self.n
+        parts = []
+        for name, x in (("q", q), ("qd", qd), ("qdd", qdd)):
+            a = np.asarray(x, dtype=float)
+            if a.shape != (n,) or not np.all(np.isfinite(a)):
+                raise ValueError(f"{name} must be {n} finite numbers, got {x!r}")
+            parts.append(a.tolist())
+        rigid = pybullet.calculateInverseDynamics(
+            self._body, parts[0], parts[1], parts[2], physicsClientId=self._cid
+        )
+        drive = drive_model.inverse_torque(self.drive, parts[1], parts[2])
+        return np.array([r + d for r, d in zip(rigid, drive)])
 
     def joint_torque(self, tau: list[float], q: list[float], qd: list[float]) -> list[float]:
         """The torque to hand PyBullet for one physics step: :func:`drive.joint_torque` here.
@@ -457,6 +553,7 @@ class Simulator:
                 self._lag_gain,
                 self._lag_mean,
                 self._lag,
+                self._sigmoid,
             )
         else:
             q, qd = self._step_python(tau_list, n_substeps)
@@ -470,8 +567,8 @@ class Simulator:
         pb, cid, body, joints = pybullet, self._cid, self._body, self._joints
         torque_mode = pybullet.TORQUE_CONTROL
         q, qd = self._q, self._qd
-        # Without viscous, armature and Coulomb terms the torque is tau whatever the state, and
-        # the joints need reading only after the last step.
+        # Without viscous, sigmoid, armature and Coulomb terms the torque is tau whatever the
+        # state, and the joints need reading only after the last step.
         state_free = self.drive.state_free
         gain, mean = self._lag_gain, self._lag_mean
         motor = tau
