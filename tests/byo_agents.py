@@ -49,3 +49,13 @@ def no_predict(env: Any) -> object:
 
 
 NOT_CALLABLE = 42
+
+
+def smc_on_tachometer(env: Any) -> Any:
+    """SMC (eq. (53)) on measured velocity: the factory asks for the tachometer."""
+    from agents import SMC
+
+    return SMC.from_env(env, nominal="paper")
+
+
+smc_on_tachometer.velocity_sensor = True  # type: ignore[attr-defined]

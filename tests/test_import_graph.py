@@ -21,6 +21,21 @@ TOPS = tuple(root.name for root in ROOTS)
 #: Layers that must not import the higher ones.
 LOWER = ("smcspo_gym.sim", "smcspo_gym.envs", "smcspo_gym.episodes", "smcspo_gym.io")
 HIGHER = ("smcspo_gym.evaluation", "smcspo_gym.rl", "smcspo_gym.cli", "smcspo_gym.bench")
+#: The layers of docs/architecture.md, lowest first: a module imports only its own layer and
+#: those before it. ``smcspo_gym`` itself (``ENV_IDS``, the registration) sits with the envs.
+LAYERS: tuple[tuple[str, ...], ...] = (
+    ("agents",),
+    ("smcspo_gym.io", "smcspo_gym._deprecated"),
+    ("smcspo_gym.sim",),
+    ("smcspo_gym.envs", "smcspo_gym"),
+    ("smcspo_gym.agent_names", "smcspo_gym.factories"),
+    ("smcspo_gym.episodes",),
+    ("smcspo_gym.evaluation",),
+    ("smcspo_gym.rl",),
+    ("smcspo_gym.sweep",),
+    ("smcspo_gym.bench",),
+    ("smcspo_gym.cli",),
+)
 
 
 def _modules() -> dict[str, Path]:
@@ -121,8 +136,9 @@ def test_the_graph_sees_known_edges_lazy_ones_included() -> None:
     graph = import_graph()
     assert "smcspo_gym.episodes" in graph["smcspo_gym.evaluation.run"]
     assert "smcspo_gym.episodes" in graph["smcspo_gym.rl.evaluate"]
-    # a lazy import inside a function: evaluation.run loads trained policies from rl.policies
-    assert "smcspo_gym.rl.policies" in graph["smcspo_gym.evaluation.run"]
+    # a lazy import inside a function: rl.bases builds smcspo-ff from evaluation.calibration
+    assert "smcspo_gym.evaluation.calibration" in graph["smcspo_gym.rl.bases"]
+    assert "smcspo_gym.rl.policies" in graph["smcspo_gym.sweep.agent_specs"]
 
 
 def test_the_cycle_finder_finds_a_circle() -> None:
@@ -206,3 +222,37 @@ def test_each_rl_module_imports_only_those_before_it_in_the_documented_order() -
     for i, module in enumerate(order):
         later = {t for t in graph[module] if t.startswith("smcspo_gym.rl.")} - set(order[:i])
         assert later == set(), (module, later)
+
+
+def _rank(module: str) -> int:
+    """The index in :data:`LAYERS` of the module's layer (the longest matching prefix)."""
+    best = None
+    for i, layer in enumerate(LAYERS):
+        for prefix in layer:
+            if module == prefix or (module.startswith(prefix + ".") and prefix != "smcspo_gym"):
+                if best is None or len(prefix) > best[1]:
+                    best = (i, len(prefix))
+    assert best is not None, f"{module} is in no layer of LAYERS (docs/architecture.md)"
+    return best[0]
+
+
+def test_every_module_is_in_a_documented_layer() -> None:
+    graph = import_graph()
+    assert _rank("smcspo_gym") == _rank("smcspo_gym.envs.tracking") == 3
+    assert _rank("smcspo_gym.rl.policies") > _rank("smcspo_gym.evaluation.run")
+    for module in graph:
+        _rank(module)
+
+
+def test_no_module_imports_a_higher_layer() -> None:
+    """The whole graph, by layer: evaluation does not reach up into rl for the trained
+    policies (the RL layer hands its loaders down to smcspo_gym.agent_names instead)."""
+    graph = import_graph()
+    upward = sorted(
+        (module, target)
+        for module, targets in graph.items()
+        for target in targets
+        if _rank(target) > _rank(module)
+    )
+    assert upward == []
+    assert "smcspo_gym.rl.policies" not in graph["smcspo_gym.evaluation.run"]

@@ -29,7 +29,9 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+import smcspo_gym.rl.policies  # noqa: F401 - registers the residual:PATH and rl:PATH loaders
 from smcspo_gym import ENV_IDS, __version__
+from smcspo_gym.agent_names import agent_help
 from smcspo_gym.cli import positive_int
 from smcspo_gym.cli._common import (
     OneLineParser,
@@ -68,11 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         default=list(DEFAULT_AGENTS),
         metavar="AGENT",
-        help="smcspo, smcspo-so, smc, ctm, LAW:OBSERVER (smc:eso, ctm:dob, ...), adrc, "
-        "smcspo-ff, smcspo-ff-oracle (an oracle: the plant's true friction levels), "
-        "residual:PATH, rl:PATH, or MODULE:FACTORY (bring your own) "
-        f"(default: {' '.join(DEFAULT_AGENTS)}); a PATH's model.zip is partly pickled: it is "
-        "loaded without unpickling (see the README), but use only model files you trust",
+        help=agent_help(DEFAULT_AGENTS),
     )
     p.add_argument(
         "--episodes",

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from smcspo_gym import __version__
+from smcspo_gym.agent_names import agent_help
 from smcspo_gym.cli import positive_int
 from smcspo_gym.cli._common import (
     OneLineParser,
@@ -56,8 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         default=None,
         metavar="AGENT",
-        help="smcspo, smcspo-so, smc, ctm, residual:PATH, rl:PATH or package.module:factory "
-        f"(default: {' '.join(DEFAULT_AGENTS)})",
+        help=agent_help(DEFAULT_AGENTS),
     )
     p.add_argument(
         "--grid",

@@ -42,6 +42,7 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``smcspo-train``."""
     from smcspo_gym import ENV_IDS
+    from smcspo_gym.agent_names import base_help
     from smcspo_gym.rl.config import TrainConfig, default_hyperparameters, robot_defaults
     from smcspo_gym.rl.policies import UNTRUSTED_HINT
 
@@ -103,10 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--base",
         default=d.base,
         metavar="AGENT",
-        help="the controller the residual learns on top of: smcspo-ff (default: SMCSPO plus "
-        "the Coulomb feedforward it identifies in one calibration episode), smcspo, smc, ctm (both "
-        "read the tachometer, which their env then gets), adrc, LAW:OBSERVER (smc:eso, ctm:dob, "
-        "...) or package.module:factory (imports and runs that module: name only code you trust)",
+        help=base_help(d.base),
     )
     p.add_argument(
         "--scale",

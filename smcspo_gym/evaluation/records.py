@@ -22,9 +22,14 @@ from typing import Any, Protocol
 import gymnasium as gym
 import numpy as np
 
-from agents import CTM, SMC, SMCSPO
-from agents.observers import NAMES as OBSERVER_NAMES
 from smcspo_gym import ENV_IDS
+from smcspo_gym.agent_names import (  # the one registry of agent names
+    CLASSICAL_AGENTS,
+    FACTORY_KIND,
+    FEEDFORWARD_AGENTS,
+    OBSERVER_AGENTS,
+    TRAINED_PREFIXES,
+)
 from smcspo_gym.envs.robots import ROBOTS
 from smcspo_gym.episodes import Summary, Trace, rms, window_mask
 
@@ -47,29 +52,6 @@ __all__ = [
     "window_mask",
 ]
 
-#: The paper's classical agents: spec -> (controller class, ``from_env`` keywords).
-CLASSICAL_AGENTS: dict[str, tuple[type, dict[str, Any]]] = {
-    "smcspo": (SMCSPO, {}),
-    "smcspo-so": (SMCSPO, {"observer": "so"}),
-    "smc": (SMC, {}),
-    "ctm": (CTM, {}),
-}
-#: The laws on an observer, position-only: ``LAW:OBSERVER`` for SMC (eq. (53)) and
-#: CTM (eq. (54)) on every observer of :data:`agents.observers.NAMES`; ``adrc`` is ``ctm:eso``.
-OBSERVER_AGENTS: dict[str, tuple[type, dict[str, Any]]] = {
-    **{
-        f"{law}:{name}": (cls, {"observer": name})
-        for law, cls in (("smc", SMC), ("ctm", CTM))
-        for name in OBSERVER_NAMES
-    },
-    "adrc": (CTM, {"observer": "eso"}),
-}
-#: The kind of a bring-your-own agent, ``MODULE:FACTORY`` (its spec is the path).
-FACTORY_KIND = "factory"
-#: SMCSPO plus a Coulomb feedforward (:mod:`smcspo_gym.evaluation.calibration`), opt-in (not in
-#: the default agents): ``smcspo-ff`` with levels identified from one calibration episode, and
-#: ``smcspo-ff-oracle`` with the plant's true levels, an oracle (an upper reference, not a rival).
-FEEDFORWARD_AGENTS = ("smcspo-ff", "smcspo-ff-oracle")
 #: The reference agent of the ratio column.
 REFERENCE_AGENT = "smcspo"
 
@@ -80,8 +62,8 @@ class AgentSpec:
     """A parsed agent spec.
 
     Attributes:
-        kind: ``smcspo``, ``smcspo-so``, ``smc``, ``ctm``, ``smcspo-ff``,
-            ``smcspo-ff-oracle``, ``residual`` or ``rl``.
+        kind: A name of :data:`smcspo_gym.agent_names.AGENT_NAMES` (``smcspo``, ``smc:eso``,
+            ``smcspo-ff``, ...), ``residual``, ``rl`` or ``factory``.
         path: Model file of a trained policy, else ``None``.
     """
 
@@ -106,8 +88,18 @@ class AgentSpec:
 
     @property
     def needs_velocity(self) -> bool:
-        """SMC and CTM use the tachometer, eqs. (53)-(54); SMCSPO uses positions only."""
-        return self.kind in ("smc", "ctm")
+        """Whether the agent's env gets the tachometer, as the registry says.
+
+        SMC and CTM read it, eqs. (53)-(54); SMCSPO and the laws on an observer use positions
+        only; a ``MODULE:FACTORY`` whose factory has ``velocity_sensor = True`` gets it
+        (:func:`smcspo_gym.agent_names.needs_velocity`). A trained policy's loader makes its
+        own env.
+        """
+        if self.kind in TRAINED_PREFIXES:
+            return False
+        from smcspo_gym.agent_names import needs_velocity
+
+        return needs_velocity(self.label)
 
 
 # ---------------------------------------------------------------------------------- conditions

@@ -16,17 +16,21 @@
 
 :mod:`smcspo_gym.evaluation.report` writes it out as ``results.json``, ``results.csv`` and Markdown.
 
-Agents are named by spec strings: ``smcspo`` (SMCSPO, eqs. (21)-(37)), ``smcspo-so`` (the same
-controller on the sliding observer of eq. (15)), ``smc`` (eq. (53)), ``ctm`` (eq. (54)),
-``smcspo-ff`` (SMCSPO plus a Coulomb feedforward whose levels one calibration episode identifies)
-and ``smcspo-ff-oracle`` (the same with the plant's true levels: an oracle), both opt-in (see
-:mod:`smcspo_gym.evaluation.calibration`), and trained policies ``residual:PATH`` or
-``rl:PATH``, loaded by :func:`smcspo_gym.rl.policies.load_trained`. Each agent gets the env it
+Agents are named by spec strings, each a name of the one registry
+:data:`smcspo_gym.agent_names.AGENT_NAMES` (which also says what each needs): ``smcspo``
+(SMCSPO, eqs. (21)-(37)), ``smcspo-so`` (the same controller on the sliding observer of eq.
+(15)), ``smc`` (eq. (53)), ``ctm`` (eq. (54)), ``smcspo-ff`` (SMCSPO plus a Coulomb feedforward
+whose levels one calibration episode identifies) and ``smcspo-ff-oracle`` (the same with the
+plant's true levels: an oracle), both opt-in (see :mod:`smcspo_gym.evaluation.calibration`),
+and trained policies ``residual:PATH`` or ``rl:PATH``, loaded by the loader the RL layer
+registers (:func:`smcspo_gym.agent_names.register_loader`; importing
+:mod:`smcspo_gym.rl.policies` does it, and ``smcspo-eval`` does that). Each agent gets the env it
 needs: encoders only for SMCSPO (with or without feedforward), a tachometer too
 (``velocity_sensor=True``) for SMC and CTM. The laws on an observer are ``LAW:OBSERVER``
 (``smc:eso``, ``ctm:dob``, ... for every name of :data:`agents.observers.NAMES`) and ``adrc``
 (``ctm:eso``), position-only; a bring-your-own agent is ``MODULE:FACTORY``
-(:mod:`smcspo_gym.factories`), built by ``factory(env)`` on the position-only env.
+(:mod:`smcspo_gym.factories`), built by ``factory(env)`` on the position-only env, or with the
+tachometer if its factory has ``velocity_sensor = True``.
 """
 
 from __future__ import annotations
@@ -34,13 +38,13 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Iterable, Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from smcspo_gym import ENV_IDS
+from smcspo_gym.agent_names import TRAINED_PREFIXES, loader, lookup  # noqa: F401 (re-export)
 from smcspo_gym.episodes import run_episode, summarise
 from smcspo_gym.evaluation.claims import claim_runs, eq47_sweep, paper_claims
 from smcspo_gym.evaluation.records import (
@@ -57,49 +61,28 @@ from smcspo_gym.evaluation.records import (
     Trace,
 )
 
-#: Prefixes of trained-policy specs, ``PREFIX:PATH``.
-TRAINED_PREFIXES = ("residual", "rl")
 #: Start of the metrics window, s: the paper compares the controllers after the first second.
 DEFAULT_WINDOW_START = 1.0
 
 
 # ---------------------------------------------------------------------------------- agent specs
 def parse_agent(text: str) -> AgentSpec:
-    """Parse an agent spec (see the module docstring).
+    """Parse an agent spec, by the one registry of names (:mod:`smcspo_gym.agent_names`).
 
     Raises:
-        ValueError: For an unknown agent name or observer, or a ``MODULE:FACTORY`` whose module
-            cannot be imported or has no such callable.
+        ValueError: For an unknown agent name or observer, a ``MODULE:FACTORY`` whose module
+            cannot be imported or has no such callable, a model of the other kind
+            (``residual:`` naming a pure-RL model, ``rl:`` a residual one), or a trained
+            policy whose loader is not registered (see :func:`~smcspo_gym.agent_names.loader`).
         FileNotFoundError: For a trained policy whose model file does not exist.
     """
+    entry, arg = lookup(text)
     name = text.strip()
-    if name in CLASSICAL_AGENTS or name in OBSERVER_AGENTS or name in FEEDFORWARD_AGENTS:
-        return AgentSpec(name)
-    kind, sep, path = name.partition(":")
-    if sep and kind in TRAINED_PREFIXES and path:
-        if not Path(path).exists():
-            raise FileNotFoundError(f"model file not found for agent {name!r}: {path}")
-        return AgentSpec(kind, path)
-    if sep and kind in ("smc", "ctm"):
-        from agents.observers import NAMES
-
-        raise ValueError(f"unknown observer {path!r} in agent {name!r}: choose one of {NAMES}")
-    from smcspo_gym.factories import is_factory_spec, resolve_factory
-
-    if is_factory_spec(name):
-        resolve_factory(name)  # a bad module or attribute fails here, before any episode
+    if entry.kind == "trained":
+        return AgentSpec(name.partition(":")[0], arg)
+    if entry.kind == FACTORY_KIND:
         return AgentSpec(FACTORY_KIND, name)
-    known = ", ".join(
-        [
-            *CLASSICAL_AGENTS,
-            *FEEDFORWARD_AGENTS,
-            "LAW:OBSERVER",
-            "adrc",
-            *(f"{p}:PATH" for p in TRAINED_PREFIXES),
-        ]
-        + ["MODULE:FACTORY"]
-    )
-    raise ValueError(f"unknown agent {text!r}; agents are: {known}")
+    return AgentSpec(name)
 
 
 def _build_classical(spec: AgentSpec, env: gym.Env, nominal: str) -> Any:
@@ -117,14 +100,9 @@ def _build_classical(spec: AgentSpec, env: gym.Env, nominal: str) -> Any:
 
 
 def _load_trained(spec: AgentSpec, env_id: str, env_kwargs: dict[str, Any]) -> tuple[gym.Env, Any]:
-    try:
-        from smcspo_gym.rl.policies import load_trained
-    except ImportError as exc:
-        raise ImportError(
-            f"agent {spec.label!r} needs smcspo_gym.rl.policies and the [rl] extra "
-            f"(pip install '.[rl]'): {exc}"
-        ) from exc
-    return load_trained(spec.path, env_id, env_kwargs)
+    """The env and policy of ``residual:PATH`` or ``rl:PATH``, by the RL layer's loader."""
+    assert spec.path is not None
+    return loader(spec.kind, spec.label).load(spec.path, env_id, env_kwargs)
 
 
 def build_agent(run: Run, env: gym.Env | None = None) -> tuple[gym.Env, Any]:
@@ -151,8 +129,12 @@ def build_agent(run: Run, env: gym.Env | None = None) -> tuple[gym.Env, Any]:
     if run.agent.kind == FACTORY_KIND:  # bring your own: factory(env) on the position-only env
         from smcspo_gym.factories import build_agent as build_from_factory
 
-        if env is None:
-            env = gym.make(run.condition.env_id, **run.condition.kwargs)
+        if env is None:  # the tachometer if the factory asks for it (velocity_sensor = True)
+            env = gym.make(
+                run.condition.env_id,
+                **run.condition.kwargs,
+                velocity_sensor=run.agent.needs_velocity,
+            )
         return env, build_from_factory(run.agent.label, env)
     return _load_trained(run.agent, run.condition.env_id, run.condition.kwargs)
 

@@ -1,18 +1,23 @@
 """The base controllers a residual policy can learn on top of (``smcspo-train --base``).
 
-Named as in ``smcspo-eval``:
+Named as in ``smcspo-eval``, by the one registry :mod:`smcspo_gym.agent_names`, which also says
+which agents are no base (``base_refusal``: the oracle ``smcspo-ff-oracle``, the trained
+policies ``residual:PATH`` and ``rl:PATH``), and why:
 
-- ``smcspo``: SMCSPO, eqs. (21)-(37), position-only (the default);
-- ``smcspo-ff``: SMCSPO plus the Coulomb feedforward whose levels one calibration episode on the
-  robot's default reference identifies (:mod:`smcspo_gym.evaluation.calibration`); the training
-  calibrates once and records the levels in config.json (``base_kwargs``), so the saved policy
-  always runs on the same base;
+- ``smcspo``: SMCSPO, eqs. (21)-(37), position-only;
+- ``smcspo-so``: SMCSPO on the sliding observer of eq. (15), position-only;
+- ``smcspo-ff`` (the default): SMCSPO plus the Coulomb feedforward whose levels one calibration
+  episode on the robot's default reference identifies
+  (:mod:`smcspo_gym.evaluation.calibration`); the training calibrates once and records the
+  levels in config.json (``base_kwargs``), so the saved policy always runs on the same base;
 - ``smc``, ``ctm``: eqs. (53)/(54) on measured velocity; their env gets the tachometer
   (``velocity_sensor=True``), as in ``smcspo-eval``;
 - ``LAW:OBSERVER`` (``smc:eso``, ``ctm:dob``, ... for every name of
   :data:`agents.observers.NAMES`) and ``adrc`` (``ctm:eso``): the laws on an observer,
   position-only;
-- ``package.module:factory``: ``factory(env)`` returns the base (:mod:`smcspo_gym.factories`).
+- ``package.module:factory``: ``factory(env)`` returns the base (:mod:`smcspo_gym.factories`);
+  its env gets the tachometer if the factory has ``velocity_sensor = True``, as in
+  ``smcspo-eval`` and ``smcspo-sweep``.
 
 The residual's observation appends the base's ``estimate`` (``qd_hat``, ``perturbation_hat``,
 ``s_hat``) where it has one; see :class:`~smcspo_gym.envs.wrappers.ResidualAction`.
@@ -24,10 +29,13 @@ from typing import Any
 
 import numpy as np
 
-#: The base names besides ``LAW:OBSERVER`` and ``package.module:factory``.
-BASES = ("smcspo", "smcspo-ff", "smc", "ctm", "adrc")
+from smcspo_gym import agent_names
+from smcspo_gym.agent_names import base_names
+
+#: The base names besides ``LAW:OBSERVER`` and ``package.module:factory`` (from the registry).
+BASES = tuple(n for n in base_names() if ":" not in n)
 #: The laws that take ``:OBSERVER``.
-LAWS = ("smc", "ctm")
+LAWS = agent_names.LAWS
 
 
 def _split(name: str) -> tuple[str, str | None]:
@@ -36,37 +44,39 @@ def _split(name: str) -> tuple[str, str | None]:
 
 
 def check_base(name: str) -> str:
-    """``name`` if it is a base this module builds (see the module docstring).
+    """``name`` if it can be the base of a residual, as the agent-name registry says.
+
+    Every agent of :data:`smcspo_gym.agent_names.AGENT_NAMES` is named as in ``smcspo-eval``;
+    those with a ``base_refusal`` (the oracle, the trained policies) are refused with it.
 
     Raises:
-        ValueError: For an unknown name, observer or factory, naming it.
+        ValueError: For an unknown name, observer or factory, or an agent that is no base,
+            naming it and why.
     """
     if not isinstance(name, str) or not name:
         raise ValueError(f"base must be a controller name, got {name!r}")
     key = name.lower() if name.upper() == "SMCSPO" else name  # "SMCSPO": configs before 0.2
-    if key in BASES:
-        return key
     law, observer = _split(key)
-    if law in LAWS and observer is not None:
-        from agents.observers import NAMES
-
-        if observer not in NAMES:
-            raise ValueError(f"unknown observer {observer!r} in base {name!r}: one of {NAMES}")
-        return key
-    from smcspo_gym.factories import is_factory_spec, resolve_factory
-
-    if is_factory_spec(key):
-        resolve_factory(key)  # a bad module or attribute fails here, before any training
-        return key
-    raise ValueError(
-        f"unknown base {name!r}: one of {', '.join(BASES)}, LAW:OBSERVER (e.g. smc:eso, ctm:dob) "
-        "or package.module:factory"
-    )
+    if observer is not None and law in agent_names.TRAINED_PREFIXES:  # no file read for this
+        raise ValueError(f"base {name!r} cannot carry a residual: {agent_names.TRAINED_REFUSAL}")
+    try:
+        refusal = agent_names.base_refusal(key)
+    except ValueError as exc:
+        if not str(exc).startswith("unknown agent"):  # a bad observer or factory, named
+            raise ValueError(str(exc).replace(f"agent {key!r}", f"base {name!r}")) from None
+        raise ValueError(f"unknown base {name!r}: bases are {', '.join(base_names())}") from None
+    if refusal is not None:
+        raise ValueError(f"base {name!r} cannot carry a residual: {refusal}")
+    return key
 
 
 def needs_velocity(name: str) -> bool:
-    """Whether the base reads measured velocity (plain SMC and CTM): its env needs a tachometer."""
-    return check_base(name) in ("smc", "ctm")
+    """Whether the base's env needs a tachometer (the registry's one answer).
+
+    Plain SMC and CTM read measured velocity (eqs. (53)-(54)); a factory with
+    ``velocity_sensor = True`` asks for it.
+    """
+    return agent_names.needs_velocity(check_base(name))
 
 
 def base_kwargs(name: str, env_id: str, env_kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -114,6 +124,8 @@ def build_base(name: str, env: Any, **kwargs: Any) -> Any:
     law, observer = _split(key)
     if key == "smcspo":
         return SMCSPO.from_env(env, **kwargs)
+    if key == "smcspo-so":  # SMCSPO on the sliding observer of eq. (15)
+        return SMCSPO.from_env(env, observer="so", **kwargs)
     if key == "smcspo-ff":
         from smcspo_gym.evaluation.calibration import feedforward_agent
 

@@ -4,7 +4,10 @@ A training run (:mod:`smcspo_gym.rl.train`) writes ``model.zip`` and, beside it,
 holding the env id and options, the algorithm and, for a residual policy, the
 :class:`~smcspo_gym.envs.wrappers.ResidualAction` settings. :func:`load_trained` reads both and
 returns the env the policy must act in together with the model, so that
-``smcspo-eval --agents residual:PATH`` or ``rl:PATH`` can run it like any other agent.
+``smcspo-eval --agents residual:PATH`` or ``rl:PATH`` can run it like any other agent: importing
+this module registers :class:`TrainedPolicyLoader` for both prefixes with the agent-name registry
+(:func:`smcspo_gym.agent_names.register_loader`), which sits below the RL layer and so does not
+import it.
 
 **Model files are code, in part.** SB3's ``model.zip`` stores some of the model's attributes
 (its spaces, its learning-rate schedule, its policy class, ...) as cloudpickle, and unpickling
@@ -28,6 +31,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from smcspo_gym.agent_names import register_loader
 from smcspo_gym.rl.run_dir import CONFIG_NAME, MODEL_NAME, read_config, resolve_model_path
 
 __all__ = [
@@ -35,6 +39,7 @@ __all__ = [
     "CONFIG_NAME",
     "MODEL_NAME",
     "RL_HINT",
+    "TrainedPolicyLoader",
     "algo_class",
     "load_model",
     "load_trained",
@@ -313,3 +318,51 @@ def _check_space(
             f"{model_path} was trained on {config.get('env_id')} with an {name} of shape {want}; "
             f"{env_id} gives {have}"
         )
+
+
+class TrainedPolicyLoader:
+    """The loader of ``residual:PATH`` or ``rl:PATH``, handed down to the agent-name registry.
+
+    Each refuses the other's model: ``config.json`` records ``residual`` (the
+    :class:`~smcspo_gym.envs.wrappers.ResidualAction` settings, with its ``base``) for a residual
+    policy and ``null`` for a pure-RL one (``smcspo-train --no-residual``).
+
+    Args:
+        prefix: ``"residual"`` or ``"rl"``.
+    """
+
+    def __init__(self, prefix: str) -> None:
+        self.prefix = prefix
+        self.residual = prefix == "residual"
+
+    def check(self, path: str) -> None:
+        """Refuse a model of the other kind, or one without a readable ``config.json``.
+
+        Raises:
+            FileNotFoundError: If the model or its ``config.json`` is missing.
+            ValueError: If ``config.json`` is unreadable, or records the other kind.
+        """
+        model_path, config_path = resolve_model_path(path)
+        residual = read_config(config_path)["residual"]
+        label = f"{self.prefix}:{path}"
+        if self.residual and residual is None:
+            raise ValueError(
+                f"agent {label!r}: {model_path} is a pure-RL policy (its {CONFIG_NAME} records "
+                f"residual: null, as smcspo-train --no-residual writes); name it rl:{path}"
+            )
+        if not self.residual and residual is not None:
+            base = residual.get("base", "smcspo") if isinstance(residual, dict) else "?"
+            raise ValueError(
+                f"agent {label!r}: {model_path} is a residual policy on the base {base} (its "
+                f"{CONFIG_NAME} records residual.base = {base!r}); name it residual:{path}"
+            )
+
+    def load(self, path: str, env_id: str, env_kwargs: dict[str, Any]) -> tuple[gym.Env, Any]:
+        """:func:`load_trained`, after :meth:`check`."""
+        self.check(path)
+        return load_trained(path, env_id, env_kwargs)
+
+
+# The RL layer hands its loaders down to the registry (which imports nothing above it).
+register_loader("residual", TrainedPolicyLoader("residual"))
+register_loader("rl", TrainedPolicyLoader("rl"))

@@ -4,17 +4,20 @@
 (:func:`smcspo_gym.evaluation.run.parse_agent`): the classical agents, the laws on an observer
 (``LAW:OBSERVER``, ``adrc``), the feedforward baselines, ``residual:PATH``, ``rl:PATH`` and
 ``package.module:factory`` (:mod:`smcspo_gym.factories`), so the sweep's agents are
-named, checked and built as ``smcspo-eval``'s are. One addition: a factory with a true
-``velocity_sensor`` attribute gets the tachometer.
+named, checked and built as ``smcspo-eval``'s are, by the one registry
+:mod:`smcspo_gym.agent_names` (a factory with a true ``velocity_sensor`` attribute gets the
+tachometer in both). The sweep sits above the RL layer: importing this module imports
+:mod:`smcspo_gym.rl.policies`, which registers the loaders of ``residual:PATH`` and ``rl:PATH``
+in every process that runs cells (a worker, a Ray task).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import smcspo_gym.rl.policies  # noqa: F401 - registers the residual:/rl: loaders
 from smcspo_gym.evaluation.records import FACTORY_KIND, AgentSpec
 from smcspo_gym.evaluation.run import parse_agent
-from smcspo_gym.factories import resolve_factory
 
 __all__ = ["SweepAgent", "resolve_agent"]
 
@@ -59,7 +62,4 @@ def resolve_agent(text: str) -> SweepAgent:
     if not isinstance(text, str) or not text.strip():
         raise ValueError(f"an agent must be a non-empty string, got {text!r}")
     spec = parse_agent(text.strip())
-    if spec.kind == FACTORY_KIND:
-        factory = resolve_factory(spec.label)
-        return SweepAgent(spec.label, spec, bool(getattr(factory, "velocity_sensor", False)))
     return SweepAgent(spec.label, spec, spec.needs_velocity)
