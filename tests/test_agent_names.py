@@ -206,3 +206,27 @@ def test_a_trained_name_without_a_registered_loader_says_what_to_import(monkeypa
     monkeypatch.setattr(agent_names, "_LOADERS", {})
     with pytest.raises(ValueError, match="import smcspo_gym.rl.policies"):
         agent_names.loader("residual")
+
+
+def test_a_trained_spec_carries_its_loader_into_a_fresh_process(tmp_path: Path) -> None:
+    """A spawned worker (a pool of smcspo-eval, a Ray task) that unpickles a trained spec gets
+    its loader's module imported by the unpickling: no registration is needed there first."""
+    import pickle
+    import subprocess
+    import sys
+
+    pure = _fake_run(tmp_path / "pure", None)
+    spec = parse_agent(f"rl:{pure}")
+    assert pickle.loads(pickle.dumps(spec)) == spec
+    code = (
+        "import pickle, sys\n"
+        "from smcspo_gym import agent_names\n"
+        "spec = pickle.loads(sys.stdin.buffer.read())\n"
+        "assert type(spec.loader).__module__ == 'smcspo_gym.rl.policies'\n"
+        "assert set(agent_names._LOADERS) == {'residual', 'rl'}\n"
+        "print('ok')\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], input=pickle.dumps(spec), capture_output=True, check=False
+    )
+    assert done.returncode == 0 and done.stdout.strip() == b"ok", done.stderr.decode()

@@ -65,10 +65,15 @@ class AgentSpec:
         kind: A name of :data:`smcspo_gym.agent_names.AGENT_NAMES` (``smcspo``, ``smc:eso``,
             ``smcspo-ff``, ...), ``residual``, ``rl`` or ``factory``.
         path: Model file of a trained policy, else ``None``.
+        loader: A trained policy's loader, handed down by the layer that registered it
+            (:func:`smcspo_gym.agent_names.loader`); it travels with the spec, so a worker
+            process that unpickles the spec imports the loader's module too. Not part of the
+            spec's identity.
     """
 
     kind: str
     path: str | None = None
+    loader: Any = field(default=None, compare=False, repr=False)
 
     @property
     def label(self) -> str:

@@ -79,7 +79,8 @@ def parse_agent(text: str) -> AgentSpec:
     entry, arg = lookup(text)
     name = text.strip()
     if entry.kind == "trained":
-        return AgentSpec(name.partition(":")[0], arg)
+        kind = name.partition(":")[0]
+        return AgentSpec(kind, arg, loader=loader(kind, name))
     if entry.kind == FACTORY_KIND:
         return AgentSpec(FACTORY_KIND, name)
     return AgentSpec(name)
@@ -102,7 +103,8 @@ def _build_classical(spec: AgentSpec, env: gym.Env, nominal: str) -> Any:
 def _load_trained(spec: AgentSpec, env_id: str, env_kwargs: dict[str, Any]) -> tuple[gym.Env, Any]:
     """The env and policy of ``residual:PATH`` or ``rl:PATH``, by the RL layer's loader."""
     assert spec.path is not None
-    return loader(spec.kind, spec.label).load(spec.path, env_id, env_kwargs)
+    trained_loader = spec.loader or loader(spec.kind, spec.label)
+    return trained_loader.load(spec.path, env_id, env_kwargs)
 
 
 def build_agent(run: Run, env: gym.Env | None = None) -> tuple[gym.Env, Any]:

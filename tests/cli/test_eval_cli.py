@@ -471,6 +471,8 @@ def test_trained_spec_records_every_control_step(
 
     model = tmp_path / "model.zip"
     model.write_bytes(b"stub")
+    # the residual: loader reads config.json first (a pure-RL model is refused as residual:)
+    (tmp_path / "config.json").write_text(json.dumps({"algo": "sac", "residual": {}}))
 
     def fake_load(spec: Any, env_id: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
         assert spec.path == str(model) and env_id == "SCARA-v0"
