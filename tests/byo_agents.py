@@ -69,3 +69,13 @@ def nan_torques(env: Any) -> _Bad:
 def wrong_shape(env: Any) -> _Bad:
     """A factory whose agent commands one torque too many."""
     return _Bad(np.zeros(env.action_space.shape[0] + 1))
+
+
+def smc_on_tachometer(env: Any) -> Any:
+    """SMC (eq. (53)) on measured velocity: the factory asks for the tachometer."""
+    from agents import SMC
+
+    return SMC.from_env(env, nominal="paper")
+
+
+smc_on_tachometer.velocity_sensor = True  # type: ignore[attr-defined]
