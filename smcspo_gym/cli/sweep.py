@@ -109,7 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="two grid axes for the heatmap (default: the first two)",
     )
     p.add_argument("--no-figures", action="store_true", help="write no heatmap")
-    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--quiet", action="store_true", help="no progress bar and no notes on stderr")
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     return p
 
@@ -241,7 +241,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         close = getattr(backend, "close", None)
         if close is not None:
             close()
-    if not args.no_figures and result.heatmap_skipped:
+    if not args.quiet and not args.no_figures and result.heatmap_skipped:
         print(f"{PROG}: note: no heatmap: {result.heatmap_skipped}", file=sys.stderr)
     emit(
         f"{len(cells)} cells: {result.new} run now, {result.skipped} already recorded, "

@@ -124,8 +124,11 @@ def test_a_one_axis_sweep_says_why_it_draws_no_heatmap(tmp_path: Path, capsys) -
 
     out = tmp_path / "sweep"
     argv = ["--agents", "smcspo", "--grid", "payload_kg=0,1", "--out", str(out), "--workers", "1"]
-    assert main([*argv, "--quiet", *TINY]) == 0
+    assert main([*argv, *TINY]) == 0
     captured = capsys.readouterr()
     assert "no heatmap" in captured.err and "two grid axes" in captured.err
     assert "payload_kg" in captured.err
     assert not (out / "heatmap.png").exists() and (out / "summary.csv").exists()
+    # --quiet silences the note with the progress bar: nothing on stderr.
+    assert main([*argv, "--quiet", *TINY, "--out", str(tmp_path / "quiet")]) == 0
+    assert capsys.readouterr().err == ""
