@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -226,12 +226,20 @@ def rollout() -> Callable[..., tuple[np.ndarray, np.ndarray]]:
     return sim_rollout
 
 
+def ci_mode(environ: Mapping[str, str] = os.environ) -> bool:
+    """Whether the tests run in CI mode: ``CI`` is ``true``, ``1`` or ``yes`` (any case).
+
+    ``CI=false``, ``CI=0`` or an empty ``CI`` are not CI mode.
+    """
+    return environ.get("CI", "").strip().lower() in ("true", "1", "yes")
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) -> Iterator[None]:
-    """In CI (``CI=true``) a skipped test fails: CI installs every extra the suite needs."""
+    """In CI mode (:func:`ci_mode`) a skipped test fails: CI installs every extra needed."""
     outcome = yield
     report = outcome.get_result()
-    if os.environ.get("CI") and report.skipped and not hasattr(report, "wasxfail"):
+    if ci_mode() and report.skipped and not hasattr(report, "wasxfail"):
         report.outcome = "failed"
         report.longrepr = f"skipped in CI, where nothing may be skipped: {report.longrepr}"
 
@@ -241,5 +249,5 @@ def pytest_make_collect_report(collector: pytest.Collector) -> Iterator[None]:
     """In CI, a module skipped at collection (a missing extra) fails too."""
     outcome = yield
     report = outcome.get_result()
-    if os.environ.get("CI") and report.skipped:
+    if ci_mode() and report.skipped:
         report.outcome = "failed"

@@ -59,3 +59,20 @@ def test_in_ci_mode_the_conftest_hook_turns_a_skip_into_a_failure(tmp_path: Path
     local = _run_skipping_test(tmp_path, None)
     assert local.returncode == 0, local.stdout
     assert "1 skipped" in local.stdout
+
+
+def test_ci_false_is_not_ci_mode(tmp_path: Path) -> None:
+    """``CI=false`` (as some runners and users export outside CI) keeps a skip a skip."""
+    run = _run_skipping_test(tmp_path, "false")
+    assert run.returncode == 0, run.stdout
+    assert "1 skipped" in run.stdout
+
+
+def test_ci_mode_is_a_true_value_of_ci_only() -> None:
+    from conftest import ci_mode
+
+    for value in ("true", "TRUE", "True", "1", "yes", "Yes", " true "):
+        assert ci_mode({"CI": value}), value
+    for value in ("false", "FALSE", "0", "no", "off", "", "  "):
+        assert not ci_mode({"CI": value}), value
+    assert not ci_mode({})

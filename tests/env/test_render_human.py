@@ -41,7 +41,9 @@ print("CHECK-OK")
 def _xvfb() -> str:
     path = shutil.which("Xvfb")
     if path is None:
-        if os.environ.get("CI"):
+        from conftest import ci_mode
+
+        if ci_mode():
             pytest.fail("Xvfb is missing: .ci/run installs it (apt-get install xvfb)")
         pytest.skip("Xvfb is not installed on this machine (CI installs it)")
     return path
