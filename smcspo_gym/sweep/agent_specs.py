@@ -6,17 +6,51 @@
 ``package.module:factory`` (:mod:`smcspo_gym.factories`), so the sweep's agents are
 named, checked and built as ``smcspo-eval``'s are. One addition: a factory with a true
 ``velocity_sensor`` attribute gets the tachometer.
+
+A trained agent's cells are keyed by the content of its model (:func:`model_digest`), not by
+its path alone, so that a model retrained at the same path is run again.
 """
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 from smcspo_gym.evaluation.records import FACTORY_KIND, AgentSpec
-from smcspo_gym.evaluation.run import parse_agent
+from smcspo_gym.evaluation.run import TRAINED_PREFIXES, parse_agent
 from smcspo_gym.factories import resolve_factory
 
-__all__ = ["SweepAgent", "resolve_agent"]
+__all__ = ["SweepAgent", "model_digest", "resolve_agent"]
+
+
+def model_digest(path: str) -> str:
+    """The SHA-256 of a trained agent's files: its ``model.zip`` and the ``config.json`` beside it.
+
+    ``path`` is what ``residual:PATH`` or ``rl:PATH`` names: the model file or its run folder
+    (:func:`smcspo_gym.rl.run_dir.resolve_model_path`). The config is part of it because it
+    chooses the residual wrapper and its settings. A missing ``config.json`` hashes as absent
+    (loading the model then fails, as a failed row).
+
+    Raises:
+        FileNotFoundError: If there is no model file at ``path``.
+    """
+    import os
+
+    from smcspo_gym.rl.run_dir import CONFIG_NAME, MODEL_NAME
+
+    model = os.path.join(path, MODEL_NAME) if os.path.isdir(path) else path
+    if not os.path.isfile(model):
+        raise FileNotFoundError(f"no trained model at {model}")
+    config = os.path.join(os.path.dirname(os.path.abspath(model)), CONFIG_NAME)
+    digest = hashlib.sha256()
+    for name, file in ((b"model", model), (b"config", config)):
+        digest.update(name + b"\0")
+        if os.path.isfile(file):
+            with open(file, "rb") as handle:
+                while block := handle.read(1 << 20):
+                    digest.update(block)
+        digest.update(b"\0")
+    return digest.hexdigest()
 
 
 @dataclass(frozen=True)
@@ -28,11 +62,14 @@ class SweepAgent:
         eval_spec: The parsed ``smcspo-eval`` spec.
         velocity_sensor: Whether the agent's env has the tachometer (SMC and CTM, eqs. (53)-(54);
             a factory's ``velocity_sensor`` attribute).
+        model: A trained agent's :func:`model_digest` (read when the spec is resolved), else
+            ``None``.
     """
 
     label: str
     eval_spec: AgentSpec
     velocity_sensor: bool
+    model: str | None = None
 
     @property
     def classical(self) -> bool:
@@ -62,4 +99,5 @@ def resolve_agent(text: str) -> SweepAgent:
     if spec.kind == FACTORY_KIND:
         factory = resolve_factory(spec.label)
         return SweepAgent(spec.label, spec, bool(getattr(factory, "velocity_sensor", False)))
-    return SweepAgent(spec.label, spec, spec.needs_velocity)
+    model = model_digest(spec.path) if spec.kind in TRAINED_PREFIXES and spec.path else None
+    return SweepAgent(spec.label, spec, spec.needs_velocity, model)

@@ -58,6 +58,7 @@ def cell_key(
     nominal: str | None,
     seed: int,
     window_start: float,
+    model: str | None = None,
 ) -> str:
     """A cell's key: a hash of its full spec.
 
@@ -65,6 +66,18 @@ def cell_key(
     defaults filled in, the agent's sensing included), the agent spec, its nominal model, the
     seed and the metrics window. Two cells that would run the same episode have the same key;
     ``payload_kg=0`` and ``payload_kg=0.0`` are one cell.
+
+    Args:
+        version: The package version.
+        env_id: The env id.
+        env_options: The resolved env options.
+        agent: The agent spec as written.
+        nominal: The classical agent's nominal model, else ``None``.
+        seed: The reset seed.
+        window_start: Start of the metrics window, s.
+        model: For a trained agent (``residual:PATH``, ``rl:PATH``), the content hash of its
+            files (:func:`smcspo_gym.sweep.agent_specs.model_digest`): a model retrained at the
+            same path is a new cell. ``None`` for the others (their keys do not change).
     """
     doc = {
         "version": version,
@@ -75,6 +88,8 @@ def cell_key(
         "seed": seed,
         "window_start": window_start,
     }
+    if model is not None:
+        doc["model"] = model
     text = json.dumps(doc, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
 

@@ -285,6 +285,7 @@ class SweepSpec:
                             nominal,
                             int(seed),
                             float(self.window_start),
+                            agent.model,
                         )
                         cells.append(
                             Cell(

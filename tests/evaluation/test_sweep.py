@@ -155,6 +155,31 @@ def test_a_cell_key_hashes_the_full_resolved_spec():
     assert key != cell_key(__version__, ENV, options, "smcspo", "paper", 0, 1.0)
 
 
+def test_a_trained_agents_cell_key_hashes_the_model_files_content_not_its_path(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "model.zip").write_bytes(b"the first model")
+    (run / "config.json").write_text('{"algo": "sac"}')
+
+    def keys(agent: str) -> list[str]:
+        return [c.key for c in tiny_spec(agents=(agent,), grid={"payload_kg": [0]}).cells()]
+
+    first = keys(f"residual:{run / 'model.zip'}")
+    assert keys(f"residual:{run / 'model.zip'}") == first  # same content, same cells
+    (run / "model.zip").write_bytes(b"a model retrained at the same path")
+    retrained = keys(f"residual:{run / 'model.zip'}")
+    assert set(retrained).isdisjoint(first)  # new cells: the rerun runs them
+    (run / "config.json").write_text('{"algo": "sac", "residual": {"scale": 0.5}}')
+    assert set(keys(f"residual:{run / 'model.zip'}")).isdisjoint(retrained)
+    (run / "model.zip").write_bytes(b"the first model")
+    (run / "config.json").write_text('{"algo": "sac"}')
+    assert keys(f"residual:{run / 'model.zip'}") == first
+    # A run folder names the same files as its model.zip: the same content hash.
+    from smcspo_gym.sweep.agent_specs import model_digest
+
+    assert model_digest(str(run)) == model_digest(str(run / "model.zip"))
+
+
 # ---------------------------------------------------------------------------------- rows
 @pytest.fixture(scope="module")
 def local_run(tmp_path_factory) -> tuple[Path, Any]:
