@@ -6,6 +6,7 @@ Not collected by pytest (no ``test_`` prefix); imported by the sweep's workers.
 from __future__ import annotations
 
 import os
+import time
 from typing import Any
 
 import numpy as np
@@ -31,6 +32,9 @@ class _Faulty:
         if self.steps > 3:
             if self.fault == "raise":
                 raise RuntimeError("boom at step 4")
+            if self.fault == "hang":
+                while True:  # a hung agent: only a kill from outside ends it
+                    time.sleep(1.0)
             os._exit(3)  # the worker process dies, as in a segfault
         return np.zeros(self.n), state
 
@@ -43,6 +47,11 @@ def raises(env: Any) -> _Faulty:
 def dies(env: Any) -> _Faulty:
     """An agent that kills its worker process (``os._exit(3)``) at its fourth step."""
     return _Faulty(env, "exit")
+
+
+def hangs(env: Any) -> _Faulty:
+    """An agent that hangs for ever at its fourth step."""
+    return _Faulty(env, "hang")
 
 
 def not_an_agent(env: Any) -> int:

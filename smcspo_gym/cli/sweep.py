@@ -7,8 +7,9 @@ Examples::
     smcspo-sweep --spec sweep.toml --backend ray --address auto
 
 A TOML spec holds the same keys (``env``, ``agents``, ``seeds``, ``nominal``, ``window_start``,
-``out``, ``backend``, ``workers``, ``address``, ``baseline``, ``heatmap``, and the tables
-``[grid]`` of lists and ``[set]`` of values); options given on the command line override it.
+``out``, ``backend``, ``workers``, ``address``, ``episode_timeout``, ``baseline``, ``heatmap``,
+and the tables ``[grid]`` of lists and ``[set]`` of values); options given on the command line
+override it.
 
 Bad input (an unknown env, agent, option or backend, a bad value in any cell, a bad seed, a
 heatmap axis that is not swept, an output folder that cannot be written or that holds another
@@ -94,6 +95,15 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"local worker processes, or a local Ray's CPUs (default: {os.cpu_count()})",
     )
     p.add_argument("--address", default=None, help="a Ray cluster's address, e.g. auto")
+    p.add_argument(
+        "--episode-timeout",
+        type=non_negative_float,
+        default=None,
+        metavar="SECONDS",
+        help="local backend: kill an episode that runs longer than this wall time and record "
+        "it as a failed row; 0 for no limit (default: 60 s + 20 s per simulated second, 220 s "
+        "for an 8 s episode, about 100 times what an honest episode takes)",
+    )
     p.add_argument("--out", type=Path, default=None, help=f"output folder (default: {DEFAULT_OUT})")
     p.add_argument(
         "--baseline", default=None, help="the heatmap's reference agent (default: smcspo)"
@@ -136,6 +146,7 @@ def _settings(args: argparse.Namespace) -> dict[str, Any]:
         "out": args.out,
         "baseline": args.baseline,
         "heatmap": None if args.heatmap is None else [a.strip() for a in args.heatmap.split(",")],
+        "episode_timeout": args.episode_timeout,
     }
     data.update({k: v for k, v in given.items() if v is not None})
     if args.grid is not None:
@@ -188,7 +199,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         heatmap = data.get("heatmap")
         check_heatmap(spec, tuple(heatmap) if heatmap else None, data.get("baseline"))
         backend = make_backend(
-            data.get("backend", "local"), data.get("workers"), data.get("address")
+            data.get("backend", "local"),
+            data.get("workers"),
+            data.get("address"),
+            data.get("episode_timeout"),
         )
     except (ValueError, TypeError, FileNotFoundError, ImportError) as exc:
         return _fail(exc)

@@ -10,7 +10,9 @@ alone writes the files. Both give the same rows for the same cells (all but ``wa
   (a segfault, ``os._exit``, the OOM killer) makes that cell a failed row with the exit code,
   and a new worker takes its place. This is why it is not ``concurrent.futures``, whose pool is
   broken as a whole by one dead worker, without telling which task killed it. A worker whose
-  parent is gone (killed) finds its pipe closed and exits without writing anything.
+  parent is gone (killed) finds its pipe closed and exits without writing anything. A worker
+  that holds its cell longer than the episode timeout (:func:`episode_timeout`; a hung agent)
+  is killed, and its cell is a failed row saying so.
 - :class:`RayBackend`: one Ray task per cell (``num_cpus=1``, no retries); each task makes its
   own env and PyBullet connection in its worker. Ray is imported only here, with a clear error
   if the ``[sweep]`` extra is missing. A task whose worker dies is a failed row with Ray's error.
@@ -18,6 +20,7 @@ alone writes the files. Both give the same rows for the same cells (all but ``wa
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import time
@@ -27,9 +30,54 @@ from typing import Any
 
 from smcspo_gym.sweep.cells import Cell, failed_row, run_cell
 
-__all__ = ["BACKENDS", "LocalBackend", "RayBackend", "make_backend"]
+__all__ = [
+    "BACKENDS",
+    "TIMEOUT_BASE",
+    "TIMEOUT_PER_SECOND",
+    "LocalBackend",
+    "RayBackend",
+    "check_timeout",
+    "episode_timeout",
+    "make_backend",
+]
 
 OnRow = Callable[[dict[str, Any]], None]
+#: What a local worker sends when it takes a cell, before its row.
+STARTED = "started"
+
+#: The default episode timeout is ``TIMEOUT_BASE + TIMEOUT_PER_SECOND * episode_seconds`` of
+#: wall time: 220 s for the default 8 s episode. An honest episode is far from it: a PUMA
+#: episode runs at about 0.15 s of wall time per simulated second with the C substeps and 0.35 s
+#: with the Python ones (1.2 s and 2.7 s per 8 s episode), and the base covers a worker's
+#: start-up and imports (a few seconds) on a loaded machine.
+TIMEOUT_BASE = 60.0
+TIMEOUT_PER_SECOND = 20.0
+
+
+def episode_timeout(cell: Cell, timeout: float | None) -> float | None:
+    """The wall-time limit of ``cell``'s episode, s, or ``None`` for no limit.
+
+    ``timeout`` if given (``0``: no limit), else
+    ``TIMEOUT_BASE + TIMEOUT_PER_SECOND * cell.episode_seconds``.
+    """
+    if timeout is None:
+        return TIMEOUT_BASE + TIMEOUT_PER_SECOND * cell.episode_seconds
+    return float(timeout) if timeout > 0 else None
+
+
+def check_timeout(timeout: float | None) -> float | None:
+    """``timeout`` checked: ``None`` (the default limit) or a finite number >= 0 (0: none).
+
+    Raises:
+        ValueError: For a negative, NaN, infinite or non-numeric timeout.
+    """
+    if timeout is None:
+        return None
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)):
+        raise ValueError(f"the episode timeout must be a number of seconds, got {timeout!r}")
+    if not math.isfinite(timeout) or timeout < 0:
+        raise ValueError(f"the episode timeout must be a finite number >= 0 s, got {timeout!r}")
+    return float(timeout)
 
 
 def _worker(conn: Connection) -> None:
@@ -40,6 +88,10 @@ def _worker(conn: Connection) -> None:
         except (EOFError, OSError):  # the parent is gone
             return
         if cell is None:
+            return
+        try:
+            conn.send(STARTED)  # the episode's clock starts now, not at the worker's spawn
+        except (BrokenPipeError, OSError):
             return
         row = run_cell(cell)
         try:
@@ -80,11 +132,23 @@ class LocalBackend:
 
     name = "local"
 
-    def __init__(self, workers: int | None = None, start_method: str = "spawn") -> None:
+    def __init__(
+        self,
+        workers: int | None = None,
+        start_method: str = "spawn",
+        episode_timeout: float | None = None,
+    ) -> None:
         self.workers = int(workers or os.cpu_count() or 1)
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers!r}")
         self.context = multiprocessing.get_context(start_method)
+        self.episode_timeout = check_timeout(episode_timeout)
+
+    def _deadline(self, slot: _Slot) -> float:
+        """When ``slot``'s episode times out (``perf_counter`` time; ``inf`` for no limit)."""
+        assert slot.cell is not None
+        limit = episode_timeout(slot.cell, self.episode_timeout)
+        return math.inf if limit is None else slot.started + limit
 
     def run(self, cells: Sequence[Cell], on_row: OnRow) -> None:
         """Run every cell; call ``on_row(row)`` in this process as each finishes."""
@@ -97,15 +161,43 @@ class LocalBackend:
             while any(slot.cell is not None for slot in slots):
                 busy = [s for s in slots if s.cell is not None]
                 waitables: list[Any] = [s.conn for s in busy] + [s.process.sentinel for s in busy]
-                ready = set(wait(waitables))
+                first = min(self._deadline(s) for s in busy)
+                left = None if first == math.inf else max(0.0, first - time.perf_counter())
+                ready = set(wait(waitables, timeout=left))
                 for index, slot in enumerate(slots):
                     if slot.cell is None:
+                        continue
+                    if (
+                        slot.conn not in ready
+                        and slot.process.sentinel not in ready
+                        and time.perf_counter() >= self._deadline(slot)
+                        and not slot.conn.poll()
+                    ):
+                        cell = slot.cell
+                        limit = episode_timeout(cell, self.episode_timeout)
+                        slot.process.kill()
+                        slot.process.join()
+                        slot.conn.close()
+                        on_row(
+                            failed_row(
+                                cell,
+                                f"timed out: the episode ran longer than {limit:g} s of wall "
+                                "time (the episode timeout); its worker was killed",
+                                time.perf_counter() - slot.started,
+                            )
+                        )
+                        slots[index] = _Slot(self.context)
+                        if queue:
+                            slots[index].give(queue.pop())
                         continue
                     if slot.conn in ready or slot.conn.poll():
                         try:
                             row = slot.conn.recv()
                         except (EOFError, OSError):
                             row = None
+                        if row == STARTED:
+                            slot.started = time.perf_counter()
+                            continue
                         if row is not None:
                             slot.cell = None
                             on_row(row)
@@ -194,17 +286,35 @@ class RayBackend:
 BACKENDS = ("local", "ray")
 
 
-def make_backend(name: str, workers: int | None = None, address: str | None = None) -> Any:
+def make_backend(
+    name: str,
+    workers: int | None = None,
+    address: str | None = None,
+    episode_timeout: float | None = None,
+) -> Any:
     """The backend of ``--backend name``.
 
+    Args:
+        name: ``local`` or ``ray``.
+        workers: Worker processes (local) or a local Ray's CPUs.
+        address: A Ray cluster's address (Ray only).
+        episode_timeout: The local backend's episode timeout, s (``None``: the default of
+            :func:`episode_timeout`; ``0``: none).
+
     Raises:
-        ValueError: For an unknown name, or an ``address`` with the local backend.
+        ValueError: For an unknown name, an ``address`` with the local backend, a bad timeout,
+            or a timeout with the Ray backend.
         ImportError: For ``ray`` without Ray installed.
     """
     if name == "local":
         if address:
             raise ValueError("--address is for --backend ray")
-        return LocalBackend(workers)
+        return LocalBackend(workers, episode_timeout=episode_timeout)
+    if episode_timeout is not None and name == "ray":
+        raise ValueError(
+            "--episode-timeout is for --backend local (a Ray task is not timed; stop a hung "
+            "sweep with Ctrl-C and rerun it, which resumes)"
+        )
     if name == "ray":
         RayBackend.import_ray()
         return RayBackend(workers, address)

@@ -107,6 +107,8 @@ class Cell:
         seed: The reset seed.
         window_start: Start of the metrics window, s.
         columns: The condition columns of its row (values as JSON text).
+        episode_seconds: The episode's simulated length, s (resolved; it sets the default
+            episode timeout of :mod:`smcspo_gym.sweep.backends`).
     """
 
     key: str
@@ -117,6 +119,7 @@ class Cell:
     seed: int
     window_start: float
     columns: dict[str, str] = field(default_factory=dict)
+    episode_seconds: float = 8.0
 
     def head(self) -> dict[str, Any]:
         """The row's identifying columns."""

@@ -60,6 +60,7 @@ SPEC_KEYS = (
     "backend",
     "workers",
     "address",
+    "episode_timeout",
     "baseline",
     "heatmap",
 )
@@ -297,6 +298,7 @@ class SweepSpec:
                                 seed=int(seed),
                                 window_start=float(self.window_start),
                                 columns={k: value_text(v) for k, v in options.items()},
+                                episode_seconds=float(env_options["episode_seconds"]),
                             )
                         )
         seen: dict[str, Cell] = {}

@@ -465,6 +465,41 @@ def test_an_episode_that_raises_or_kills_its_worker_is_a_failed_row_and_the_swee
     assert len(read_rows(out)) == 8
 
 
+def test_a_hung_episode_times_out_as_a_failed_row_and_the_sweep_goes_on(tmp_path, capsys):
+    out = tmp_path / "hung"
+    argv = [
+        "--env", ENV, "--agents", "sweep_agents:hangs", "smcspo", *TINY, "--workers", "1",
+        "--episode-timeout", "5", "--out", str(out), "--quiet", "--no-figures",
+    ]  # fmt: skip
+    start = time.perf_counter()
+    assert main(argv) == 1
+    assert time.perf_counter() - start < 120  # not hung for ever
+    status = {r["agent"]: r for r in read_rows(out)}
+    hung = status["sweep_agents:hangs"]
+    assert hung["status"] == "failed"
+    assert "timed out: the episode ran longer than 5 s" in hung["error"]
+    assert float(hung["wall_seconds"]) >= 5.0
+    assert status["smcspo"]["status"] == "ok"  # the next cell ran on a fresh worker
+    assert "1 failed" in capsys.readouterr().out
+
+
+def test_the_default_episode_timeout_grows_with_the_episode_and_bad_timeouts_are_refused(capsys):
+    from smcspo_gym.sweep.backends import TIMEOUT_BASE, TIMEOUT_PER_SECOND, episode_timeout
+
+    (cell,) = tiny_spec(agents=("smcspo",), grid={"payload_kg": [0]}, seeds=(0,)).cells()
+    assert cell.episode_seconds == 0.05
+    assert episode_timeout(cell, None) == TIMEOUT_BASE + TIMEOUT_PER_SECOND * 0.05
+    (default,) = SweepSpec.build(envs=[ENV], agents=["smcspo"]).cells()
+    assert episode_timeout(default, None) == 220.0  # 8 s episodes
+    assert episode_timeout(default, 0.0) is None and episode_timeout(default, 3) == 3.0
+    for bad in (-1.0, float("nan"), "5", True):
+        with pytest.raises(ValueError, match="episode timeout"):
+            LocalBackend(1, episode_timeout=bad)
+    with pytest.raises(SystemExit):
+        main(["--episode-timeout", "-1"])
+    assert "--episode-timeout" in capsys.readouterr().err
+
+
 @pytest.mark.slow  # about 10 s; CI runs it (pytest runs every test there)
 def test_the_ray_backend_gives_the_local_backends_rows_and_survives_a_dead_worker(
     tmp_path, monkeypatch
