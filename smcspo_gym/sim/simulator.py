@@ -45,6 +45,62 @@ def native_available() -> bool:
     return _substeps is not None
 
 
+def shadowed_builds() -> list[Path]:
+    """Other copies of ``smcspo_gym`` on the import path that have the compiled extension built.
+
+    When this copy has no ``_substeps`` but another one has, this copy shadows it: typically a
+    script run from the repository's root (its folder is first on ``sys.path``) after a regular
+    ``pip install .``, which built the extension into site-packages only. Looks at every
+    ``sys.path`` entry and at what the other import finders (an editable install's) would load.
+    """
+    from importlib.machinery import EXTENSION_SUFFIXES, PathFinder
+
+    here = Path(__file__).resolve().parent.parent
+    roots: list[Path] = [Path(entry or os.getcwd()) / "smcspo_gym" for entry in sys.path]
+    for finder in sys.meta_path:
+        if finder is PathFinder or not hasattr(finder, "find_spec"):
+            continue
+        try:
+            spec = finder.find_spec("smcspo_gym", None)
+        except Exception:  # a finder we do not know; it has nothing for us
+            continue
+        if spec is not None and spec.submodule_search_locations:
+            roots += [Path(p) for p in spec.submodule_search_locations]
+    found: list[Path] = []
+    for root in roots:
+        try:
+            if root.resolve() == here or not root.is_dir():
+                continue
+        except OSError:
+            continue
+        for suffix in EXTENSION_SUFFIXES:
+            built = root / "sim" / f"_substeps{suffix}"
+            if built.is_file() and built not in found:
+                found.append(built)
+    return found
+
+
+def not_built_message() -> str:
+    """Why the compiled physics loop is missing here, and what to do about it."""
+    here = Path(__file__).resolve().parent.parent
+    shadowed = shadowed_builds()
+    if shadowed:
+        return (
+            f"smcspo_gym was imported from {here}, where smcspo_gym.sim._substeps (the compiled "
+            f"physics loop) is not built; this copy shadows the one at {shadowed[0].parents[1]}, "
+            "which has it built, so the physics runs in Python, with the same results, about "
+            "twice as slowly. This happens when a script is run from the repository's root after "
+            "pip install . (the folder of the script comes first on sys.path). Run it from "
+            "another folder, or install in editable mode (pip install -e .), which builds the "
+            "extension in the source tree"
+        )
+    return (
+        "smcspo_gym.sim._substeps (the compiled physics loop) is not built: the physics "
+        "runs in Python, with the same results, about twice as slowly; reinstall "
+        "smcspo-gym where a C compiler is available to build it"
+    )
+
+
 def asset_path(name: str) -> str:
     """Absolute path of a file in ``assets/``.
 
@@ -179,8 +235,8 @@ class Simulator:
         self._coulomb_lo = None if d.coulomb_lo is None else list(d.coulomb_lo)
         if native and _substeps is None:
             raise RuntimeError(
-                "native=True, but the compiled extension smcspo_gym.sim._substeps is not built; "
-                "reinstall smcspo-gym where a C compiler is available, or pass native=None"
+                "native=True, but the compiled extension smcspo_gym.sim._substeps is not built "
+                f"here; pass native=None ({not_built_message()})"
             )
         if native and self.n > NATIVE_MAX_JOINTS:
             raise RuntimeError(
@@ -188,13 +244,7 @@ class Simulator:
                 f"joints and this arm has {self.n}; pass native=None"
             )
         if native is None and _substeps is None:
-            warnings.warn(
-                "smcspo_gym.sim._substeps (the compiled physics loop) is not built: the physics "
-                "runs in Python, with the same results, about twice as slowly; reinstall "
-                "smcspo-gym where a C compiler is available to build it",
-                RuntimeWarning,
-                stacklevel=2,
-            )
+            warnings.warn(not_built_message(), RuntimeWarning, stacklevel=2)
         #: Whether :meth:`step` runs in the compiled extension.
         self.native = (
             _substeps is not None and self.n <= NATIVE_MAX_JOINTS if native is None else native

@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 import inspect
 import itertools
+import os
 import types
 from collections.abc import Callable
 from typing import Any
@@ -70,6 +71,75 @@ def test_native_true_without_the_extension_names_the_problem(
         assert sim.native is False
     finally:
         sim.close()
+
+
+_SHADOW_PROBE = """
+import warnings
+import smcspo_gym.sim.simulator as s
+from smcspo_gym.envs.robots import ROBOTS
+print("FROM", s.__file__)
+print("NATIVE", s.native_available())
+with warnings.catch_warnings(record=True) as caught:
+    warnings.simplefilter("always")
+    sim = s.Simulator(
+        ROBOTS["SCARA"], physics_hz=1000, gravity=False, viscous=None, coulomb=None,
+        armature=None, payload_kg=0.0,
+    )
+    sim.close()
+print("WARN", " ".join(str(w.message) for w in caught if w.category is RuntimeWarning))
+"""
+
+
+@needs_extension
+def test_a_source_tree_that_shadows_a_built_copy_says_so_and_how_to_avoid_it(tmp_path) -> None:
+    """A script run from a checkout's root after ``pip install .``: the checkout has no ``.so``.
+
+    The copy of the source tree comes first on ``sys.path`` (as a script's folder does); the
+    "installed" copy after it has the built extension (the real one, copied).
+    """
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import agents
+
+    src, site = tmp_path / "checkout", tmp_path / "site-packages"
+    package = Path(sim_module.__file__).parents[1]
+    skip = shutil.ignore_patterns("*.so", "*.pyd", "__pycache__")
+    shutil.copytree(package, src / "smcspo_gym", ignore=skip)
+    shutil.copytree(Path(agents.__file__).parent, src / "agents", ignore=skip)
+    shutil.copytree(package.parent / "assets", src / "assets")
+    built = Path(sim_module._substeps.__file__)
+    (site / "smcspo_gym" / "sim").mkdir(parents=True)
+    shutil.copy2(built, site / "smcspo_gym" / "sim" / built.name)
+
+    def probe(*path: Path) -> str:
+        env = {"PYTHONPATH": os.pathsep.join(map(str, path)), "PATH": os.environ["PATH"]}
+        run = subprocess.run(
+            [sys.executable, "-c", _SHADOW_PROBE],
+            cwd=tmp_path,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert run.returncode == 0, run.stderr
+        return run.stdout
+
+    out = probe(src, site)
+    assert f"FROM {src / 'smcspo_gym'}" in out and "NATIVE False" in out
+    warning = out.split("WARN ", 1)[1]
+    assert f"imported from {src / 'smcspo_gym'}" in warning
+    assert f"shadows the one at {site / 'smcspo_gym'}" in warning
+    assert "pip install -e ." in warning and "another folder" in warning
+    assert "reinstall" not in warning  # it is built: reinstalling would change nothing
+
+
+def test_without_a_built_copy_anywhere_the_message_says_reinstall(monkeypatch) -> None:
+    monkeypatch.setattr(sim_module, "shadowed_builds", lambda: [])
+    message = sim_module.not_built_message()
+    assert "is not built" in message and "reinstall" in message and "shadows" not in message
 
 
 def test_a_torque_of_the_wrong_length_is_refused(make_sim: MakeSim) -> None:
