@@ -10,6 +10,10 @@
   on ``BrokenPipeError`` stdout is pointed at ``os.devnull``, as the Python documentation
   recommends (the ``signal`` module's note on SIGPIPE), and the command carries on quietly, so
   that its files are still written.
+- :func:`guard_streams` makes a closed stderr or stdout (``2>&-``) harmless: the descriptor is
+  pointed at ``os.devnull`` before anything is opened (else the next file opened would get
+  descriptor 2, and PyBullet's C prints would land in it) and ``sys.stderr``, which Python then
+  leaves ``None``, writes there; the progress bars and messages go nowhere instead of raising.
 """
 
 from __future__ import annotations
@@ -98,6 +102,30 @@ def remove_folders(folders: list[Path]) -> None:
     for path in reversed(folders):
         with contextlib.suppress(OSError):
             path.rmdir()
+
+
+def _fd_open(fd: int) -> bool:
+    try:
+        os.fstat(fd)
+    except OSError:
+        return False
+    return True
+
+
+def guard_streams() -> None:
+    """Point a closed stdout or stderr (``>&-``, ``2>&-``) at ``os.devnull``; see the docstring.
+
+    Call it first in a command's ``main``. Streams that are open are left as they are.
+    """
+    for fd, name in ((1, "stdout"), (2, "stderr")):
+        if not _fd_open(fd):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            if devnull != fd:
+                os.dup2(devnull, fd)
+                os.close(devnull)
+        stream = getattr(sys, name)
+        if stream is None:  # Python found the descriptor closed at start-up
+            setattr(sys, name, open(fd, "w", closefd=False))  # noqa: SIM115  (the process's)
 
 
 def mute_stdout() -> None:

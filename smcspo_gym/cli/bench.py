@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from smcspo_gym.cli import positive_int as _positive_int
-from smcspo_gym.cli._common import emit
+from smcspo_gym.cli._common import emit, guard_streams
 from smcspo_gym.io import write_json
 
 #: ``--quick`` sizes, unless ``--steps`` / ``--repeats`` are given too.
@@ -82,6 +82,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         written); 1 if the JSON file cannot be written (checked before the run where possible:
         its directory must exist).
     """
+    guard_streams()
     from smcspo_gym import bench
 
     args = build_parser().parse_args(argv)

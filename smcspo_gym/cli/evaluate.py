@@ -34,6 +34,7 @@ from smcspo_gym.cli import positive_int
 from smcspo_gym.cli._common import (
     OneLineParser,
     emit,
+    guard_streams,
     non_negative_float,
     non_negative_int,
     prepare_out_folder,
@@ -143,6 +144,7 @@ def _fail(message: object, status: int = 2) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``smcspo-eval``; returns the exit status."""
+    guard_streams()
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.suite is not None:

@@ -31,6 +31,7 @@ from smcspo_gym.cli import positive_int
 from smcspo_gym.cli._common import (
     OneLineParser,
     emit,
+    guard_streams,
     non_negative_float,
     non_negative_int,
     prepare_out_folder,
@@ -179,6 +180,7 @@ def _check_types(data: dict[str, Any]) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``smcspo-sweep``; returns the exit status."""
+    guard_streams()
     args = build_parser().parse_args(argv)
     try:
         from smcspo_gym.sweep import check_heatmap

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 import gymnasium as gym
 
 from smcspo_gym.cli import positive_int as _positive_int
+from smcspo_gym.cli._common import guard_streams
 from smcspo_gym.envs.options import parse_set_options
 
 
@@ -170,6 +171,7 @@ def _error(exc: BaseException) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``smcspo-train``; returns the exit code (0 done, 130 interrupted, 2 bad input)."""
+    guard_streams()
     try:
         args = build_parser().parse_args(argv)
     except _UsageError as exc:
