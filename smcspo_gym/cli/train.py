@@ -145,8 +145,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--resume",
         action="store_true",
-        help="continue the run in --out from its last checkpoint, with its saved settings "
-        "(its replay buffer is a pickle: resume only runs you made)",
+        help="continue the run in --out from its last checkpoint, with its saved settings; its "
+        "replay buffer is read as plain arrays without unpickling (numpy.load with "
+        "allow_pickle=False), and a pickled buffer of an earlier version is refused",
     )
     p.add_argument(
         "--tensorboard",

@@ -15,8 +15,8 @@ from our own ``config.json`` and the env it names; a pickled entry it has no rep
 is refused. The weights (``policy.pth`` and the optimisers) are first read with
 ``torch.load(..., weights_only=True)``, which unpickles only tensors and plain containers, and
 refused if they hold anything else; SB3 then loads them the same way.
-What remains: the replay buffer of a checkpoint (``replay_buffer_*.pkl``, read by ``--resume``)
-is a plain pickle; resume only runs you made.
+The replay buffer of a checkpoint (``replay_buffer_*.npz``, read by ``--resume``) is plain
+NumPy arrays, read with ``allow_pickle=False`` (:mod:`smcspo_gym.rl.checkpoints`).
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ A run folder ``OUT`` holds::
     OUT/curve.csv              the learning curve (CURVE_NAME)
     OUT/episodes.csv           the training episodes' returns (EPISODES_NAME)
     OUT/training_curve.png     the plot of both (TRAINING_CURVE_NAME)
-    OUT/checkpoints/           model_<steps>_steps.zip, replay_buffer_<steps>_steps.pkl
+    OUT/checkpoints/           model_<steps>_steps.zip, replay_buffer_<steps>_steps.npz
     OUT/pure-rl/               a pure-RL comparison run trained in the same call (PURE_RL_DIR)
     OUT/tensorboard/           TensorBoard logs, when tensorboard is installed
 
@@ -43,7 +43,12 @@ def checkpoint_model_name(steps: int) -> str:
 
 
 def replay_buffer_name(steps: int) -> str:
-    """The file name of the replay-buffer checkpoint at ``steps`` agent steps."""
+    """The file name of the replay-buffer checkpoint at ``steps`` agent steps (plain arrays)."""
+    return f"replay_buffer_{int(steps)}_steps.npz"
+
+
+def legacy_replay_buffer_name(steps: int) -> str:
+    """The name of a replay-buffer checkpoint pickled by an earlier version (never loaded now)."""
     return f"replay_buffer_{int(steps)}_steps.pkl"
 
 

@@ -25,8 +25,9 @@ model) is checked before the run folder is made, and a run folder this call made
 again if it is still empty when the call fails.
 
 ``resume=True`` continues from the last checkpoint with the step count carried on (and, for SAC
-and TD3, the replay buffer). Ctrl-C saves a checkpoint before returning, so the run can be
-resumed.
+and TD3, the replay buffer, read as plain arrays without unpickling:
+:func:`~smcspo_gym.rl.checkpoints.load_replay_buffer`; a pickled buffer of an earlier version
+is refused). Ctrl-C saves a checkpoint before returning, so the run can be resumed.
 
 Steps: ``timesteps`` counts the agent's steps. A residual agent's step is ``hold_steps``
 control steps of the env (600 Hz on PUMA560-v0), a pure-RL agent's step is one control step.
@@ -60,6 +61,8 @@ from smcspo_gym.rl.callbacks import progress_callback
 from smcspo_gym.rl.checkpoints import (
     grow_replay_buffer,
     latest_checkpoint,
+    legacy_replay_buffer,
+    load_replay_buffer,
     save_checkpoint,
     save_model,
 )
@@ -322,6 +325,13 @@ def _train(config: TrainConfig) -> dict[str, Any]:
     found = latest_checkpoint(config.out) if config.resume else None
     if config.resume and found is None:
         raise ValueError(f"--resume: no checkpoint in {os.path.join(config.out, CHECKPOINT_DIR)}")
+    old = legacy_replay_buffer(config.out, found[2]) if found and found[1] is None else None
+    if old is not None:
+        raise ValueError(
+            f"--resume: the replay buffer {old} is a pickle written by an earlier smcspo-gym, and "
+            "loading a pickle can run any code in it, so it is not loaded; delete it to resume "
+            "with an empty replay buffer"
+        )
     start = start_pose(config.env_id, config.env_kwargs)  # checks the env options
     if config.residual and not config.base_kwargs:  # smcspo-ff: calibrate once, record it
         from smcspo_gym.rl.bases import base_kwargs
@@ -347,7 +357,7 @@ def _train(config: TrainConfig) -> dict[str, Any]:
             for name in (CURVE_NAME, EPISODES_NAME):  # forget what came after the checkpoint
                 truncate_rows(os.path.join(config.out, name), steps)
             if buffer_path is not None:
-                model.load_replay_buffer(buffer_path)
+                load_replay_buffer(model, buffer_path)  # plain arrays: no unpickling
                 # a first session's buffer was sized to its own timesteps
                 grow_replay_buffer(model, default_buffer_size(config))
             env.seed(config.seed + model.num_timesteps)

@@ -24,6 +24,19 @@ pytestmark = pytest.mark.rl
 SHORT = {"episode_seconds": 0.25}  # 150 control steps per episode
 
 
+def _buffer(path: str):
+    """The replay buffer of a checkpoint, read as ``--resume`` reads it (no unpickling)."""
+    from types import SimpleNamespace
+
+    from smcspo_gym.rl.checkpoints import load_replay_buffer
+
+    box21 = gym.spaces.Box(-np.inf, np.inf, (21,), np.float64)
+    box3 = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
+    model = SimpleNamespace(observation_space=box21, action_space=box3, device="cpu")
+    load_replay_buffer(model, path)
+    return model.replay_buffer
+
+
 def _config(out: str, **kwargs: object) -> TrainConfig:
     base = dict(
         out=out,
@@ -115,16 +128,14 @@ def test_resume_continues_the_step_count(tmp_path) -> None:
     env.close()
     assert model.num_timesteps == 900
     # The replay buffer came back with the checkpoint: the last one holds all 900 transitions.
-    from stable_baselines3.common.save_util import load_from_pkl
-
-    assert latest_checkpoint(out)[1].endswith("replay_buffer_900_steps.pkl")
-    buffer = load_from_pkl(os.path.join(out, "checkpoints", "replay_buffer_900_steps.pkl"))
+    assert latest_checkpoint(out)[1].endswith("replay_buffer_900_steps.npz")
+    buffer = _buffer(os.path.join(out, "checkpoints", "replay_buffer_900_steps.npz"))
     assert buffer.size() == 900
     # Older checkpoints keep their model only.
     assert sorted(os.listdir(os.path.join(out, "checkpoints"))) == [
         "model_750_steps.zip",
         "model_900_steps.zip",
-        "replay_buffer_900_steps.pkl",
+        "replay_buffer_900_steps.npz",
     ]
 
 
@@ -447,8 +458,6 @@ def test_every_flag_has_help_text() -> None:
 
 
 def test_the_replay_buffer_checkpoint_is_sized_to_the_run(tmp_path) -> None:
-    from stable_baselines3.common.save_util import load_from_pkl
-
     from smcspo_gym.rl.config import BUFFER_SIZE, default_hyperparameters
 
     assert default_hyperparameters("sac", timesteps=300)["buffer_size"] == 300
@@ -457,7 +466,7 @@ def test_the_replay_buffer_checkpoint_is_sized_to_the_run(tmp_path) -> None:
     config = _config(out, timesteps=300, hyperparameters={})  # the default buffer
     train(config)
     path = latest_checkpoint(out)[1]
-    buffer = load_from_pkl(path)
+    buffer = _buffer(path)
     assert buffer.buffer_size == 300 and buffer.size() == 300
     # 300 transitions of 21 + 21 float32 observations and 3 actions: tens of kB, not the 72 MB
     # a 200 000-transition buffer took
@@ -531,14 +540,12 @@ def test_the_old_module_paths_keep_their_public_names() -> None:
 def test_resume_with_more_timesteps_grows_the_run_sized_buffer_keeping_its_transitions(
     tmp_path,
 ) -> None:
-    from stable_baselines3.common.save_util import load_from_pkl
-
     out = str(tmp_path / "run")
     train(_config(out, timesteps=300, hyperparameters={"learning_starts": 100}))
-    first = load_from_pkl(latest_checkpoint(out)[1])
+    first = _buffer(latest_checkpoint(out)[1])
     assert first.buffer_size == 300 and first.full
     assert main(["--out", out, "--resume", "--timesteps", "500", "--quiet"]) == 0
-    grown = load_from_pkl(latest_checkpoint(out)[1])
+    grown = _buffer(latest_checkpoint(out)[1])
     assert grown.buffer_size == 500 and grown.size() == 500
     # the first session's 300 transitions, oldest first, then the new 200
     np.testing.assert_array_equal(grown.actions[:300], first.actions)
@@ -567,6 +574,81 @@ def test_a_wrapped_replay_buffer_grows_oldest_first() -> None:
     np.testing.assert_array_equal(grown.actions[:4, 0, 0], [2.0, 3.0, 4.0, 5.0])
     np.testing.assert_array_equal(grown.next_observations[:4, 0, 0], [2.0, 3.0, 4.0, 5.0])
     assert not grow_replay_buffer(model, 8)  # already that large
+
+
+def test_a_replay_buffer_checkpoint_round_trips_as_plain_arrays(tmp_path) -> None:
+    from types import SimpleNamespace
+
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    from smcspo_gym.rl.checkpoints import load_replay_buffer, save_replay_buffer
+
+    obs = gym.spaces.Box(-10.0, 10.0, (2,), np.float32)
+    act = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+    buffer = ReplayBuffer(5, obs, act, device="cpu")
+    rng = np.random.default_rng(0)
+    for i in range(7):  # full, wrapped: the next write goes to slot 2
+        o, o2 = rng.normal(size=(1, 2)), rng.normal(size=(1, 2))
+        buffer.add(o, o2, rng.normal(size=(1, 1)), np.array([i]), np.array([i % 3 == 0]), [{}])
+    path = str(tmp_path / "buffer.npz")
+    save_replay_buffer(SimpleNamespace(replay_buffer=buffer), path)
+    with np.load(path, allow_pickle=False) as stored:  # arrays only: nothing to unpickle
+        assert all(stored[name].dtype != object for name in stored.files)
+    model = SimpleNamespace(observation_space=obs, action_space=act, device="cpu")
+    load_replay_buffer(model, path)
+    back = model.replay_buffer
+    assert (back.pos, back.full, back.buffer_size) == (2, True, 5)
+    for name in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(buffer, name))
+    wrong = SimpleNamespace(observation_space=act, action_space=act, device="cpu")
+    with pytest.raises(ValueError, match="does not fit the model: observations"):
+        load_replay_buffer(wrong, path)
+
+
+class _Planted:
+    """A pickle that writes a file when it is loaded: what a planted buffer could do."""
+
+    def __init__(self, marker: str) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def test_resume_never_unpickles_a_replay_buffer(tmp_path, capsys) -> None:
+    import pickle
+
+    out = tmp_path / "run"
+    train(_config(str(out), timesteps=300))
+    checkpoints = out / "checkpoints"
+    for written in checkpoints.glob("replay_buffer_300_steps.*"):
+        written.unlink()
+    # A pickled buffer where an earlier version wrote one: refused, never loaded.
+    marker = tmp_path / "code-ran"
+    (checkpoints / "replay_buffer_300_steps.pkl").write_bytes(pickle.dumps(_Planted(str(marker))))
+    try:
+        code = main(["--out", str(out), "--resume", "--timesteps", "400", "--quiet"])
+    finally:
+        assert not marker.exists(), "resume unpickled the planted buffer: its code ran"
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "is a pickle" in err and "not loaded" in err
+    # An .npz holding a pickled object array: numpy refuses it without running it.
+    np.savez(
+        checkpoints / "replay_buffer_300_steps.npz",
+        observations=np.array([_Planted(str(marker))], dtype=object),
+    )
+    assert main(["--out", str(out), "--resume", "--timesteps", "400", "--quiet"]) == 2
+    assert "cannot read the replay buffer" in capsys.readouterr().err
+    assert not marker.exists()
+    # What --help says.
+    from smcspo_gym.cli.train import build_parser
+
+    help_text = " ".join(build_parser().format_help().split())
+    assert (
+        "without unpickling" in help_text
+        and "pickled buffer of an earlier version is refused" in help_text
+    )
 
 
 def test_tensorboard_flag_writes_sb3s_own_event_files_to_the_folder_given(tmp_path) -> None:
