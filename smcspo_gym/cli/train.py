@@ -10,6 +10,8 @@ Argument parsing only; the work is :func:`smcspo_gym.rl.train.train`. Examples::
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -170,8 +172,27 @@ def _error(exc: BaseException) -> int:
     return 2
 
 
+def _interrupted(from_command_line: bool) -> int:
+    """Exit status 130; from the command line, exit at once, skipping the interpreter's teardown.
+
+    Everything is saved by then (atomically, fsync-ed). The teardown of torch and SB3's modules
+    alone took 7.6 s of the 8.6 s from SIGINT to exit on a loaded machine (load 14 on 2 cores),
+    which is what made a Ctrl-C slow to answer.
+    """
+    if from_command_line:
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(130)
+    return 130
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``smcspo-train``; returns the exit code (0 done, 130 interrupted, 2 bad input)."""
+    """Run ``smcspo-train``; returns the exit code (0 done, 130 interrupted, 2 bad input).
+
+    Called without ``argv`` (the command line), an interrupted run exits the process at once
+    after its checkpoint is saved (see :func:`_interrupted`).
+    """
     guard_streams()
     try:
         args = build_parser().parse_args(argv)
@@ -213,11 +234,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             result = train(config)
     except KeyboardInterrupt:  # outside model.learn (evaluation, pure-RL comparison, start-up)
         print(f"smcspo-train: interrupted; what was saved is in {args.out}", file=sys.stderr)
-        return 130
+        return _interrupted(argv is None)
     except (ValueError, FileNotFoundError, ImportError, gym.error.Error) as exc:
         return _error(exc)
     if result["status"] == "interrupted":
-        return 130
+        return _interrupted(argv is None)
     if not args.quiet:
         print(summary_table(result["evaluation"]))
         print(

@@ -8,7 +8,9 @@ The replay buffer is not SB3's pickle (``save_replay_buffer``): unpickling a fil
 code put in it. :func:`save_replay_buffer` writes its arrays and counters as a NumPy ``.npz``
 and :func:`load_replay_buffer` reads them back with ``allow_pickle=False`` into a new buffer
 built from the model's own spaces, so ``--resume`` executes nothing from the file. A buffer
-pickled by an earlier version (``replay_buffer_*.pkl``) is refused, not loaded.
+pickled by an earlier version (``replay_buffer_*.pkl``) is refused, not loaded. Only the
+transitions stored are written (SB3's pickle wrote the whole allocation: 36 MB for a run of
+100 000 steps interrupted after 75), so a Ctrl-C early in a long run saves in a moment.
 """
 
 from __future__ import annotations
@@ -54,8 +56,9 @@ def save_replay_buffer(model: Any, path: str) -> None:
     arrays = (getattr(buffer, name, None) for name in _ARRAYS)
     if not all(isinstance(a, (np.ndarray, type(None))) for a in arrays):
         raise ValueError(f"cannot save a {type(buffer).__name__} (array observations only)")
+    count = buffer.buffer_size if buffer.full else buffer.pos  # the rows that hold transitions
     data: dict[str, np.ndarray] = {
-        name: getattr(buffer, name) for name in _ARRAYS if getattr(buffer, name) is not None
+        name: getattr(buffer, name)[:count] for name in _ARRAYS if getattr(buffer, name) is not None
     }
     for name in _SCALARS:
         data[name] = np.asarray(getattr(buffer, name))
@@ -97,22 +100,24 @@ def load_replay_buffer(model: Any, path: str) -> None:
         optimize_memory_usage=memory,
         handle_timeout_termination=bool(data["handle_timeout_termination"]),
     )
+    buffer.pos = int(data["pos"])
+    buffer.full = bool(data["full"])
+    if not 0 <= buffer.pos < buffer.buffer_size:
+        raise ValueError(f"the replay buffer {path} is corrupt (position {buffer.pos})")
+    count = buffer.buffer_size if buffer.full else buffer.pos
     for name in _ARRAYS:
         target = getattr(buffer, name)
         if target is None:
             continue
         value = data.get(name)
-        if value is None or value.shape != target.shape or value.dtype != target.dtype:
+        rows = target[:count]
+        if value is None or value.shape != rows.shape or value.dtype != rows.dtype:
             got = "nothing" if value is None else f"{value.dtype}{list(value.shape)}"
             raise ValueError(
                 f"the replay buffer {path} does not fit the model: {name} is {got}, the model's "
-                f"spaces give {target.dtype}{list(target.shape)}"
+                f"spaces give {rows.dtype}{list(rows.shape)}"
             )
-        target[...] = value
-    buffer.pos = int(data["pos"])
-    buffer.full = bool(data["full"])
-    if not 0 <= buffer.pos < buffer.buffer_size:
-        raise ValueError(f"the replay buffer {path} is corrupt (position {buffer.pos})")
+        rows[...] = value
     model.replay_buffer = buffer
 
 

@@ -282,6 +282,14 @@ def test_td3_and_ppo_train_save_and_load(tmp_path, algo: str, hyper: dict) -> No
 
 
 def test_sigint_to_smcspo_train_saves_and_exits_130(tmp_path) -> None:
+    """SIGINT inside ``model.learn`` of a long run: a checkpoint, then exit 130 at once.
+
+    The start-up (imports, the smcspo-ff calibration) is not what is tested and took 53 s on a
+    loaded machine, so it has its own generous limit; the exit after the signal has 60 s, some
+    50 times what it takes (about 1 s: the checkpoint of the few transitions stored, then an
+    exit that skips the interpreter's teardown). The replay buffer checkpoint holds only the
+    transitions stored, not the 100 000-step allocation (36 MB).
+    """
     import signal
     import subprocess
     import time
@@ -308,17 +316,26 @@ def test_sigint_to_smcspo_train_saves_and_exits_130(tmp_path) -> None:
         stderr=subprocess.PIPE,
     )
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 600  # the start-up, on a loaded machine
         while not (out / "episodes.csv").exists():  # written from inside model.learn
-            assert proc.poll() is None and time.monotonic() < deadline
+            assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+            assert time.monotonic() < deadline, "smcspo-train did not start training"
             time.sleep(0.2)
         proc.send_signal(signal.SIGINT)
+        sent = time.monotonic()
         assert proc.wait(timeout=60) == 130
+        took = time.monotonic() - sent
     finally:
         if proc.poll() is None:
             proc.kill()
     found = latest_checkpoint(str(out))
-    assert found is not None and found[2] > 0
+    assert found is not None and found[2] > 0 and found[1] is not None
+    buffer = _buffer(found[1])
+    # (a SIGINT between SB3's step count and its buffer's add leaves one transition out)
+    assert buffer.buffer_size == 100_000 and buffer.size() in (found[2] - 1, found[2])
+    # the transitions stored, a few kB each hundred, not the whole allocation
+    assert os.path.getsize(found[1]) < 2_000 + 500 * found[2], os.path.getsize(found[1])
+    print(f"exit {took:.1f} s after SIGINT, {found[2]} steps saved")
 
 
 def test_training_episodes_draw_reference_and_payload_from_the_documented_ranges() -> None:
