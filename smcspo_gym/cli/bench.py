@@ -13,8 +13,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from smcspo_gym import __version__
 from smcspo_gym.cli import positive_int as _positive_int
-from smcspo_gym.cli._common import emit, guard_streams
+from smcspo_gym.cli._common import emit, guard_streams, prepare_out_folder, remove_folders
 from smcspo_gym.io import write_json
 
 #: ``--quick`` sizes, unless ``--steps`` / ``--repeats`` are given too.
@@ -61,6 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--json", metavar="PATH", default=None, help="also write the figures to PATH as JSON"
     )
     parser.add_argument("--progress", action="store_true", help="print progress messages to stderr")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     parser.add_argument(
         "--sweep",
         action="store_true",
@@ -80,7 +82,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         The exit status: 0 on success, also when the reader of stdout went away early
         (``smcspo-bench | head``: the rest of the table is dropped quietly, the JSON still
         written); 1 if the JSON file cannot be written (checked before the run where possible:
-        its directory must exist).
+        its folder is created if missing, and must be a folder that can be written).
     """
     guard_streams()
     from smcspo_gym import bench
@@ -95,10 +97,18 @@ def main(argv: Sequence[str] | None = None) -> int:
             {"sweep_episodes": 4, "sweep_seconds": 0.05} if args.quick else {"sweep_episodes": 16}
         )
     config = bench.BenchConfig(steps=steps, repeats=repeats, env_ids=env_ids, **sweep)
-    if args.json and not Path(args.json).resolve().parent.is_dir():
-        # Fail before the run, not after it.
-        print(f"smcspo-bench: cannot write {args.json}: no such directory", file=sys.stderr)
-        return 1
+    created: list[Path] = []
+    if args.json:  # fail before the run, not after it; a missing folder is made, as eval's
+        parent = Path(args.json).parent
+        problem = _json_problem(Path(args.json))
+        if problem is None:
+            try:
+                created = prepare_out_folder(parent, "smcspo-bench")
+            except OSError as exc:
+                problem = f"its folder {parent} cannot be created or written: {exc.strerror or exc}"
+        if problem is not None:
+            print(f"smcspo-bench: cannot write {args.json}: {problem}", file=sys.stderr)
+            return 1
 
     def log(message: str) -> None:
         print(message, file=sys.stderr, flush=True)
@@ -109,9 +119,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             write_json(args.json, bench.to_json(result))
         except OSError as exc:
+            remove_folders(created)
             print(f"smcspo-bench: cannot write {args.json}: {exc}", file=sys.stderr)
             return 1
     return 0
+
+
+def _json_problem(path: Path) -> str | None:
+    """Why ``--json PATH`` cannot be written, as far as can be told before the run; else None."""
+    if path.is_dir():
+        return "it is a folder"
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                return f"{parent} is a file, not a folder"
+            return None
+    return None
 
 
 if __name__ == "__main__":  # pragma: no cover

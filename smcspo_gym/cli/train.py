@@ -18,8 +18,9 @@ from collections.abc import Sequence
 
 import gymnasium as gym
 
+from smcspo_gym import __version__
 from smcspo_gym.cli import positive_int as _positive_int
-from smcspo_gym.cli._common import guard_streams
+from smcspo_gym.cli._common import emit, guard_streams
 from smcspo_gym.envs.options import parse_set_options
 
 
@@ -158,7 +159,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="folder of SB3's own TensorBoard logs (default OUT/tensorboard); view them with "
         "tensorboard --logdir DIR",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar or progress lines (the final results table is still printed)",
+    )
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     return p
 
 
@@ -239,9 +245,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _error(exc)
     if result["status"] == "interrupted":
         return _interrupted(argv is None)
+    emit(summary_table(result["evaluation"]))  # the results: printed also with --quiet
     if not args.quiet:
-        print(summary_table(result["evaluation"]))
-        print(
+        emit(
             f"wrote {config.out}/model.zip, config.json, evaluation.json "
             f"({result['timesteps']} steps in {result['wall_s']:.0f} s)"
         )

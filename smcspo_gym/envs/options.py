@@ -449,6 +449,26 @@ def env_option_names() -> list[str]:
     return sorted(name for name, o in OPTIONS.items() if o.cli)
 
 
+#: Why an option of :data:`OPTIONS` that ``--set`` does not take is not set there.
+_NOT_SET = {
+    "velocity_sensor": "the agent decides it: smc and ctm read the tachometer (eqs. (53)-(54)), "
+    "the others encoder positions only",
+    "trajectory": "it is a Python callable; pass it to gym.make or reset(options=...)",
+    "render_mode": "pass it to gym.make",
+}
+
+
+def unknown_option_message(key: str) -> str:
+    """The error for ``--set KEY=...`` when ``KEY`` is not one of :func:`env_option_names`.
+
+    A documented option that ``--set`` does not take is named as such, with the reason.
+    """
+    if key in OPTIONS:
+        reason = _NOT_SET.get(key, "it is fixed by the env id or the agent")
+        return f"env option {key!r} cannot be set with --set: {reason}"
+    return f"unknown env option {key!r}; options are: {', '.join(env_option_names())}"
+
+
 def parse_value(text: str) -> Any:
     """A command-line value as a Python value.
 
@@ -482,7 +502,7 @@ def parse_set_options(items: Iterable[str] | None) -> dict[str, Any]:
         if not sep or not key:
             raise ValueError(f"--set expects key=value, got {item!r}")
         if key not in allowed:
-            raise ValueError(f"unknown env option {key!r}; options are: {', '.join(allowed)}")
+            raise ValueError(unknown_option_message(key))
         options[key] = parse_value(value)
     return options
 
@@ -496,6 +516,7 @@ __all__ = [
     "env_option_names",
     "parse_set_options",
     "parse_value",
+    "unknown_option_message",
     "per_joint",
     "reset_options",
 ]

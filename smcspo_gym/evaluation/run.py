@@ -275,13 +275,12 @@ def evaluate(
             after the episodes' end.
         FileNotFoundError: For a missing model file.
     """
-    from smcspo_gym.envs.options import env_option_names
+    from smcspo_gym.envs.options import EnvOptions, env_option_names, unknown_option_message
+    from smcspo_gym.envs.robots import ROBOTS
 
     unknown = sorted(set(options or {}) - set(env_option_names()))
     if unknown:
-        raise ValueError(
-            f"unknown env option {unknown[0]!r}; options are: {', '.join(env_option_names())}"
-        )
+        raise ValueError(unknown_option_message(unknown[0]))
     specs = [parse_agent(a) for a in agents]
     if not specs:
         raise ValueError("no agents given")
@@ -300,7 +299,11 @@ def evaluate(
     if window_start < 0:
         raise ValueError(f"the metrics window start must be >= 0 s, got {window_start:g}")
     for env_id in env_ids:
-        Condition.of(env_id)  # an unknown env id fails before anything runs
+        condition = Condition.of(env_id, options)  # an unknown env id fails before anything runs
+        try:  # a bad value is named here, not by gym.make with its whole kwargs dict
+            EnvOptions.create(ROBOTS[gym.spec(env_id).kwargs["robot"]], **condition.kwargs)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{env_id}: {exc}") from None
     runner = Runner(seeds, window_start)
     try:
         tables: list[Table] = []

@@ -20,11 +20,14 @@ alone writes the files. Both give the same rows for the same cells (all but ``wa
 
 from __future__ import annotations
 
+import contextlib
 import math
 import multiprocessing
 import os
+import signal
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
@@ -81,7 +84,13 @@ def check_timeout(timeout: float | None) -> float | None:
 
 
 def _worker(conn: Connection) -> None:
-    """A local worker: run the cells the parent sends, send back each row; stop on ``None``."""
+    """A local worker: run the cells the parent sends, send back each row; stop on ``None``.
+
+    It ignores SIGINT: a Ctrl-C in the terminal reaches the whole process group, and the parent
+    alone answers it (it kills its workers and reports once), instead of every worker printing
+    its own ``KeyboardInterrupt`` traceback.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     while True:
         try:
             cell = conn.recv()
@@ -100,13 +109,32 @@ def _worker(conn: Connection) -> None:
             return
 
 
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """Ignore SIGINT while a worker is started (in the main thread; elsewhere a no-op).
+
+    A started process inherits an ignored signal, and Python keeps it ignored (it installs its
+    ``KeyboardInterrupt`` handler only over the default), so a Ctrl-C during a worker's start-up
+    does not print a traceback from its imports either.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 class _Slot:
     """One worker process and the cell it holds."""
 
     def __init__(self, context: Any) -> None:
         self.conn, child = context.Pipe(duplex=True)
         self.process = context.Process(target=_worker, args=(child,), daemon=True)
-        self.process.start()
+        with _sigint_ignored():  # inherited: the worker ignores SIGINT from its first instant
+            self.process.start()
         child.close()
         self.cell: Cell | None = None
         self.started = 0.0
@@ -114,6 +142,12 @@ class _Slot:
     def give(self, cell: Cell) -> None:
         self.cell, self.started = cell, time.perf_counter()
         self.conn.send(cell)
+
+    def kill(self) -> None:
+        """End the worker now (the sweep was interrupted: its episode is not waited for)."""
+        self.process.kill()
+        self.process.join()
+        self.conn.close()
 
     def stop(self, timeout: float = 5.0) -> None:
         try:
@@ -219,9 +253,12 @@ class LocalBackend:
                         slots[index] = _Slot(self.context)
                         if queue:
                             slots[index].give(queue.pop())
-        finally:
+        except BaseException:  # Ctrl-C or an error in on_row: the workers go at once
             for slot in slots:
-                slot.stop()
+                slot.kill()
+            raise
+        for slot in slots:
+            slot.stop()
 
 
 class RayBackend:

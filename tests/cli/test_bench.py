@@ -239,7 +239,9 @@ def test_bad_arguments_exit_with_usage_error(argv: list[str], capsys: Any) -> No
 
 
 def test_unwritable_json_is_a_one_line_error(tmp_path: Path, capsys: Any) -> None:
-    target = tmp_path / "missing-folder" / "bench.json"
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    target = afile / "bench.json"  # a parent that is a file: not "no such directory"
     assert (
         cli.main(["--steps", "2", "--repeats", "1", "--env", "SCARA-v0", "--json", str(target)])
         == 1
@@ -247,8 +249,24 @@ def test_unwritable_json_is_a_one_line_error(tmp_path: Path, capsys: Any) -> Non
     captured = capsys.readouterr()
     err = captured.err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("smcspo-bench: cannot write")
+    assert f"{afile} is a file, not a folder" in err[0]
     assert captured.out == ""  # refused before the run, not after it
-    assert not target.parent.exists()
+
+
+def test_a_missing_json_folder_is_created_as_eval_and_train_do(tmp_path: Path) -> None:
+    target = tmp_path / "missing" / "folder" / "bench.json"
+    argv = ["--steps", "2", "--repeats", "1", "--env", "SCARA-v0", "--json", str(target)]
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(argv) == 0
+    assert json.loads(target.read_text())["rows"]
+
+
+def test_bench_has_a_version(capsys: Any) -> None:
+    from smcspo_gym import __version__
+
+    with pytest.raises(SystemExit) as info:
+        cli.main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out.strip() == f"smcspo-bench {__version__}"
 
 
 def test_config_rejects_nonsense() -> None:

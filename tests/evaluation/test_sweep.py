@@ -483,6 +483,37 @@ def test_a_hung_episode_times_out_as_a_failed_row_and_the_sweep_goes_on(tmp_path
     assert "1 failed" in capsys.readouterr().out
 
 
+def test_ctrl_c_on_a_local_sweep_prints_one_tidy_line_and_no_worker_tracebacks(tmp_path):
+    out = tmp_path / "interrupted"
+    path = os.pathsep.join([str(TESTS), *filter(None, [os.environ.get("PYTHONPATH")])])
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "smcspo_gym.cli.sweep", "--env", ENV, "--agents"]
+        + ["sweep_agents:hangs", *TINY, "--seeds", "0", "1", "--workers", "2"]
+        + ["--out", str(out), "--quiet", "--no-figures"],
+        env={**os.environ, "PYTHONPATH": path},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own process group, as a terminal's job
+    )
+    try:
+        deadline = time.monotonic() + 300
+        while not (out / "sweep.json").exists():
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.2)
+        time.sleep(3.0)  # the workers are started (or starting) and hold their cells
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole group
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert err.strip().splitlines() == [
+        "smcspo-sweep: error: interrupted; the rows written so far are kept, rerun to resume"
+    ]
+
+
 def test_the_default_episode_timeout_grows_with_the_episode_and_bad_timeouts_are_refused(capsys):
     from smcspo_gym.sweep.backends import TIMEOUT_BASE, TIMEOUT_PER_SECOND, episode_timeout
 
