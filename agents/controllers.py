@@ -435,6 +435,13 @@ class SMC(_ObserverLaw):
     positions only: ``e = q^ - q_d``, ``e' = qd^ - qd_d`` from the observer, and the observer's
     ``Psi^`` is cancelled, ``u = I(q) [-K sat(s^/eps) - c e^' + x1d'' - Psi^]``.
 
+    Without an observer, friction that the boundary layer does not reject leaves a tracking lag
+    proportional to the reference velocity (PUMA560-v0, joint 1: ``e1 = -13.3 ms x qd_d`` for
+    78 % of ``e1^2``). A measurement delay of ``d`` samples, against an undelayed reference,
+    shifts the error the law sees by ``-d dt qd_d`` and so cancels ``d dt`` of that lag: the
+    RMS error falls with the delay (5.69, 5.14, 4.61, 3.64 mrad at 0, 1, 2, 4 samples), which is
+    the lead of the stale reading, not a benefit of the delay (``docs/conditions.md``).
+
     Args:
         nominal_model: ``I(q)`` that the controller may know.
         dt: Control period, s.

@@ -148,6 +148,11 @@ class ArmTrackingEnv(gym.Env):
             :mod:`smcspo_gym.sim.drive`); the lag state starts at 0 at every reset.
         measurement_delay: The sensor readings in the observation are this many control steps
             old (an int, default 0); until that many steps exist, the reading at reset is held.
+            The reference in the observation is not delayed: a controller compares a stale
+            reading with the current reference, as a real one does. That pairing leads the
+            observed error by ``d dt qd_ref``, which partly cancels a controller's velocity lag:
+            SMC on measured velocity, whose error is mostly such a lag, tracks better with a
+            delay (see ``docs/conditions.md``).
         encoder_noise: Standard deviation of Gaussian encoder noise, counts (default 0), added
             to the position in counts before the rounding; drawn from the env's ``np_random``,
             so seeded by ``reset(seed=)``. Needs an encoder (``encoder_counts`` not ``None``).

@@ -318,3 +318,33 @@ def test_mass_scale_changes_the_perturbation_by_the_nominal_acceleration() -> No
             env.close()
     np.testing.assert_allclose(psi[1.0] - psi[scale], (1 - 1 / scale) * nominal, rtol=2e-3)
     assert np.all(np.abs(psi[1.0]) < 0.01 * np.abs(nominal))  # the model matches at s = 1
+
+
+def test_a_measurement_delay_helps_smc_only_through_the_lead_of_the_stale_reading() -> None:
+    """SMC on measured velocity tracks better with a delay (docs/conditions.md), and why.
+
+    Its error is mostly a lag proportional to the reference velocity; a delay of ``d`` samples
+    against the undelayed reference shifts that lag by ``d dt`` (the fit ``e1 = c qd_ref1``
+    moves by ``d dt``), and delaying the reference as much as the reading removes the gain.
+    """
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parents[2] / "scripts"))
+    try:
+        from measurement_delay_lead import episode, lag_fit, summarise
+    finally:
+        sys.path.pop(0)
+
+    seconds, d, dt = 2.0, 4, 1.0 / 600.0
+    rms = {}
+    fits = {}
+    for key, delay, matched in (("none", 0, False), ("delay", d, False), ("matched", d, True)):
+        trace = episode("smc", delay, seconds, matched)
+        rms[key] = float(summarise([trace], 1.0).rms_error[0])
+        fits[key] = lag_fit(trace)
+    c0, share0 = fits["none"]
+    assert c0 < 0 and share0 > 0.5  # a lag: the arm behind the reference, most of the error
+    assert rms["delay"] < 0.8 * rms["none"]  # the delay "helps" ...
+    assert fits["delay"][0] - c0 == pytest.approx(d * dt, rel=0.05)  # ... by d dt of lead
+    assert rms["matched"] == pytest.approx(rms["none"], rel=0.01)  # no lead: no help
