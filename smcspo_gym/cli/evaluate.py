@@ -40,6 +40,7 @@ from smcspo_gym.cli._common import (
     prepare_out_folder,
     remove_folders,
 )
+from smcspo_gym.evaluation.pool import available_cores
 from smcspo_gym.evaluation.records import CLASSICAL_AGENTS
 from smcspo_gym.evaluation.report import markdown_claims, markdown_tables, write_results
 from smcspo_gym.evaluation.run import DEFAULT_WINDOW_START, evaluate
@@ -119,6 +120,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="run a benchmark suite instead: 'observers' scores every perturbation observer "
         "against the true Psi (passive and in closed loop; observers.json, observers.csv)",
+    )
+    p.add_argument(
+        "--workers",
+        type=positive_int,
+        default=None,
+        help="processes that run the episodes, each on a core; the results do not depend on "
+        f"it (default: the cores available, {available_cores()} here)",
     )
     p.add_argument("--no-figures", action="store_true", help="write no PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
@@ -234,6 +242,7 @@ def _run(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
             window_start=args.window_start,
             claims=not args.no_claims,
             progress=not args.quiet,
+            workers=args.workers,
         )
     except (ValueError, FileNotFoundError, ImportError) as exc:
         return _fail(exc)
@@ -248,6 +257,8 @@ def _run(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
         if not args.no_figures:
             from smcspo_gym.evaluation.figures import write_figures
 
+            if not args.quiet:
+                print(f"{PROG}: drawing the figures into {args.out}", file=sys.stderr, flush=True)
             figures, skipped = write_figures(ev, args.out)
             for note in skipped:
                 print(f"skipped {note}", file=sys.stderr)

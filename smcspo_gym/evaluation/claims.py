@@ -563,6 +563,7 @@ def eq47_sweep(
     window_start: float,
     products: Sequence[float] = EQ47_PRODUCTS,
     seconds: float = EQ47_SECONDS,
+    pool: Any = None,
 ) -> list[Eq47Point]:
     """Eq. (47) measured: SMCSPO over ``products`` with each delay of :data:`EQ47_DELAYS`.
 
@@ -572,12 +573,11 @@ def eq47_sweep(
     ``agents.design`` gives the other gains from it and the paper's robust gains. The metrics
     window starts at :data:`EQ47_WINDOW_START` (or ``window_start`` or half the episode, if
     earlier).
+
+    The points are independent episodes (:func:`eq47_point`): with a
+    :class:`~smcspo_gym.evaluation.pool.Pool` they run on its workers, with the same numbers.
     """
-    import gymnasium as gym
-
-    from agents import SMCSPO
-
-    points: list[Eq47Point] = []
+    tasks: list[tuple[str, str, dict[str, Any], str, float, int, float]] = []
     for env_id in (_SCARA, _PUMA):
         for table in _main_tables(tables, env_id)[:1]:
             for delay, (extra, _) in EQ47_DELAYS.items():
@@ -585,24 +585,39 @@ def eq47_sweep(
                 length = min(float(seconds), float(options.get("episode_seconds", 8.0)))
                 options["episode_seconds"] = length
                 window = min(EQ47_WINDOW_START, window_start, length / 2)
-                env = gym.make(env_id, **options)
-                try:
-                    base = env.unwrapped
-                    dt = base.dt
-                    tau_hw = dt + base.options.actuator_time_constant
-                    tau_hw += base.options.measurement_delay * dt
-                    for product in products:
-                        lam = product / tau_hw
-                        agent = SMCSPO.from_env(env, nominal=table.nominal, lambda_d=lam)
-                        err, step, status, message = _eq47_episode(env, agent, seed, window)
-                        points.append(
-                            Eq47Point(
-                                env_id, delay, tau_hw, lam, product, err, step, status, message
-                            )
-                        )
-                finally:
-                    env.close()
-    return points
+                for product in products:
+                    tasks.append(
+                        (env_id, delay, options, str(table.nominal), product, seed, window)
+                    )
+    if pool is not None:
+        return pool.map(eq47_point, tasks, desc="smcspo-eval eq. (47)")
+    return [eq47_point(task) for task in tasks]
+
+
+def eq47_point(task: tuple[str, str, dict[str, Any], str, float, int, float]) -> Eq47Point:
+    """One point of :func:`eq47_sweep`, its SMCSPO episode measured.
+
+    ``task`` is ``(env id, delay, options, nominal, product, seed, window)``. A module-level
+    function, so that a pool's workers can call it.
+    """
+    import gymnasium as gym
+
+    from agents import SMCSPO
+    from smcspo_gym.sim.simulator import quiet_stdout
+
+    env_id, delay, options, nominal, product, seed, window = task
+    with quiet_stdout():
+        env = gym.make(env_id, **options)
+    try:
+        base = env.unwrapped
+        tau_hw = base.dt + base.options.actuator_time_constant
+        tau_hw += base.options.measurement_delay * base.dt
+        lam = product / tau_hw
+        agent = SMCSPO.from_env(env, nominal=nominal, lambda_d=lam)
+        err, step, status, message = _eq47_episode(env, agent, seed, window)
+        return Eq47Point(env_id, delay, tau_hw, lam, product, err, step, status, message)
+    finally:
+        env.close()
 
 
 def eq47_curve(points: Sequence[Eq47Point]) -> dict[str, Any]:

@@ -194,13 +194,26 @@ class Runner:
             self._sensing[run] = "encoder+tachometer" if tachometer else "encoder"
         return self._predictors[run]
 
-    def execute(self, runs: Iterable[Run], progress: bool = False) -> None:
-        """Prepare every run first (so bad input fails fast), then run the episodes."""
+    def execute(self, runs: Iterable[Run], progress: bool = False, pool: Any = None) -> None:
+        """Prepare every run first (so bad input fails fast), then run the episodes.
+
+        With a :class:`~smcspo_gym.evaluation.pool.Pool` of more than one worker, each episode
+        (a run and a seed) runs in a worker, which builds the run's env and agent anew
+        (:func:`run_one_episode`); the traces are the same, bit for bit.
+        """
         from tqdm import tqdm
 
         todo = [r for r in dict.fromkeys(runs) if r not in self.traces]
         for run in todo:
             self.prepare(run)
+        if pool is not None and pool.workers > 1:
+            tasks = [(run, seed) for run in todo for seed in self.seeds]
+            traces = pool.map(run_one_episode, tasks, desc="smcspo-eval episodes")
+            for i, run in enumerate(todo):
+                mine = traces[i * len(self.seeds) : (i + 1) * len(self.seeds)]
+                self.traces[run] = mine
+                self.summaries[run] = summarise(mine, self.window_start)
+            return
         with tqdm(
             total=len(todo) * len(self.seeds),
             disable=not progress,
@@ -231,6 +244,19 @@ class Runner:
         self._predictors.clear()
 
 
+def run_one_episode(task: tuple[Run, int]) -> Trace:
+    """One episode of a run under a seed, in a fresh env and agent (what a pool worker runs)."""
+    from smcspo_gym.sim.simulator import quiet_stdout
+
+    run, seed = task
+    with quiet_stdout():
+        env, predictor = build_agent(run)
+    try:
+        return run_episode(env, predictor, seed)
+    finally:
+        env.close()
+
+
 # ---------------------------------------------------------------------------------- evaluation
 def _env_info(env: gym.Env, condition: Condition) -> dict[str, Any]:
     base = env.unwrapped
@@ -254,6 +280,7 @@ def evaluate(
     window_start: float = DEFAULT_WINDOW_START,
     claims: bool = True,
     progress: bool = False,
+    workers: int | None = 1,
 ) -> Evaluation:
     """Run agents x envs x seeds and check the paper's claims.
 
@@ -267,12 +294,14 @@ def evaluate(
         window_start: Start of the metrics window, s.
         claims: Also run what the paper's claims need (see
             :func:`smcspo_gym.evaluation.claims.claim_runs`) and check them.
-        progress: Show a tqdm progress bar on stderr.
+        progress: Show a tqdm progress bar on stderr (the episodes, then the eq. (47) sweep).
+        workers: Processes that run the episodes (:class:`~smcspo_gym.evaluation.pool.Pool`;
+            ``None``: one per available core; 1: all here). The results do not depend on it.
 
     Raises:
         ValueError: For an unknown env, agent, option or nominal model, a bad option value, a
-            negative or non-integer seed, or a window start that is negative, not finite or
-            after the episodes' end.
+            negative or non-integer seed, a window start that is negative, not finite or
+            after the episodes' end, or fewer than one worker.
         FileNotFoundError: For a missing model file.
     """
     from smcspo_gym.envs.options import EnvOptions, env_option_names, unknown_option_message
@@ -304,6 +333,9 @@ def evaluate(
             EnvOptions.create(ROBOTS[gym.spec(env_id).kwargs["robot"]], **condition.kwargs)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{env_id}: {exc}") from None
+    from smcspo_gym.evaluation.pool import Pool
+
+    pool = Pool(workers, progress=progress)
     runner = Runner(seeds, window_start)
     try:
         tables: list[Table] = []
@@ -344,7 +376,7 @@ def evaluate(
         planned = [r for t in tables for r in t.runs]
         if claims:
             planned += claim_runs(tables)
-        runner.execute(planned, progress=progress)
+        runner.execute(planned, progress=progress, pool=pool)
         result = Evaluation(
             tables=tables,
             claims=[],
@@ -355,8 +387,9 @@ def evaluate(
             agents=[s.label for s in specs],
         )
         if claims:
-            result.sweeps["eq47"] = eq47_sweep(tables, runner.seeds[0], window_start)
+            result.sweeps["eq47"] = eq47_sweep(tables, runner.seeds[0], window_start, pool=pool)
             result.claims = paper_claims(result)
         return result
     finally:
+        pool.close()
         runner.close()
