@@ -171,6 +171,8 @@ class Runner:
         self.feedforward_levels: dict[Run, np.ndarray] = {}
         self.traces: dict[Run, list[Trace]] = {}
         self.summaries: dict[Run, Summary] = {}
+        #: The runs whose agent raised during an episode: ``{env, agent, nominal, seed, error}``.
+        self.errors: dict[Run, dict[str, Any]] = {}
 
     def env(self, condition: Condition, velocity_sensor: bool = False) -> gym.Env:
         """The (cached) env of a condition; building it checks the options."""
@@ -197,20 +199,30 @@ class Runner:
     def execute(self, runs: Iterable[Run], progress: bool = False, pool: Any = None) -> None:
         """Prepare every run first (so bad input fails fast), then run the episodes.
 
+        An agent that raises during an episode (a NaN or wrongly shaped action, an exception of
+        its own) fails its run only: the error, naming the agent, the env and the seed, goes to
+        :attr:`errors`, and the other runs go on, as a sweep keeps a failed row.
+
         With a :class:`~smcspo_gym.evaluation.pool.Pool` of more than one worker, each episode
         (a run and a seed) runs in a worker, which builds the run's env and agent anew
-        (:func:`run_one_episode`); the traces are the same, bit for bit.
+        (:func:`run_one_episode`); the traces are the same, bit for bit, and so are the errors
+        (a run's first failing seed).
         """
         from tqdm import tqdm
 
-        todo = [r for r in dict.fromkeys(runs) if r not in self.traces]
+        todo = [r for r in dict.fromkeys(runs) if r not in self.traces and r not in self.errors]
         for run in todo:
             self.prepare(run)
         if pool is not None and pool.workers > 1:
             tasks = [(run, seed) for run in todo for seed in self.seeds]
-            traces = pool.map(run_one_episode, tasks, desc="smcspo-eval episodes")
+            done = pool.map(run_one_episode, tasks, desc="smcspo-eval episodes")
             for i, run in enumerate(todo):
-                mine = traces[i * len(self.seeds) : (i + 1) * len(self.seeds)]
+                mine = done[i * len(self.seeds) : (i + 1) * len(self.seeds)]
+                pairs = zip(self.seeds, mine, strict=True)
+                failed = [(seed, r) for seed, r in pairs if isinstance(r, Exception)]
+                if failed:
+                    self.errors[run] = _run_error(run, *failed[0])
+                    continue
                 self.traces[run] = mine
                 self.summaries[run] = summarise(mine, self.window_start)
             return
@@ -225,9 +237,16 @@ class Runner:
                 env, predictor = self._predictors[run]
                 bar.set_postfix_str(f"{run.condition.env_id} {run.key}", refresh=False)
                 traces = []
-                for seed in self.seeds:
-                    traces.append(run_episode(env, predictor, seed))
+                for k, seed in enumerate(self.seeds):
+                    try:
+                        traces.append(run_episode(env, predictor, seed))
+                    except Exception as exc:
+                        self.errors[run] = _run_error(run, seed, exc)
+                        bar.update(len(self.seeds) - k)
+                        break
                     bar.update()
+                if run in self.errors:
+                    continue
                 self.traces[run] = traces
                 self.summaries[run] = summarise(traces, self.window_start)
 
@@ -244,8 +263,15 @@ class Runner:
         self._predictors.clear()
 
 
-def run_one_episode(task: tuple[Run, int]) -> Trace:
-    """One episode of a run under a seed, in a fresh env and agent (what a pool worker runs)."""
+def run_one_episode(task: tuple[Run, int]) -> Trace | Exception:
+    """One episode of a run under a seed, in a fresh env and agent (what a pool worker runs).
+
+    An exception of the episode (not of the env's or agent's making, which the parent has
+    checked) is returned, not raised, as :meth:`Runner.execute` records it (as a
+    ``RuntimeError`` with the same text if it cannot be pickled).
+    """
+    import pickle
+
     from smcspo_gym.sim.simulator import quiet_stdout
 
     run, seed = task
@@ -253,8 +279,28 @@ def run_one_episode(task: tuple[Run, int]) -> Trace:
         env, predictor = build_agent(run)
     try:
         return run_episode(env, predictor, seed)
+    except Exception as exc:
+        try:
+            pickle.dumps(exc)
+        except Exception:
+            return RuntimeError(f"{type(exc).__name__}: {exc}")
+        return exc
     finally:
         env.close()
+
+
+def _run_error(run: Run, seed: int, exc: Exception) -> dict[str, Any]:
+    """What :attr:`Runner.errors` records of a run whose episode raised."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    nominal = f" (nominal {run.nominal})" if run.nominal else ""
+    return {
+        "env": run.condition.env_id,
+        "agent": run.agent.label,
+        "nominal": run.nominal,
+        "seed": int(seed),
+        "error": f"agent {run.agent.label!r}{nominal} on {run.condition.env_id}, seed {seed}: "
+        f"{type(exc).__name__}: {text}",
+    }
 
 
 # ---------------------------------------------------------------------------------- evaluation
@@ -374,9 +420,17 @@ def evaluate(
                 if runs:
                     tables.append(Table(condition, nominal, runs))
         planned = [r for t in tables for r in t.runs]
-        if claims:
-            planned += claim_runs(tables)
-        runner.execute(planned, progress=progress, pool=pool)
+        needed = claim_runs(tables) if claims else []
+        runner.execute(planned + needed, progress=progress, pool=pool)
+        if runner.errors:  # keep what finished: the tables without the failed runs
+            tables = [
+                Table(t.condition, t.nominal, [r for r in t.runs if r not in runner.errors])
+                for t in tables
+            ]
+            tables = [t for t in tables if t.runs]
+            # the claims compare given runs: without one of them they cannot be measured
+            compared = [r for r in planned if r.agent.classical] + needed
+            claims = claims and not any(r in runner.errors for r in compared)
         result = Evaluation(
             tables=tables,
             claims=[],
@@ -385,6 +439,7 @@ def evaluate(
             seeds=list(runner.seeds),
             window_start=float(window_start),
             agents=[s.label for s in specs],
+            errors=list(runner.errors.values()),
         )
         if claims:
             result.sweeps["eq47"] = eq47_sweep(tables, runner.seeds[0], window_start, pool=pool)
