@@ -48,6 +48,7 @@ class BenchConfig:
         workers: Worker counts of the vector-env rows.
         sweep_episodes: Episodes of the sweep rows (section 6, issue 14); 0 leaves them out.
         sweep_seconds: Episode length of the sweep rows, s (the paper's 8 s).
+        quick: A ``--quick`` run: the table is marked as measuring nothing.
     """
 
     steps: int = 2000
@@ -56,6 +57,7 @@ class BenchConfig:
     workers: tuple[int, ...] = WORKERS
     sweep_episodes: int = 0
     sweep_seconds: float = 8.0
+    quick: bool = False
 
     def __post_init__(self) -> None:
         if int(self.steps) != self.steps or self.steps < 1:

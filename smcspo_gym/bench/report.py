@@ -17,10 +17,17 @@ def _format_value(value: float) -> str:
     return f"{value:.2f}"
 
 
+#: The mark of a ``--quick`` table: its sizes are too small for any figure (ratios above all) to
+#: mean anything.
+QUICK_NOTE = "tiny loops that check that everything runs; these figures and ratios measure nothing"
+
+
 def format_table(result: BenchResult) -> str:
     """The machine lines, then one table of every row, then the settings line."""
     m = result.machine
+    quick = result.config.quick
     lines = [
+        *([f"QUICK RUN (--quick): {QUICK_NOTE}", ""] if quick else []),
         f"CPU: {m['cpu']} ({m['cores']} cores, load average "
         f"{' '.join(map(str, m['load_average'])) or 'n/a'})",
         f"Python {m['python']} | pybullet {m['pybullet']} | numpy {m['numpy']} | "
@@ -63,6 +70,8 @@ def format_table(result: BenchResult) -> str:
         f"{c.steps} control steps per loop, best of {c.repeats} repeat(s), resets excluded; "
         f"total {result.seconds:.1f} s"
     )
+    if quick:
+        lines.append(f"QUICK RUN (--quick): {QUICK_NOTE}")
     return "\n".join(lines)
 
 
@@ -77,6 +86,7 @@ def to_json(result: BenchResult) -> dict[str, Any]:
             "env_ids": list(result.config.env_ids),
             "workers": list(result.config.workers),
             "statistic": "best of repeats; resets excluded",
+            "quick": result.config.quick,
         },
         "seconds": result.seconds,
         "rows": [asdict(row) for row in result.rows],

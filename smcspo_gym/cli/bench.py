@@ -96,7 +96,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         sweep = (
             {"sweep_episodes": 4, "sweep_seconds": 0.05} if args.quick else {"sweep_episodes": 16}
         )
-    config = bench.BenchConfig(steps=steps, repeats=repeats, env_ids=env_ids, **sweep)
+    config = bench.BenchConfig(
+        steps=steps, repeats=repeats, env_ids=env_ids, quick=args.quick, **sweep
+    )
     created: list[Path] = []
     if args.json:  # fail before the run, not after it; a missing folder is made, as eval's
         parent = Path(args.json).parent

@@ -196,6 +196,10 @@ def test_machine_lines_come_above_one_table_of_the_same_figures(quick_run: Any) 
     _, out, data, _ = quick_run
     lines = out.splitlines()
     machine = data["machine"]
+    # A --quick table says first and last that it measured nothing.
+    assert lines[0] == lines[-1] == "QUICK RUN (--quick): " + bench.report.QUICK_NOTE
+    assert data["settings"]["quick"] is True
+    lines = lines[2:]
     assert lines[0].startswith(f"CPU: {bench.cpu_model()}")
     assert f"Python {platform.python_version()}" in lines[1]
     assert f"pybullet {machine['pybullet']}" in lines[1] and machine["pybullet"] != "unknown"
@@ -259,6 +263,12 @@ def test_a_missing_json_folder_is_created_as_eval_and_train_do(tmp_path: Path) -
     with contextlib.redirect_stdout(io.StringIO()):
         assert cli.main(argv) == 0
     assert json.loads(target.read_text())["rows"]
+
+
+def test_a_full_size_table_is_not_marked_quick() -> None:
+    result = bench.BenchResult(bench.machine_info(), bench.BenchConfig())
+    assert "QUICK RUN" not in bench.format_table(result)
+    assert bench.to_json(result)["settings"]["quick"] is False
 
 
 def test_bench_has_a_version(capsys: Any) -> None:
