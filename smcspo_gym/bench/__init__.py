@@ -16,7 +16,9 @@ One :func:`run` measures, on one machine and in one process (plus its vector-env
    seconds per wall second);
 5. ``gymnasium.vector.AsyncVectorEnv`` with 1 and 2 workers: env steps/s in total; and, for
    comparison, 1 and 2 processes that each step an env of their own with no inter-process
-   traffic per step: how the env itself scales, apart from the vector env's pipes.
+   traffic per step: how the env itself scales, apart from the vector env's pipes;
+6. (``--sweep``) what a sweep costs; 7. (``--eval``) the default ``smcspo-eval`` run on 1 and
+   on every available core, with its CPU time and the load average.
 
 Every timed loop runs ``repeats`` times and the best (fastest) repeat is reported, which is the
 usual way to read throughput on a shared machine. Env resets are excluded from the timings.
@@ -56,6 +58,7 @@ from smcspo_gym.bench.config import (
     BenchResult,
     Row,
 )
+from smcspo_gym.bench.evaluation import eval_rows
 from smcspo_gym.bench.machine import _package_version as _package_version
 from smcspo_gym.bench.machine import cpu_model, machine_info
 from smcspo_gym.bench.raw_loop import _reference_start as _reference_start
@@ -93,6 +96,7 @@ __all__ = [
     "Row",
     "closed_loop",
     "cpu_model",
+    "eval_rows",
     "format_table",
     "machine_info",
     "predict_timing",
@@ -253,6 +257,8 @@ def run(config: BenchConfig | None = None, log: Callable[[str], None] | None = N
         result.rows.extend(_env_rows(env_id, config, log))
     if config.sweep_episodes:
         result.rows.extend(sweep_rows(config.sweep_episodes, config.sweep_seconds, log))
+    if config.eval_workers:
+        result.rows.extend(eval_rows(config.eval_workers, config.quick, log))
     result.rows.sort(key=lambda row: row.section)  # stable: env order kept within a section
     result.seconds = time.perf_counter() - start
     return result

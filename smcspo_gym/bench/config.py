@@ -48,6 +48,8 @@ class BenchConfig:
         workers: Worker counts of the vector-env rows.
         sweep_episodes: Episodes of the sweep rows (section 6, issue 14); 0 leaves them out.
         sweep_seconds: Episode length of the sweep rows, s (the paper's 8 s).
+        eval_workers: Worker counts of the ``smcspo-eval`` rows (section 7, issue 19); empty
+            leaves them out.
         quick: A ``--quick`` run: the table is marked as measuring nothing.
     """
 
@@ -57,6 +59,7 @@ class BenchConfig:
     workers: tuple[int, ...] = WORKERS
     sweep_episodes: int = 0
     sweep_seconds: float = 8.0
+    eval_workers: tuple[int, ...] = ()
     quick: bool = False
 
     def __post_init__(self) -> None:
@@ -71,6 +74,8 @@ class BenchConfig:
             raise ValueError(f"workers must be positive integers, got {self.workers!r}")
         if int(self.sweep_episodes) != self.sweep_episodes or self.sweep_episodes < 0:
             raise ValueError(f"sweep_episodes must be an integer >= 0, got {self.sweep_episodes!r}")
+        if any(isinstance(w, bool) or int(w) != w or w < 1 for w in self.eval_workers):
+            raise ValueError(f"eval_workers must be positive integers, got {self.eval_workers!r}")
         if not math.isfinite(self.sweep_seconds) or self.sweep_seconds <= 0:
             raise ValueError(f"sweep_seconds must be a positive time, got {self.sweep_seconds!r}")
 

@@ -62,6 +62,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--json", metavar="PATH", default=None, help="also write the figures to PATH as JSON"
     )
     parser.add_argument("--progress", action="store_true", help="print progress messages to stderr")
+    parser.add_argument(
+        "--eval",
+        action="store_true",
+        help="add section 7: the default smcspo-eval run (wall and CPU time, load average) on "
+        "1 worker and on every available core (--quick: one short episode)",
+    )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     parser.add_argument(
         "--sweep",
@@ -96,8 +102,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         sweep = (
             {"sweep_episodes": 4, "sweep_seconds": 0.05} if args.quick else {"sweep_episodes": 16}
         )
+    evaluation = {}
+    if args.eval:
+        from smcspo_gym.evaluation.pool import available_cores
+
+        evaluation = {"eval_workers": tuple(dict.fromkeys((1, available_cores())))}
     config = bench.BenchConfig(
-        steps=steps, repeats=repeats, env_ids=env_ids, quick=args.quick, **sweep
+        steps=steps, repeats=repeats, env_ids=env_ids, quick=args.quick, **sweep, **evaluation
     )
     created: list[Path] = []
     if args.json:  # fail before the run, not after it; a missing folder is made, as eval's

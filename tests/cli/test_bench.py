@@ -271,6 +271,25 @@ def test_a_full_size_table_is_not_marked_quick() -> None:
     assert bench.to_json(result)["settings"]["quick"] is False
 
 
+def test_the_eval_section_times_smcspo_eval_on_one_and_on_every_core(tmp_path: Path) -> None:
+    from smcspo_gym.evaluation.pool import available_cores
+
+    path = tmp_path / "bench.json"
+    argv = ["--quick", "--eval", "--steps", "2", "--env", "SCARA-v0", "--json", str(path)]
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert cli.main(argv) == 0
+    rows = {r["key"]: r for r in json.loads(path.read_text())["rows"] if r["section"] == 7}
+    counts = list(dict.fromkeys((1, available_cores())))
+    for count in counts:
+        wall, cpu = rows[f"eval_wall_{count}"], rows[f"eval_cpu_{count}"]
+        assert wall["unit"] == cpu["unit"] == "s" and wall["ratio_to"] == "1 worker"
+        assert math.isfinite(wall["value"]) and wall["value"] > 0 and cpu["value"] > 0
+        assert rows[f"eval_load_{count}"]["value"] >= 0
+    assert rows["eval_wall_1"]["ratio"] == 1.0
+    assert "smcspo-eval --quick stand-in, 1 worker" in out.getvalue()
+
+
 def test_bench_has_a_version(capsys: Any) -> None:
     from smcspo_gym import __version__
 
