@@ -380,7 +380,9 @@ def test_interrupted_run_writes_nothing(tmp_path: Path, monkeypatch: pytest.Monk
         raise KeyboardInterrupt
 
     monkeypatch.setattr(evaluation, "run_episode", interrupted)
-    code, _, stderr = run_cli([*TINY, "--out", str(tmp_path)])
+    # --workers 1: the episodes run in this process, where the patch is (a spawned worker would
+    # import the real run_episode)
+    code, _, stderr = run_cli([*TINY, "--workers", "1", "--out", str(tmp_path)])
     assert code == 130 and "interrupted" in stderr
     assert json.loads((tmp_path / "results.json").read_text()) == {"old": True}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results.json"]
@@ -491,6 +493,8 @@ def test_trained_spec_records_every_control_step(
         "0.01",
         "--no-claims",
         "--no-figures",
+        "--workers",
+        "1",  # the fake loader is patched in this process; a spawned worker would not see it
     ]
     code, _, stderr = run_cli([*args, "--quiet", "--out", str(out)])
     assert code == 0, stderr
