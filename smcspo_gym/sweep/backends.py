@@ -100,6 +100,10 @@ def _worker(conn: Connection) -> None:
     its own ``KeyboardInterrupt`` traceback.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # The imports every cell needs, before the first cell: its episode timeout starts when the
+    # worker takes it, and on a loaded machine these alone take seconds.
+    import smcspo_gym.evaluation.run  # noqa: F401  (gymnasium, the envs, the agents)
+
     while True:
         try:
             cell = conn.recv()

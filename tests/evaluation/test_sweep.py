@@ -469,7 +469,7 @@ def test_a_hung_episode_times_out_as_a_failed_row_and_the_sweep_goes_on(tmp_path
     out = tmp_path / "hung"
     argv = [
         "--env", ENV, "--agents", "sweep_agents:hangs", "smcspo", *TINY, "--workers", "1",
-        "--episode-timeout", "5", "--out", str(out), "--quiet", "--no-figures",
+        "--episode-timeout", "20", "--out", str(out), "--quiet", "--no-figures",
     ]  # fmt: skip
     start = time.perf_counter()
     assert main(argv) == 1
@@ -477,8 +477,8 @@ def test_a_hung_episode_times_out_as_a_failed_row_and_the_sweep_goes_on(tmp_path
     status = {r["agent"]: r for r in read_rows(out)}
     hung = status["sweep_agents:hangs"]
     assert hung["status"] == "failed"
-    assert "timed out: the episode ran longer than 5 s" in hung["error"]
-    assert float(hung["wall_seconds"]) >= 5.0
+    assert "timed out: the episode ran longer than 20 s" in hung["error"]
+    assert float(hung["wall_seconds"]) >= 20.0
     assert status["smcspo"]["status"] == "ok"  # the next cell ran on a fresh worker
     assert "1 failed" in capsys.readouterr().out
 
