@@ -15,6 +15,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Environments: environments.md
+  - "Conditions: measurement delay": conditions.md
   - Agents and observers: agents.md
   - Results:
       - Reproducing the paper: paper.md
