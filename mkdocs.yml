@@ -16,6 +16,7 @@ nav:
   - Getting started: getting-started.md
   - Environments: environments.md
   - Panda-v0: panda.md
+  - "Conditions: measurement delay": conditions.md
   - Agents and observers: agents.md
   - Your own arm: arms.md
   - Results:

@@ -10,6 +10,7 @@ Argument parsing only; the work is :func:`smcspo_gym.rl.train.train`. Examples::
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import warnings
@@ -17,8 +18,9 @@ from collections.abc import Sequence
 
 import gymnasium as gym
 
+from smcspo_gym import __version__
 from smcspo_gym.cli import positive_int as _positive_int
-from smcspo_gym.cli._common import folder_name
+from smcspo_gym.cli._common import emit, folder_name, guard_streams
 from smcspo_gym.envs.options import parse_set_options
 
 
@@ -149,8 +151,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--resume",
         action="store_true",
-        help="continue the run in --out from its last checkpoint, with its saved settings "
-        "(its replay buffer is a pickle: resume only runs you made)",
+        help="continue the run in --out from its last checkpoint, with its saved settings; its "
+        "replay buffer is read as plain arrays without unpickling (numpy.load with "
+        "allow_pickle=False), and a pickled buffer of an earlier version is refused",
     )
     p.add_argument(
         "--tensorboard",
@@ -159,7 +162,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="folder of SB3's own TensorBoard logs (default OUT/tensorboard); view them with "
         "tensorboard --logdir DIR",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar or progress lines (the final results table is still printed)",
+    )
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     return p
 
 
@@ -173,8 +181,28 @@ def _error(exc: BaseException) -> int:
     return 2
 
 
+def _interrupted(from_command_line: bool) -> int:
+    """Exit status 130; from the command line, exit at once, skipping the interpreter's teardown.
+
+    Everything is saved by then (atomically, fsync-ed). The teardown of torch and SB3's modules
+    alone took 7.6 s of the 8.6 s from SIGINT to exit on a loaded machine (load 14 on 2 cores),
+    which is what made a Ctrl-C slow to answer.
+    """
+    if from_command_line:
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(130)
+    return 130
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``smcspo-train``; returns the exit code (0 done, 130 interrupted, 2 bad input)."""
+    """Run ``smcspo-train``; returns the exit code (0 done, 130 interrupted, 2 bad input).
+
+    Called without ``argv`` (the command line), an interrupted run exits the process at once
+    after its checkpoint is saved (see :func:`_interrupted`).
+    """
+    guard_streams()
     try:
         args = build_parser().parse_args(argv)
     except _UsageError as exc:
@@ -219,14 +247,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             result = train(config)
     except KeyboardInterrupt:  # outside model.learn (evaluation, pure-RL comparison, start-up)
         print(f"smcspo-train: interrupted; what was saved is in {args.out}", file=sys.stderr)
-        return 130
+        return _interrupted(argv is None)
     except (ValueError, FileNotFoundError, ImportError, gym.error.Error) as exc:
         return _error(exc)
     if result["status"] == "interrupted":
-        return 130
+        return _interrupted(argv is None)
+    emit(summary_table(result["evaluation"]))  # the results: printed also with --quiet
     if not args.quiet:
-        print(summary_table(result["evaluation"]))
-        print(
+        emit(
             f"wrote {config.out}/model.zip, config.json, evaluation.json "
             f"({result['timesteps']} steps in {result['wall_s']:.0f} s)"
         )

@@ -180,18 +180,36 @@ class Runner:
             self._sensing[run] = "encoder+tachometer" if tachometer else "encoder"
         return self._predictors[run]
 
-    def execute(self, runs: Iterable[Run], progress: bool = False) -> None:
+    def execute(self, runs: Iterable[Run], progress: bool = False, pool: Any = None) -> None:
         """Prepare every run first (so bad input fails fast), then run the episodes.
 
         An agent that raises during an episode (a NaN or wrongly shaped action, an exception of
         its own) fails its run only: the error, naming the agent, the env and the seed, goes to
         :attr:`errors`, and the other runs go on, as a sweep keeps a failed row.
+
+        With a :class:`~smcspo_gym.evaluation.pool.Pool` of more than one worker, each episode
+        (a run and a seed) runs in a worker, which builds the run's env and agent anew
+        (:func:`run_one_episode`); the traces are the same, bit for bit, and so are the errors
+        (a run's first failing seed).
         """
         from tqdm import tqdm
 
         todo = [r for r in dict.fromkeys(runs) if r not in self.traces and r not in self.errors]
         for run in todo:
             self.prepare(run)
+        if pool is not None and pool.workers > 1:
+            tasks = [(run, seed) for run in todo for seed in self.seeds]
+            done = pool.map(run_one_episode, tasks, desc="smcspo-eval episodes")
+            for i, run in enumerate(todo):
+                mine = done[i * len(self.seeds) : (i + 1) * len(self.seeds)]
+                pairs = zip(self.seeds, mine, strict=True)
+                failed = [(seed, r) for seed, r in pairs if isinstance(r, Exception)]
+                if failed:
+                    self.errors[run] = _run_error(run, *failed[0])
+                    continue
+                self.traces[run] = mine
+                self.summaries[run] = summarise(mine, self.window_start)
+            return
         with tqdm(
             total=len(todo) * len(self.seeds),
             disable=not progress,
@@ -227,6 +245,32 @@ class Runner:
             env.close()
         self._envs.clear()
         self._predictors.clear()
+
+
+def run_one_episode(task: tuple[Run, int]) -> Trace | Exception:
+    """One episode of a run under a seed, in a fresh env and agent (what a pool worker runs).
+
+    An exception of the episode (not of the env's or agent's making, which the parent has
+    checked) is returned, not raised, as :meth:`Runner.execute` records it (as a
+    ``RuntimeError`` with the same text if it cannot be pickled).
+    """
+    import pickle
+
+    from smcspo_gym.sim.simulator import quiet_stdout
+
+    run, seed = task
+    with quiet_stdout():
+        env, predictor = build_agent(run)
+    try:
+        return run_episode(env, predictor, seed)
+    except Exception as exc:
+        try:
+            pickle.dumps(exc)
+        except Exception:
+            return RuntimeError(f"{type(exc).__name__}: {exc}")
+        return exc
+    finally:
+        env.close()
 
 
 def _run_error(run: Run, seed: int, exc: Exception) -> dict[str, Any]:
@@ -266,6 +310,7 @@ def evaluate(
     window_start: float = DEFAULT_WINDOW_START,
     claims: bool = True,
     progress: bool = False,
+    workers: int | None = 1,
 ) -> Evaluation:
     """Run agents x envs x seeds and check the paper's claims.
 
@@ -279,21 +324,22 @@ def evaluate(
         window_start: Start of the metrics window, s.
         claims: Also run what the paper's claims need (see
             :func:`smcspo_gym.evaluation.claims.claim_runs`) and check them.
-        progress: Show a tqdm progress bar on stderr.
+        progress: Show a tqdm progress bar on stderr (the episodes, then the eq. (47) sweep).
+        workers: Processes that run the episodes (:class:`~smcspo_gym.evaluation.pool.Pool`;
+            ``None``: one per available core; 1: all here). The results do not depend on it.
 
     Raises:
         ValueError: For an unknown env, agent, option or nominal model, a bad option value, a
-            negative or non-integer seed, or a window start that is negative, not finite or
-            after the episodes' end.
+            negative or non-integer seed, a window start that is negative, not finite or
+            after the episodes' end, or fewer than one worker.
         FileNotFoundError: For a missing model file.
     """
-    from smcspo_gym.envs.options import env_option_names
+    from smcspo_gym.envs.options import EnvOptions, env_option_names, unknown_option_message
+    from smcspo_gym.envs.robots import ROBOTS
 
     unknown = sorted(set(options or {}) - set(env_option_names()))
     if unknown:
-        raise ValueError(
-            f"unknown env option {unknown[0]!r}; options are: {', '.join(env_option_names())}"
-        )
+        raise ValueError(unknown_option_message(unknown[0]))
     specs = [parse_agent(a) for a in agents]
     if not specs:
         raise ValueError("no agents given")
@@ -312,7 +358,14 @@ def evaluate(
     if window_start < 0:
         raise ValueError(f"the metrics window start must be >= 0 s, got {window_start:g}")
     for env_id in env_ids:
-        Condition.of(env_id)  # an unknown env id fails before anything runs
+        condition = Condition.of(env_id, options)  # an unknown env id fails before anything runs
+        try:  # a bad value is named here, not by gym.make with its whole kwargs dict
+            EnvOptions.create(ROBOTS[gym.spec(env_id).kwargs["robot"]], **condition.kwargs)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{env_id}: {exc}") from None
+    from smcspo_gym.evaluation.pool import Pool
+
+    pool = Pool(workers, progress=progress)
     runner = Runner(seeds, window_start)
     try:
         tables: list[Table] = []
@@ -352,7 +405,7 @@ def evaluate(
                     tables.append(Table(condition, nominal, runs))
         planned = [r for t in tables for r in t.runs]
         needed = claim_runs(tables) if claims else []
-        runner.execute(planned + needed, progress=progress)
+        runner.execute(planned + needed, progress=progress, pool=pool)
         if runner.errors:  # keep what finished: the tables without the failed runs
             tables = [
                 Table(t.condition, t.nominal, [r for r in t.runs if r not in runner.errors])
@@ -373,8 +426,9 @@ def evaluate(
             errors=list(runner.errors.values()),
         )
         if claims:
-            result.sweeps["eq47"] = eq47_sweep(tables, runner.seeds[0], window_start)
+            result.sweeps["eq47"] = eq47_sweep(tables, runner.seeds[0], window_start, pool=pool)
             result.claims = paper_claims(result)
         return result
     finally:
+        pool.close()
         runner.close()

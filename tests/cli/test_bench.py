@@ -196,6 +196,10 @@ def test_machine_lines_come_above_one_table_of_the_same_figures(quick_run: Any) 
     _, out, data, _ = quick_run
     lines = out.splitlines()
     machine = data["machine"]
+    # A --quick table says first and last that it measured nothing.
+    assert lines[0] == lines[-1] == "QUICK RUN (--quick): " + bench.report.QUICK_NOTE
+    assert data["settings"]["quick"] is True
+    lines = lines[2:]
     assert lines[0].startswith(f"CPU: {bench.cpu_model()}")
     assert f"Python {platform.python_version()}" in lines[1]
     assert f"pybullet {machine['pybullet']}" in lines[1] and machine["pybullet"] != "unknown"
@@ -239,7 +243,9 @@ def test_bad_arguments_exit_with_usage_error(argv: list[str], capsys: Any) -> No
 
 
 def test_unwritable_json_is_a_one_line_error(tmp_path: Path, capsys: Any) -> None:
-    target = tmp_path / "missing-folder" / "bench.json"
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    target = afile / "bench.json"  # a parent that is a file: not "no such directory"
     assert (
         cli.main(["--steps", "2", "--repeats", "1", "--env", "SCARA-v0", "--json", str(target)])
         == 1
@@ -247,8 +253,49 @@ def test_unwritable_json_is_a_one_line_error(tmp_path: Path, capsys: Any) -> Non
     captured = capsys.readouterr()
     err = captured.err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("smcspo-bench: cannot write")
+    assert f"{afile} is a file, not a folder" in err[0]
     assert captured.out == ""  # refused before the run, not after it
-    assert not target.parent.exists()
+
+
+def test_a_missing_json_folder_is_created_as_eval_and_train_do(tmp_path: Path) -> None:
+    target = tmp_path / "missing" / "folder" / "bench.json"
+    argv = ["--steps", "2", "--repeats", "1", "--env", "SCARA-v0", "--json", str(target)]
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert cli.main(argv) == 0
+    assert json.loads(target.read_text())["rows"]
+
+
+def test_a_full_size_table_is_not_marked_quick() -> None:
+    result = bench.BenchResult(bench.machine_info(), bench.BenchConfig())
+    assert "QUICK RUN" not in bench.format_table(result)
+    assert bench.to_json(result)["settings"]["quick"] is False
+
+
+def test_the_eval_section_times_smcspo_eval_on_one_and_on_every_core(tmp_path: Path) -> None:
+    from smcspo_gym.evaluation.pool import available_cores
+
+    path = tmp_path / "bench.json"
+    argv = ["--quick", "--eval", "--steps", "2", "--env", "SCARA-v0", "--json", str(path)]
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert cli.main(argv) == 0
+    rows = {r["key"]: r for r in json.loads(path.read_text())["rows"] if r["section"] == 7}
+    counts = list(dict.fromkeys((1, available_cores())))
+    for count in counts:
+        wall, cpu = rows[f"eval_wall_{count}"], rows[f"eval_cpu_{count}"]
+        assert wall["unit"] == cpu["unit"] == "s" and wall["ratio_to"] == "1 worker"
+        assert math.isfinite(wall["value"]) and wall["value"] > 0 and cpu["value"] > 0
+        assert rows[f"eval_load_{count}"]["value"] >= 0
+    assert rows["eval_wall_1"]["ratio"] == 1.0
+    assert "smcspo-eval --quick stand-in, 1 worker" in out.getvalue()
+
+
+def test_bench_has_a_version(capsys: Any) -> None:
+    from smcspo_gym import __version__
+
+    with pytest.raises(SystemExit) as info:
+        cli.main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out.strip() == f"smcspo-bench {__version__}"
 
 
 def test_config_rejects_nonsense() -> None:

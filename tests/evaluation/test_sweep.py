@@ -155,6 +155,31 @@ def test_a_cell_key_hashes_the_full_resolved_spec():
     assert key != cell_key(__version__, ENV, options, "smcspo", "paper", 0, 1.0)
 
 
+def test_a_trained_agents_cell_key_hashes_the_model_files_content_not_its_path(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "model.zip").write_bytes(b"the first model")
+    (run / "config.json").write_text('{"algo": "sac"}')
+
+    def keys(agent: str) -> list[str]:
+        return [c.key for c in tiny_spec(agents=(agent,), grid={"payload_kg": [0]}).cells()]
+
+    first = keys(f"residual:{run / 'model.zip'}")
+    assert keys(f"residual:{run / 'model.zip'}") == first  # same content, same cells
+    (run / "model.zip").write_bytes(b"a model retrained at the same path")
+    retrained = keys(f"residual:{run / 'model.zip'}")
+    assert set(retrained).isdisjoint(first)  # new cells: the rerun runs them
+    (run / "config.json").write_text('{"algo": "sac", "residual": {"scale": 0.5}}')
+    assert set(keys(f"residual:{run / 'model.zip'}")).isdisjoint(retrained)
+    (run / "model.zip").write_bytes(b"the first model")
+    (run / "config.json").write_text('{"algo": "sac"}')
+    assert keys(f"residual:{run / 'model.zip'}") == first
+    # A run folder names the same files as its model.zip: the same content hash.
+    from smcspo_gym.sweep.agent_specs import model_digest
+
+    assert model_digest(str(run)) == model_digest(str(run / "model.zip"))
+
+
 # ---------------------------------------------------------------------------------- rows
 @pytest.fixture(scope="module")
 def local_run(tmp_path_factory) -> tuple[Path, Any]:
@@ -438,6 +463,72 @@ def test_an_episode_that_raises_or_kills_its_worker_is_a_failed_row_and_the_swee
     assert "6 failed" in capsys.readouterr().out
     assert main(argv) == 1  # a rerun runs nothing again and still reports the failures
     assert len(read_rows(out)) == 8
+
+
+def test_a_hung_episode_times_out_as_a_failed_row_and_the_sweep_goes_on(tmp_path, capsys):
+    out = tmp_path / "hung"
+    argv = [
+        "--env", ENV, "--agents", "sweep_agents:hangs", "smcspo", *TINY, "--workers", "1",
+        "--episode-timeout", "20", "--out", str(out), "--quiet", "--no-figures",
+    ]  # fmt: skip
+    start = time.perf_counter()
+    assert main(argv) == 1
+    assert time.perf_counter() - start < 120  # not hung for ever
+    status = {r["agent"]: r for r in read_rows(out)}
+    hung = status["sweep_agents:hangs"]
+    assert hung["status"] == "failed"
+    assert "timed out: the episode ran longer than 20 s" in hung["error"]
+    assert float(hung["wall_seconds"]) >= 20.0
+    assert status["smcspo"]["status"] == "ok"  # the next cell ran on a fresh worker
+    assert "1 failed" in capsys.readouterr().out
+
+
+def test_ctrl_c_on_a_local_sweep_prints_one_tidy_line_and_no_worker_tracebacks(tmp_path):
+    out = tmp_path / "interrupted"
+    path = os.pathsep.join([str(TESTS), *filter(None, [os.environ.get("PYTHONPATH")])])
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "smcspo_gym.cli.sweep", "--env", ENV, "--agents"]
+        + ["sweep_agents:hangs", *TINY, "--seeds", "0", "1", "--workers", "2"]
+        + ["--out", str(out), "--quiet", "--no-figures"],
+        env={**os.environ, "PYTHONPATH": path},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own process group, as a terminal's job
+    )
+    try:
+        deadline = time.monotonic() + 300
+        while not (out / "sweep.json").exists():
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.2)
+        time.sleep(3.0)  # the workers are started (or starting) and hold their cells
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole group
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert err.strip().splitlines() == [
+        "smcspo-sweep: error: interrupted; the rows written so far are kept, rerun to resume"
+    ]
+
+
+def test_the_default_episode_timeout_grows_with_the_episode_and_bad_timeouts_are_refused(capsys):
+    from smcspo_gym.sweep.backends import TIMEOUT_BASE, TIMEOUT_PER_SECOND, episode_timeout
+
+    (cell,) = tiny_spec(agents=("smcspo",), grid={"payload_kg": [0]}, seeds=(0,)).cells()
+    assert cell.episode_seconds == 0.05
+    assert episode_timeout(cell, None) == TIMEOUT_BASE + TIMEOUT_PER_SECOND * 0.05
+    (default,) = SweepSpec.build(envs=[ENV], agents=["smcspo"]).cells()
+    assert episode_timeout(default, None) == 220.0  # 8 s episodes
+    assert episode_timeout(default, 0.0) is None and episode_timeout(default, 3) == 3.0
+    for bad in (-1.0, float("nan"), "5", True):
+        with pytest.raises(ValueError, match="episode timeout"):
+            LocalBackend(1, episode_timeout=bad)
+    with pytest.raises(SystemExit):
+        main(["--episode-timeout", "-1"])
+    assert "--episode-timeout" in capsys.readouterr().err
 
 
 @pytest.mark.slow  # about 10 s; CI runs it (pytest runs every test there)
