@@ -19,6 +19,15 @@ episodes) of an ``n``-joint signal:
 - the torque change per step: ``u_k - u_(k-1)``, ``0`` at the first step
   (:func:`torque_steps`).
 
+The control activity is the RMS of the torque change per control step, per joint
+(``Summary.rms_torque_step``, :func:`rms` of :func:`torque_steps`) and as a norm
+(``Summary.torque_step_norm_rms``, :func:`norm_rms` of the same), N*m per step. The first step's
+change is counted as ``0`` (there is no torque before ``u_0`` to change from; counting ``u_0``
+itself would charge the torque that holds the arm up as "activity"), and it is a sample like any
+other: with ``T`` steps in the window the mean is over ``T`` changes. Each episode's changes are
+taken within that episode (never across two episodes), then windowed and pooled as the error is:
+the change ``u_k - u_(k-1)`` belongs to step ``k``'s sample.
+
 The tracking error is ``e = q - q_ref`` (true ``q``). Which instants are its samples is the one
 choice the two evaluations make differently, and :func:`summarise` takes it as ``samples``:
 
@@ -148,6 +157,8 @@ class Summary:
         samples: Samples in the window, over all seeds.
         failures: ``info["failure"]`` of each episode that ended early.
         torque_norm_rms: RMS of the torque norm ``||u||``, N*m.
+        torque_step_norm_rms: RMS of the norm of the torque change per control step,
+            ``sqrt(mean_k sum_j (u_kj - u_(k-1)j)^2)``, N*m: the control activity as one number.
     """
 
     rms_error: np.ndarray
@@ -160,6 +171,7 @@ class Summary:
     samples: int
     failures: tuple[str, ...]
     torque_norm_rms: float = math.nan
+    torque_step_norm_rms: float = math.nan
 
 
 # ---------------------------------------------------------------------------------- metrics
@@ -227,6 +239,7 @@ def summarise(traces: Sequence[Trace], window_start: float, samples: Samples = "
         samples=len(err),
         failures=tuple(tr.failure for tr in traces if tr.failure),
         torque_norm_rms=norm_rms(torque),
+        torque_step_norm_rms=norm_rms(steps),
     )
 
 

@@ -55,6 +55,7 @@ def to_json(ev: Evaluation, extra: Mapping[str, Any] | None = None) -> dict[str,
                 "sensing": ev.runner.sensing(run),
                 "error_norm_rms": s.error_norm_rms,
                 "ratio_vs_smcspo": ev.ratio(run, table),
+                "torque_step_norm_rms": s.torque_step_norm_rms,
                 "episodes": [
                     {"seed": tr.seed, "steps": len(tr.time), "failure": tr.failure}
                     for tr in ev.traces(run)
@@ -65,6 +66,7 @@ def to_json(ev: Evaluation, extra: Mapping[str, Any] | None = None) -> dict[str,
                         "max_error": s.max_error[j],
                         "mean_error": s.mean_error[j],
                         "rms_torque": s.rms_torque[j],
+                        "rms_torque_step": s.rms_torque_step[j],
                     }
                     for j, name in enumerate(names)
                 },
@@ -83,6 +85,8 @@ def to_json(ev: Evaluation, extra: Mapping[str, Any] | None = None) -> dict[str,
             "mean_error": "rad",
             "rms_torque": "N*m",
             "error_norm_rms": "rad",
+            "rms_torque_step": "N*m (RMS torque change per control step)",
+            "torque_step_norm_rms": "N*m (RMS of its norm over joints)",
         },
         "seeds": ev.seeds,
         "agents": ev.agents,
@@ -120,6 +124,8 @@ CSV_FIELDS = (
     "ratio_vs_smcspo",
     "episodes",
     "failures",
+    "rms_torque_step_Nm",
+    "torque_step_norm_rms_Nm",
 )
 
 
@@ -149,6 +155,8 @@ def to_csv(ev: Evaluation) -> str:
                         "ratio_vs_smcspo": "" if ratio is None else f"{ratio:.4f}",
                         "episodes": len(ev.traces(run)),
                         "failures": len(s.failures),
+                        "rms_torque_step_Nm": f"{s.rms_torque_step[j]:.6e}",
+                        "torque_step_norm_rms_Nm": f"{s.torque_step_norm_rms:.6e}",
                     }
                 )
     return buf.getvalue()

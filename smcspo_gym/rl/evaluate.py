@@ -25,9 +25,11 @@ feedforward with the plant's true levels, an oracle (the upper reference, not a 
 Metrics, over every control step of one deterministic episode per reference
 (:func:`smcspo_gym.episodes.summarise` with ``samples="after"``: the error is sampled at the
 state each torque led to, window from 0 s): ``rms_error = sqrt(mean_t sum_j (q_j - q_ref_j)^2)``
-(rad, true ``q``) and ``rms_torque = sqrt(mean_t sum_j u_j^2)`` (N*m, the torque applied), with
-their per-joint RMS. A metric that is not finite (an episode whose state became non-finite) is
-written as ``null``.
+(rad, true ``q``), ``rms_torque = sqrt(mean_t sum_j u_j^2)`` (N*m, the torque applied) and the
+control activity ``rms_torque_step = sqrt(mean_t sum_j (u_j(t) - u_j(t - dt))^2)`` (N*m per
+control step, the first step's change counted as 0: ``Summary.torque_step_norm_rms``), with
+their per-joint RMS. A set pools its references' steps. A metric that is not finite (an episode
+whose state became non-finite) is written as ``null``.
 """
 
 from __future__ import annotations
@@ -200,6 +202,8 @@ def policy_metrics(
         "max_abs_error": _finite(float(np.max(s.max_error))),
         "rms_torque": _finite(s.torque_norm_rms),
         "rms_torque_per_joint": [_finite(v) for v in s.rms_torque.tolist()],
+        "rms_torque_step": _finite(s.torque_step_norm_rms),
+        "rms_torque_step_per_joint": [_finite(v) for v in s.rms_torque_step.tolist()],
         "steps": trace.steps,
         "completed": trace.steps == episode_steps and trace.failure is None,
         "failure": trace.failure,
@@ -218,6 +222,24 @@ def _pooled(per_ref: list[dict[str, Any]]) -> dict[str, Any]:
         values = np.array([math.nan if m[key] is None else m[key] for m in per_ref])
         pooled[key] = _finite(float(np.sqrt(np.sum(values**2 * steps) / np.sum(steps))))
     pooled["completed"] = all(m["completed"] for m in per_ref)
+    # The control activity (added later: after the older keys, so they keep their order).
+    if all("rms_torque_step" in m for m in per_ref):
+        values = np.array(
+            [math.nan if m["rms_torque_step"] is None else m["rms_torque_step"] for m in per_ref]
+        )
+        pooled["rms_torque_step"] = _finite(
+            float(np.sqrt(np.sum(values**2 * steps) / np.sum(steps)))
+        )
+        joints = np.array(
+            [
+                [math.nan if v is None else v for v in m["rms_torque_step_per_joint"]]
+                for m in per_ref
+            ]
+        )
+        pooled["rms_torque_step_per_joint"] = [
+            _finite(float(v))
+            for v in np.sqrt(np.sum(joints**2 * steps[:, None], axis=0) / np.sum(steps))
+        ]
     return pooled
 
 
@@ -334,7 +356,9 @@ def evaluate_run(
         "sets": sets,
         "per_reference": per_ref,
         "notes": (
-            "rms_error in rad (norm over joints), rms_torque in N*m; one deterministic episode "
+            "rms_error in rad (norm over joints), rms_torque in N*m; rms_torque_step: RMS torque "
+            "change per control step in N*m (norm over joints; 0 at the first step); "
+            "one deterministic episode "
             f"per reference; held-out references drawn with seed {EVAL_SEED}; the paper "
             "reference is the robot's own default reference; smcspo_ff: Coulomb feedforward "
             "levels identified once on the paper reference; smcspo_ff_oracle: the plant's true "
@@ -343,11 +367,15 @@ def evaluate_run(
     }
 
 
+def _number(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3f}"
+
+
 def summary_table(evaluation: dict[str, Any]) -> str:
     """A plain-text table of an evaluation's two sets (``smcspo_ff_oracle`` marked an oracle)."""
     lines = [
         f"{'set':<10}{'agent':<26}{'RMS error (mrad)':>18}{'RMS torque (N*m)':>18}"
-        f"{'error vs SMCSPO':>17}{'torque vs SMCSPO':>18}"
+        f"{'error vs SMCSPO':>17}{'torque vs SMCSPO':>18}{'RMS du/step (N*m)':>19}"
     ]
     labels = {"smcspo_ff_oracle": "smcspo_ff_oracle (oracle)"}
     for set_name, summary in evaluation["sets"].items():
@@ -365,6 +393,6 @@ def summary_table(evaluation: dict[str, Any]) -> str:
             du = m["rms_torque"] / base["rms_torque"] - 1.0
             lines.append(
                 f"{set_name:<10}{label:<26}{1e3 * m['rms_error']:>18.3f}{m['rms_torque']:>18.2f}"
-                f"{100 * de:>16.1f}%{100 * du:>17.1f}%{flag}"
+                f"{100 * de:>16.1f}%{100 * du:>17.1f}%{_number(m.get('rms_torque_step')):>19}{flag}"
             )
     return "\n".join(lines)

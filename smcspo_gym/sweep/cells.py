@@ -36,6 +36,7 @@ METRICS: tuple[tuple[str, str, bool], ...] = (
     ("rms_torque", "rms_torque", True),
     ("torque_norm_rms", "torque_norm_rms", False),
     ("rms_torque_step", "rms_torque_step", True),
+    ("torque_step_norm_rms", "torque_step_norm_rms", False),
 )
 
 

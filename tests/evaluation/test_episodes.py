@@ -55,6 +55,28 @@ def test_rms_definitions_match_the_formulas_written_out() -> None:
     assert np.all(np.isnan(rms(np.zeros((0, 2)))))
 
 
+def test_control_activity_is_the_rms_torque_change_per_step_by_hand() -> None:
+    # Two joints, four steps: u = [1, 0], [3, 0], [3, -4], [0, 0]. The changes are
+    # [0, 0] (the first step counts as no change), [2, 0], [0, -4], [-3, 4].
+    torque = np.array([[1.0, 0.0], [3.0, 0.0], [3.0, -4.0], [0.0, 0.0]])
+    q = np.zeros((5, 2))
+    s = summarise([_trace(q, torque)], 0.0)
+    # per joint: sqrt((0 + 4 + 0 + 9) / 4), sqrt((0 + 0 + 16 + 16) / 4)
+    np.testing.assert_allclose(s.rms_torque_step, [math.sqrt(13 / 4), math.sqrt(8.0)], rtol=1e-15)
+    # the norm: sqrt((0 + 4 + 16 + 25) / 4)
+    assert s.torque_step_norm_rms == pytest.approx(math.sqrt(45 / 4), rel=1e-15)
+    # A window from 1 s (steps 2 and 3, t = 1.0, 1.5): the change into step 2 is counted
+    # (3 -> 3, 0 -> -4), the first step's convention only applies at k = 0.
+    late = summarise([_trace(q, torque)], 1.0)
+    assert late.torque_step_norm_rms == pytest.approx(math.sqrt((16 + 25) / 2), rel=1e-15)
+    # Two episodes pool their changes, each taken within its episode: the second episode's
+    # first step (u = [5, 5]) counts as 0, not as 5 - 0 from the first episode's last torque.
+    other = np.array([[5.0, 5.0], [5.0, 6.0]])
+    pooled = summarise([_trace(q, torque), _trace(np.zeros((3, 2)), other)], 0.0)
+    assert pooled.torque_step_norm_rms == pytest.approx(math.sqrt((45 + 0 + 1) / 6), rel=1e-15)
+    np.testing.assert_allclose(pooled.rms_torque_step, [math.sqrt(13 / 6), math.sqrt(33 / 6)])
+
+
 def test_before_and_after_samples_pick_the_states_either_side_of_each_torque() -> None:
     q = np.array([[0.0], [1.0], [2.0], [3.0]])  # t = 0, 0.5, 1.0, 1.5
     torque = np.array([[1.0], [1.0], [4.0]])

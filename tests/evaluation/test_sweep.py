@@ -193,6 +193,7 @@ def test_each_row_is_one_episode_measured_by_the_one_metrics_definition(local_ru
         assert int(row["steps"]) == trace.steps == 30
         assert float(row["error_norm_rms"]) == summary.error_norm_rms
         assert float(row["torque_norm_rms"]) == summary.torque_norm_rms
+        assert float(row["torque_step_norm_rms"]) == summary.torque_step_norm_rms > 0
         for j in range(3):
             assert float(row[f"rms_error_j{j + 1}"]) == summary.rms_error[j]
             assert float(row[f"max_error_j{j + 1}"]) == summary.max_error[j]

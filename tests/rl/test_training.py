@@ -83,6 +83,8 @@ def test_short_smcspo_train_run_writes_loads_and_evaluates(tmp_path, capsys) -> 
         summary = evaluation["sets"][set_name]
         for agent in ("smcspo", "residual"):
             assert summary[agent]["rms_error"] > 0 and summary[agent]["rms_torque"] > 0
+            assert summary[agent]["rms_torque_step"] > 0  # the control activity, every set
+            assert len(summary[agent]["rms_torque_step_per_joint"]) == 3
         assert summary["pure_rl"] is None  # not asked for
         assert set(summary["residual_vs_smcspo"]) == {"error_reduction", "torque_increase"}
     assert evaluation["training"]["timesteps"] == 2500
