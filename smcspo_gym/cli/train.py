@@ -5,6 +5,7 @@ Argument parsing only; the work is :func:`smcspo_gym.rl.train.train`. Examples::
     smcspo-train --env PUMA560-v0 --algo sac --timesteps 30000 --seed 0 --out runs/sac-residual
     smcspo-train --env PUMA560-v0 --algo sac --no-residual --out runs/sac-pure
     smcspo-train --out runs/sac-residual --resume
+    smcspo-train --base ctm:tde --torque-change-penalty 100 --out runs/sac-smooth
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from collections.abc import Sequence
 import gymnasium as gym
 
 from smcspo_gym.cli import positive_int as _positive_int
+from smcspo_gym.cli._common import non_negative_float
 from smcspo_gym.envs.options import parse_set_options
 
 
@@ -122,6 +124,15 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"control steps each residual action is held (default {d.hold_steps})",
     )
     p.add_argument(
+        "--torque-change-penalty",
+        type=non_negative_float,
+        default=None,
+        metavar="WEIGHT",
+        help="weight of the training reward's smoothness term, the env option "
+        "torque_change_penalty: -WEIGHT * sum(((u_k - u_(k-1)) / limit)^2) per control step "
+        "(default: none, 0); training only, recorded in config.json's train_env_kwargs",
+    )
+    p.add_argument(
         "--pure-rl",
         default=None,
         metavar="RUN|train",
@@ -187,6 +198,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.resume:  # the run's own settings; only --timesteps (if given) and --quiet apply
             config = saved_config(args.out, resume=True, **steps, **shown)
         else:
+            penalty = {}
+            if args.torque_change_penalty is not None:  # training only: the reward's terms
+                train_env = dict(TrainConfig(env_id=args.env).train_env_kwargs)
+                train_env["torque_change_penalty"] = args.torque_change_penalty
+                penalty = {"train_env_kwargs": train_env}
             config = TrainConfig(
                 env_id=args.env,
                 algo=args.algo,
@@ -201,6 +217,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 checkpoint_freq=args.checkpoint_freq,
                 eval_freq=args.eval_freq,
                 pure_rl=args.pure_rl,
+                **penalty,
                 **steps,
                 **shown,
             )

@@ -140,6 +140,15 @@ OPTIONS: dict[str, Option] = {
             "log: -log(1 + sum((e/scale)^2)), O(1) to O(10) per step; quadratic: -sum((e/scale)^2)",
         ),
         Option("reward_torque_weight", "float", "1e-3", "", "weight of the reward's torque term"),
+        Option(
+            "torque_change_penalty",
+            "float",
+            "0.0",
+            "",
+            "weight of the reward's torque-change term, "
+            "-w * sum(((u_k - u_(k-1)) / limit)^2) per control step (0: none; the first step's "
+            "change counts as 0)",
+        ),
         # Plant and sensor conditions (issue 14). None may change at reset: each is part of the
         # plant or the sensors an episode is run on, fixed for the env's life.
         Option(
@@ -294,6 +303,7 @@ class EnvOptions:
     measurement_delay: int = 0
     encoder_noise: float = 0.0
     mass_scale: float = 1.0
+    torque_change_penalty: float = 0.0
 
     @classmethod
     def create(cls, spec: RobotSpec, **kwargs: Any) -> EnvOptions:
@@ -388,6 +398,9 @@ class EnvOptions:
             measurement_delay=_whole("measurement_delay", given("measurement_delay", 0)),
             encoder_noise=noise,
             mass_scale=_positive("mass_scale", given("mass_scale", 1.0)),
+            torque_change_penalty=_non_negative(
+                "torque_change_penalty", given("torque_change_penalty", 0.0)
+            ),
         )
 
     def as_kwargs(self) -> dict[str, Any]:

@@ -84,7 +84,7 @@ class ArmTrackingEnv(gym.Env):
     the readings of ``d`` control steps before; the reference parts are not delayed.
 
     ## Rewards
-    ``reward = reward_tracking + reward_torque``, both terms in ``info``, with
+    ``reward = reward_tracking + reward_torque + reward_torque_change``, the terms in ``info``, with
     ``x = sum((q - q_ref)^2) / reward_error_scale^2`` (true, not measured, ``q``) and
 
     - ``reward_tracking = -log(1 + x)`` (``reward_shape="log"``, the default): about ``-x`` for
@@ -94,7 +94,13 @@ class ArmTrackingEnv(gym.Env):
       on the paper's PUMA motion (about 7 mrad) earns about -0.4 per step;
     - ``reward_tracking = -x`` (``reward_shape="quadratic"``, the default of smcspo-gym 0.1,
       which ``smcspo-train`` keeps for its runs and records in their config.json);
-    - ``reward_torque = -reward_torque_weight * sum((torque / limit)^2)``.
+    - ``reward_torque = -reward_torque_weight * sum((torque / limit)^2)``;
+    - ``reward_torque_change = -torque_change_penalty * sum(((u_k - u_(k-1)) / limit)^2)``, the
+      smoothness term: the torque change of this control step over the previous one, per joint
+      normalised by its torque limit (a dimensionless weight, like ``reward_torque_weight``). The
+      first step of an episode has no previous torque; its change counts as 0, as in the control
+      activity of :mod:`smcspo_gym.episodes`. With the default weight 0 the term is 0 and is not
+      added, so the reward is the sum of the two other terms, bit for bit.
 
     ## Info
     Every step: ``time`` (s, after the step), ``q``, ``qd`` (the true state), ``q_ref``,
@@ -143,6 +149,8 @@ class ArmTrackingEnv(gym.Env):
         reward_error_scale: Tracking-error scale of the reward, rad (default 0.01).
         reward_torque_weight: Weight of the torque term of the reward (default 1e-3).
         reward_shape: ``"log"`` (default) or ``"quadratic"``; see Rewards.
+        torque_change_penalty: Weight of the reward's torque-change (smoothness) term, >= 0
+            (default 0: none); see Rewards.
         actuator_time_constant: Time constant of a first-order lag of the motor torque behind
             the command, s (default 0: none), integrated exactly in every physics substep (see
             :mod:`smcspo_gym.sim.drive`); the lag state starts at 0 at every reset.
@@ -200,6 +208,8 @@ class ArmTrackingEnv(gym.Env):
         self.initial_offset = np.array(opts.initial_offset)
         self.reward_error_scale = opts.reward_error_scale
         self.reward_torque_weight = opts.reward_torque_weight
+        self.torque_change_penalty = opts.torque_change_penalty
+        self._last_torque: list[float] | None = None  # the previous control step's torque
         self._log_reward = opts.reward_shape == "log"
         self.render_mode = opts.render_mode
         self.trajectory = spec.reference() if opts.trajectory is None else opts.trajectory
@@ -507,6 +517,7 @@ class ArmTrackingEnv(gym.Env):
         self._reset_trajectory(self.trajectory, self.np_random)
         self.tachometer.reset(self.np_random)
         self._t = 0.0
+        self._last_torque = None
         ref = self._reference(0.0)
         self.sim.reset(np.array(ref[:n]) + offset, np.array(ref[n : 2 * n]))
         self._lower, self._upper = self.sim.lower.tolist(), self.sim.upper.tolist()
@@ -550,14 +561,24 @@ class ArmTrackingEnv(gym.Env):
         reward_torque = -self.reward_torque_weight * sum(
             [(u / lim) ** 2 for u, lim in zip(torque, self._limit_list)]
         )
+        reward = reward_tracking + reward_torque
+        previous = torque if self._last_torque is None else self._last_torque
+        self._last_torque = torque
+        reward_torque_change = 0.0
+        if self.torque_change_penalty:
+            reward_torque_change = -self.torque_change_penalty * sum(
+                [((u - p) / lim) ** 2 for u, p, lim in zip(torque, previous, self._limit_list)]
+            )
+            reward = reward + reward_torque_change
         info = self._info(self._q + self._qd + ref + torque + perturbation, _STEP_KEYS)
         info["reward_tracking"] = reward_tracking
         info["reward_torque"] = reward_torque
+        info["reward_torque_change"] = reward_torque_change
         if failure is not None:
             info["failure"] = failure
         return (
             np.array(self._obs),
-            reward_tracking + reward_torque,
+            reward,
             failure is not None,
             False,
             info,

@@ -25,7 +25,13 @@ ENV_IDS = list(smcspo_gym.ENV_IDS)
 N_JOINTS = {"SCARA-v0": 2, "PUMA560-v0": 3}
 SPECS = {"SCARA-v0": SCARA, "PUMA560-v0": PUMA560}
 RESET_KEYS = {"time", "q", "qd", "q_ref", "qd_ref", "qdd_ref"}
-STEP_KEYS = RESET_KEYS | {"torque", "perturbation", "reward_tracking", "reward_torque"}
+STEP_KEYS = RESET_KEYS | {
+    "torque",
+    "perturbation",
+    "reward_tracking",
+    "reward_torque",
+    "reward_torque_change",
+}
 #: check_env's advice that does not apply: torques in N*m are the documented action, and the
 #: observation holds unbounded angles and reference derivatives.
 ACCEPTED_CHECKER_ADVICE = (
