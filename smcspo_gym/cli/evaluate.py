@@ -9,10 +9,15 @@ Examples::
     smcspo-eval --agents smc:eso adrc ctm:dob         # the laws on observers, position-only
     smcspo-eval --agents mypackage.agents:make_agent  # bring your own: factory(env) -> agent
     smcspo-eval --suite observers --out results/observers   # the observer benchmark
+    smcspo-eval --suite frontier --out results/frontier --agents residual:runs/sac/model.zip
 
 ``--suite observers`` runs :func:`smcspo_gym.evaluation.observers.run_suite` (its own envs and
 agents: ``--env``, ``--agents`` and ``--nominal`` are refused with it) and writes
-``observers.json``, ``observers.csv`` and its figures.
+``observers.json``, ``observers.csv`` and its figures. ``--suite frontier`` runs
+:func:`smcspo_gym.evaluation.frontier.run_frontier` (every law on every observer, tuning rule and
+``lambda_d`` factor; ``--agents`` adds agents to its figure, ``--references held-out`` runs it on
+smcspo-train's held-out references) and writes ``frontier.json``, ``frontier.csv``,
+``frontier.md`` and ``frontier.png``.
 
 Bad input (an unknown env, agent or option, a bad option value, a missing model file, a negative
 seed, a metrics window that is negative, not a number or after the episodes' end, an output folder
@@ -44,7 +49,9 @@ from smcspo_gym.evaluation.report import markdown_claims, markdown_tables, write
 from smcspo_gym.evaluation.run import DEFAULT_WINDOW_START, evaluate
 
 PROG = "smcspo-eval"
-SUITES = ("observers",)
+SUITES = ("observers", "frontier")
+#: The references of ``--suite frontier``.
+FRONTIER_REFERENCES = ("paper", "held-out")
 DEFAULT_AGENTS = tuple(CLASSICAL_AGENTS)
 
 
@@ -117,7 +124,19 @@ def build_parser() -> argparse.ArgumentParser:
         choices=SUITES,
         default=None,
         help="run a benchmark suite instead: 'observers' scores every perturbation observer "
-        "against the true Psi (passive and in closed loop; observers.json, observers.csv)",
+        "against the true Psi (passive and in closed loop; observers.json, observers.csv); "
+        "'frontier' runs every law on every observer, tuning rule and lambda_d factor and draws "
+        "RMS error against RMS torque change per step with the Pareto front (frontier.json, "
+        "frontier.csv, frontier.md, frontier.png); --agents adds agents to its figure",
+    )
+    p.add_argument(
+        "--references",
+        choices=FRONTIER_REFERENCES,
+        default="paper",
+        help="--suite frontier only: 'paper' (default: PUMA560-v0 with the Corke friction and "
+        "SCARA-v0 on their own references, window from --window-start) or 'held-out' "
+        "(PUMA560-v0 on smcspo-train's five held-out references, pooled, every step from 0 s "
+        "with the error after each torque, as evaluation.json's held_out set)",
     )
     p.add_argument("--no-figures", action="store_true", help="write no PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
@@ -145,6 +164,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run ``smcspo-eval``; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.references != "paper" and args.suite != "frontier":
+        parser.error("--references is for --suite frontier")
     if args.suite is not None:
         given = [
             flag
@@ -153,7 +174,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 ("--agents", args.agents, list(DEFAULT_AGENTS)),
                 ("--nominal", args.nominal, None),
             )
-            if value != default
+            if value != default and not (flag == "--agents" and args.suite == "frontier")
         ]
         if given:
             parser.error(f"--suite {args.suite} runs its own envs and agents; drop {given[0]}")
@@ -216,11 +237,89 @@ def _run_observer_suite(args: argparse.Namespace, argv: Sequence[str] | None) ->
     return 0
 
 
+def frontier_conditions(
+    references: str, options: dict[str, object], window_start: float
+) -> list[object]:
+    """The frontier's conditions: the paper's references, or smcspo-train's held-out ones."""
+    from smcspo_gym.evaluation.frontier import CONDITIONS, FrontierCondition
+
+    if references == "paper":
+        return [
+            FrontierCondition(
+                c.label, c.env_id, {**c.options, **options}, window_start=window_start
+            )
+            for c in CONDITIONS
+        ]
+    from smcspo_gym.rl.config import TrainConfig, robot_defaults
+    from smcspo_gym.rl.evaluate import evaluation_references, robot_reference, start_pose
+
+    env_id = "PUMA560-v0"
+    base = {"coulomb_friction": True, **options}
+    start = start_pose(env_id, base)
+    defaults = robot_defaults(env_id)
+    refs = evaluation_references(
+        robot_reference(env_id, len(start)),
+        len(start),
+        defaults["amplitude_range"],
+        defaults["period_range"],
+        TrainConfig.payload_range,  # smcspo-train's default training ranges, as its runs
+    )[1:]
+    return [
+        FrontierCondition(
+            "PUMA560-v0, Corke Coulomb, held-out references",
+            env_id,
+            base,
+            references=tuple(
+                {"payload_kg": r.payload_kg, "trajectory": r.trajectory(start)} for r in refs
+            ),
+            window_start=0.0,
+            samples="after",
+        )
+    ]
+
+
+def _run_frontier_suite(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
+    from smcspo_gym.envs.options import parse_set_options
+    from smcspo_gym.evaluation.frontier import markdown_frontier, run_frontier, write_frontier
+
+    extra = [] if args.agents == list(DEFAULT_AGENTS) else list(args.agents)
+    try:
+        conditions = frontier_conditions(
+            args.references, parse_set_options(args.set), args.window_start
+        )
+        result = run_frontier(
+            conditions,  # type: ignore[arg-type]
+            extra=extra,
+            seeds=range(args.seed, args.seed + args.episodes),
+            progress=not args.quiet,
+        )
+    except (ValueError, FileNotFoundError, ImportError) as exc:
+        return _fail(exc)
+    except KeyboardInterrupt:
+        return _fail("interrupted; no results written", 130)
+    emit(markdown_frontier(result))
+    try:
+        info = {
+            "command": [PROG, *(sys.argv[1:] if argv is None else argv)],
+            "references": args.references,
+        }
+        files = write_frontier(result, args.out, info, figure=not args.no_figures)
+    except OSError as exc:
+        return _fail(f"cannot write to {args.out}: {exc}", 1)
+    emit(
+        f"wrote {', '.join(str(p) for p in files)}; {len(result.rows)} agents x conditions in "
+        f"{result.cpu_seconds:.1f} s of CPU ({result.wall_seconds:.1f} s wall)"
+    )
+    return 0
+
+
 def _run(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
     from smcspo_gym.envs.options import parse_set_options  # imports the env, hence pybullet
 
     if args.suite == "observers":
         return _run_observer_suite(args, argv)
+    if args.suite == "frontier":
+        return _run_frontier_suite(args, argv)
     start = time.perf_counter()
     try:
         ev = evaluate(
