@@ -130,6 +130,14 @@ def build_parser() -> argparse.ArgumentParser:
         "frontier.csv, frontier.md, frontier.png); --agents adds agents to its figure",
     )
     p.add_argument(
+        "--classical",
+        nargs="+",
+        default=None,
+        metavar="LABEL",
+        help="--suite frontier only: run only these of its classical agents, by their label in "
+        "frontier.csv (e.g. 'ctm:tde poles x1' smcspo-ff); default: all",
+    )
+    p.add_argument(
         "--references",
         choices=FRONTIER_REFERENCES,
         default="paper",
@@ -166,6 +174,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.references != "paper" and args.suite != "frontier":
         parser.error("--references is for --suite frontier")
+    if args.classical is not None and args.suite != "frontier":
+        parser.error("--classical is for --suite frontier")
     if args.suite is not None:
         given = [
             flag
@@ -280,15 +290,28 @@ def frontier_conditions(
 
 def _run_frontier_suite(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
     from smcspo_gym.envs.options import parse_set_options
-    from smcspo_gym.evaluation.frontier import markdown_frontier, run_frontier, write_frontier
+    from smcspo_gym.evaluation.frontier import (
+        classical_agents,
+        markdown_frontier,
+        run_frontier,
+        write_frontier,
+    )
 
     extra = [] if args.agents == list(DEFAULT_AGENTS) else list(args.agents)
+    agents = classical_agents()
+    if args.classical is not None:
+        known = {a.label: a for a in agents}
+        unknown = [label for label in args.classical if label not in known]
+        if unknown:
+            return _fail(f"unknown classical agent {unknown[0]!r}; labels are as in frontier.csv")
+        agents = [known[label] for label in dict.fromkeys(args.classical)]
     try:
         conditions = frontier_conditions(
             args.references, parse_set_options(args.set), args.window_start
         )
         result = run_frontier(
             conditions,  # type: ignore[arg-type]
+            agents,
             extra=extra,
             seeds=range(args.seed, args.seed + args.episodes),
             progress=not args.quiet,

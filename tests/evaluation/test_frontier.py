@@ -169,3 +169,9 @@ def test_the_whole_suite_from_the_command_line_on_short_episodes(tmp_path) -> No
     assert labels == ["PUMA560-v0, Corke Coulomb", "SCARA-v0"]
     assert len(doc["rows"]) == 2 * (len(F.classical_agents()) + 1)
     assert (out / "frontier.png").stat().st_size > 0
+
+
+def test_the_cli_refuses_an_unknown_classical_label(tmp_path, capsys) -> None:
+    code = main(["--suite", "frontier", "--classical", "ctm:tde x9", "--out", str(tmp_path / "f")])
+    assert code == 2
+    assert "unknown classical agent 'ctm:tde x9'" in capsys.readouterr().err
