@@ -315,12 +315,31 @@ def _row(condition: FrontierCondition, agent: FrontierAgent, traces: list[Trace]
     }
 
 
+def _unit(
+    condition: FrontierCondition, chunk: Sequence[FrontierAgent], seeds: Sequence[int]
+) -> list[dict[str, Any]]:
+    """One worker's share: some agents on one condition (run in a spawned process)."""
+    import smcspo_gym  # noqa: F401 - registers the envs in the worker
+
+    return _run_condition(condition, chunk, seeds, None)
+
+
+def _cpu_seconds() -> float:
+    """CPU time of this process and of its finished child processes (the workers), s."""
+    import resource
+
+    own = time.process_time()
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own + children.ru_utime + children.ru_stime
+
+
 def run_frontier(
     conditions: Sequence[FrontierCondition] = CONDITIONS,
     agents: Sequence[FrontierAgent] | None = None,
     extra: Sequence[str] = (),
     seeds: Sequence[int] = (0,),
     progress: bool = False,
+    workers: int = 1,
 ) -> FrontierResult:
     """Run every agent on every condition and mark each condition's Pareto front.
 
@@ -330,6 +349,9 @@ def run_frontier(
         extra: ``smcspo-eval`` agent specs to draw beside them (not in the front).
         seeds: One episode per seed and reference.
         progress: A progress bar on stderr.
+        workers: Processes to run the episodes in (``1``: this one). The agents of each
+            condition are split into ``workers`` shares; each episode is the same either way,
+            and so are the rows and their order. The CPU time counts the workers'.
 
     Returns:
         The rows: per condition and agent, its ``error_norm_rms`` (rad), ``torque_step_norm_rms``
@@ -348,12 +370,28 @@ def run_frontier(
     chosen = list(classical_agents() if agents is None else agents)
     chosen += [FrontierAgent("extra", lambda_scale=None, spec=s) for s in extra]
     seeds = [int(s) for s in seeds]
-    cpu, wall = time.process_time(), time.perf_counter()
+    if int(workers) < 1:
+        raise ValueError(f"workers must be >= 1, got {workers!r}")
+    cpu, wall = _cpu_seconds(), time.perf_counter()
     rows: list[dict[str, Any]] = []
-    total = sum(len(c.references) for c in conditions) * len(chosen) * len(seeds)
-    with tqdm(total=total, disable=not progress, unit="episode", desc="frontier") as bar:
-        for condition in conditions:
-            rows += _run_condition(condition, chosen, seeds, bar)
+    if workers == 1:
+        total = sum(len(c.references) for c in conditions) * len(chosen) * len(seeds)
+        with tqdm(total=total, disable=not progress, unit="episode", desc="frontier") as bar:
+            for condition in conditions:
+                rows += _run_condition(condition, chosen, seeds, bar)
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        size = math.ceil(len(chosen) / workers)
+        units = [(c, chosen[i : i + size]) for c in conditions for i in range(0, len(chosen), size)]
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(workers, mp_context=context) as pool:
+            futures = [pool.submit(_unit, c, chunk, seeds) for c, chunk in units]
+            with tqdm(total=len(units), disable=not progress, unit="share", desc="frontier") as bar:
+                for future in futures:
+                    rows += future.result()
+                    bar.update()
     for condition in conditions:
         panel = [r for r in rows if r["condition"] == condition.label]
         eligible = [r for r in panel if r["classical"] and not r["failures"]]
@@ -366,7 +404,7 @@ def run_frontier(
         rows,
         list(conditions),
         seeds,
-        time.process_time() - cpu,
+        _cpu_seconds() - cpu,
         time.perf_counter() - wall,
     )
 
@@ -386,7 +424,8 @@ def _run_condition(
         for r, ref in enumerate(condition.references):
             kwargs = base | dict(ref)
             for i, agent in enumerate(chosen):
-                bar.set_postfix_str(f"{condition.label} {agent.label}", refresh=False)
+                if bar is not None:
+                    bar.set_postfix_str(f"{condition.label} {agent.label}", refresh=False)
                 if agent.law == "extra":
                     env, predictor = _extra(agent, condition, kwargs)
                     try:
@@ -402,7 +441,8 @@ def _run_condition(
                     env = envs[key]
                     predictor = _predictor(agent, env, calibration)
                     traces[i] += [run_episode(env, predictor, s) for s in seeds]
-                bar.update(len(seeds))
+                if bar is not None:
+                    bar.update(len(seeds))
             for key in [k for k in envs if k[0] == r]:
                 envs.pop(key).close()
     finally:

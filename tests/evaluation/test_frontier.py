@@ -175,3 +175,18 @@ def test_the_cli_refuses_an_unknown_classical_label(tmp_path, capsys) -> None:
     code = main(["--suite", "frontier", "--classical", "ctm:tde x9", "--out", str(tmp_path / "f")])
     assert code == 2
     assert "unknown classical agent 'ctm:tde x9'" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_workers_give_the_same_rows_in_the_same_order() -> None:
+    agents = [
+        F.FrontierAgent("smcspo", "spo", None, 1.0),
+        F.FrontierAgent("ctm", "tde", "poles", 1.0),
+        F.FrontierAgent("smc", None, None, 2.0),
+    ]
+    one = F.run_frontier([SHORT], agents, seeds=[0])
+    two = F.run_frontier([SHORT], agents, seeds=[0], workers=2)
+    assert one.rows == two.rows
+    assert two.cpu_seconds > 0
+    with pytest.raises(ValueError, match="workers"):
+        F.run_frontier([SHORT], agents, workers=0)
