@@ -21,6 +21,7 @@ nav:
       - Observer benchmark: observer-benchmark.md
       - Classical baselines: baselines.md
       - Residual RL: residual-rl.md
+      - "Classical frontier: error against control activity": frontier.md
       - Sweeps: sweeps.md
       - Performance: performance.md
   - Architecture: architecture.md
