@@ -196,6 +196,16 @@ OPTIONS: dict[str, Option] = {
             "weight of the reward's torque term",
             range=">= 0",
         ),
+        Option(
+            "torque_change_penalty",
+            "float",
+            "0.0",
+            "",
+            "weight of the reward's torque-change term, "
+            "-w * sum(((u_k - u_(k-1)) / limit)^2) per control step (0: none; the first step's "
+            "change counts as 0)",
+            range=">= 0",
+        ),
         # Plant and sensor conditions (issue 14). None may change at reset: each is part of the
         # plant or the sensors an episode is run on, fixed for the env's life.
         Option(
@@ -369,6 +379,7 @@ class EnvOptions:
     encoder_noise: float = 0.0
     mass_scale: float = 1.0
     sigmoid_friction: bool = True
+    torque_change_penalty: float = 0.0
 
     @classmethod
     def create(cls, spec: RobotSpec, **kwargs: Any) -> EnvOptions:
@@ -489,6 +500,9 @@ class EnvOptions:
             measurement_delay=delay,
             encoder_noise=noise,
             mass_scale=_mass_scale(spec, given("mass_scale", 1.0)),
+            torque_change_penalty=_non_negative(
+                "torque_change_penalty", given("torque_change_penalty", 0.0)
+            ),
         )
 
     def as_kwargs(self) -> dict[str, Any]:
