@@ -83,7 +83,7 @@ def test_the_options_table_documents_every_field_and_feeds_set() -> None:
         "payload_kg": 2,
         "coulomb_friction": False,
     }
-    with pytest.raises(ValueError, match="unknown env option 'velocity_sensor'"):
+    with pytest.raises(ValueError, match="'velocity_sensor' cannot be set with --set"):
         parse_set_options(["velocity_sensor=true"])  # fixed by the agent, not by --set
 
 
