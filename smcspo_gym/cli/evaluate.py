@@ -131,13 +131,6 @@ def build_parser() -> argparse.ArgumentParser:
         "frontier.csv, frontier.md, frontier.png); --agents adds agents to its figure",
     )
     p.add_argument(
-        "--workers",
-        type=positive_int,
-        default=1,
-        help="--suite frontier only: processes to run its episodes in (default 1); the results "
-        "are the same, and its CPU time counts every worker's",
-    )
-    p.add_argument(
         "--classical",
         nargs="+",
         default=None,
@@ -192,8 +185,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--references is for --suite frontier")
     if args.classical is not None and args.suite != "frontier":
         parser.error("--classical is for --suite frontier")
-    if args.workers != 1 and args.suite != "frontier":
-        parser.error("--workers is for --suite frontier")
     if args.suite is not None:
         given = [
             flag
@@ -333,7 +324,7 @@ def _run_frontier_suite(args: argparse.Namespace, argv: Sequence[str] | None) ->
             extra=extra,
             seeds=range(args.seed, args.seed + args.episodes),
             progress=not args.quiet,
-            workers=args.workers,
+            workers=args.workers or available_cores(),
         )
     except (ValueError, FileNotFoundError, ImportError) as exc:
         return _fail(exc)

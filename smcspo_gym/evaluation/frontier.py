@@ -123,6 +123,8 @@ class FrontierAgent:
         tuning: ``"poles"``, ``"bandwidth"`` or ``None`` (no rule: SMCSPO, the tachometer).
         lambda_scale: The factor on the paper's ``lambda_d`` (``None`` for an extra agent).
         spec: The ``smcspo-eval`` agent spec of an extra agent.
+        env_id: The only env an extra agent runs on (a trained policy: the env its
+            ``config.json`` names), or ``None`` for every condition's.
     """
 
     law: str
@@ -130,6 +132,11 @@ class FrontierAgent:
     tuning: str | None = None
     lambda_scale: float | None = 1.0
     spec: str | None = None
+    env_id: str | None = None
+
+    def runs_on(self, condition: FrontierCondition) -> bool:
+        """Whether the agent has a point on ``condition`` (a trained one: on its own env only)."""
+        return self.env_id is None or self.env_id == condition.env_id
 
     @property
     def classical(self) -> bool:
@@ -250,6 +257,27 @@ def _predictor(agent: FrontierAgent, env: gym.Env, calibration: dict[str, Any]) 
     return cls.from_env(env, lambda_d=lam, observer=agent.observer, observer_kwargs=kwargs)
 
 
+def _trained_env(text: str) -> str | None:
+    """The env a trained ``--agents`` spec (``residual:PATH``, ``rl:PATH``) was trained on.
+
+    ``None`` for any other spec (it runs on every condition) and for a ``config.json`` that names
+    no ``env_id`` (not written by smcspo-train: the policy is tried on every condition).
+
+    Raises:
+        ValueError: For a bad spec or an unreadable ``config.json``.
+        FileNotFoundError: If the model or its ``config.json`` is missing.
+    """
+    from smcspo_gym.evaluation.run import TRAINED_PREFIXES, parse_agent
+
+    spec = parse_agent(text)
+    if spec.kind not in TRAINED_PREFIXES:
+        return None
+    from smcspo_gym.rl.run_dir import read_config, resolve_model_path
+
+    env_id = read_config(resolve_model_path(spec.path or "")[1]).get("env_id")
+    return str(env_id) if env_id else None
+
+
 def _extra(agent: FrontierAgent, condition: FrontierCondition, kwargs: dict[str, Any]) -> Any:
     """An ``--agents`` spec on the condition: ``(env, predictor)``, as ``smcspo-eval`` builds it."""
     from smcspo_gym.evaluation.records import Condition, Run
@@ -363,19 +391,25 @@ def run_frontier(
     """
     from tqdm import tqdm
 
-    from smcspo_gym.evaluation.run import parse_agent
 
-    for spec in extra:
-        parse_agent(spec)  # a bad spec fails here, before any episode
     chosen = list(classical_agents() if agents is None else agents)
-    chosen += [FrontierAgent("extra", lambda_scale=None, spec=s) for s in extra]
+    for spec in extra:  # a bad spec, or a policy for none of the envs, fails before any episode
+        agent = FrontierAgent("extra", lambda_scale=None, spec=spec, env_id=_trained_env(spec))
+        if not any(agent.runs_on(c) for c in conditions):
+            envs = ", ".join(dict.fromkeys(c.env_id for c in conditions))
+            raise ValueError(
+                f"{spec} was trained on {agent.env_id}; the frontier's conditions run {envs}"
+            )
+        chosen.append(agent)
     seeds = [int(s) for s in seeds]
     if int(workers) < 1:
         raise ValueError(f"workers must be >= 1, got {workers!r}")
     cpu, wall = _cpu_seconds(), time.perf_counter()
     rows: list[dict[str, Any]] = []
     if workers == 1:
-        total = sum(len(c.references) for c in conditions) * len(chosen) * len(seeds)
+        total = len(seeds) * sum(
+            len(c.references) * sum(a.runs_on(c) for a in chosen) for c in conditions
+        )
         with tqdm(total=total, disable=not progress, unit="episode", desc="frontier") as bar:
             for condition in conditions:
                 rows += _run_condition(condition, chosen, seeds, bar)
@@ -385,6 +419,7 @@ def run_frontier(
 
         size = math.ceil(len(chosen) / workers)
         units = [(c, chosen[i : i + size]) for c in conditions for i in range(0, len(chosen), size)]
+        units = [(c, chunk) for c, chunk in units if any(a.runs_on(c) for a in chunk)]
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(workers, mp_context=context) as pool:
             futures = [pool.submit(_unit, c, chunk, seeds) for c, chunk in units]
@@ -412,6 +447,7 @@ def run_frontier(
 def _run_condition(
     condition: FrontierCondition, chosen: Sequence[FrontierAgent], seeds: Sequence[int], bar: Any
 ) -> list[dict[str, Any]]:
+    chosen = [agent for agent in chosen if agent.runs_on(condition)]
     base = dict(condition.options)
     envs: dict[tuple[int, bool], gym.Env] = {}
     # smcspo-ff identifies its levels once, on the env's own reference at its default length and

@@ -190,3 +190,79 @@ def test_workers_give_the_same_rows_in_the_same_order() -> None:
     assert two.cpu_seconds > 0
     with pytest.raises(ValueError, match="workers"):
         F.run_frontier([SHORT], agents, workers=0)
+
+
+# ------------------------------------------------------------------- trained extras (issue 21)
+class _ZeroResidual:
+    """An SB3-style predictor whose residual is always zero (3 joints: PUMA560-v0)."""
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        import numpy as np
+
+        return np.zeros(3), state
+
+
+def _stub_run(tmp_path, env_id: str):
+    """A run folder as smcspo-train writes it, for ``env_id``, with a stub model file."""
+    model = tmp_path / "model.zip"
+    model.write_bytes(b"stub")
+    config = {"env_id": env_id, "algo": "sac", "residual": {"base": "smcspo"}}
+    (tmp_path / "config.json").write_text(json.dumps(config))
+    return model
+
+
+def test_a_trained_extra_runs_only_on_the_env_it_was_trained_on(tmp_path, monkeypatch) -> None:
+    import gymnasium as gym
+
+    from smcspo_gym.envs.wrappers import ResidualAction
+    from smcspo_gym.rl import policies
+
+    model = _stub_run(tmp_path, "PUMA560-v0")
+
+    def fake_load(path, env_id, env_kwargs=None):
+        # as the real loader: a PUMA560-v0 policy has no action space on another env
+        if env_id != "PUMA560-v0":
+            raise ValueError(f"{path} was trained on PUMA560-v0 with an action_space of shape")
+        env = ResidualAction(gym.make(env_id, **(env_kwargs or {})), scale=1.0, hold_steps=10)
+        return env, _ZeroResidual()
+
+    monkeypatch.setattr(policies, "load_trained", fake_load)
+    scara = F.FrontierCondition(
+        "SCARA short", "SCARA-v0", {"episode_seconds": 0.2}, window_start=0.05
+    )
+    agents = [F.FrontierAgent("smcspo", "spo", None, 1.0)]
+    result = F.run_frontier([SHORT, scara], agents, extra=[f"residual:{model}"], seeds=[0])
+    panels = {
+        label: [r["agent"] for r in result.panel(label)] for label in ("PUMA short", "SCARA short")
+    }
+    assert panels == {
+        "PUMA short": ["smcspo x1", f"residual:{model}"],
+        "SCARA short": ["smcspo x1"],
+    }
+    # a zero residual on SMCSPO is SMCSPO: the point is the base's, measured alike
+    base, residual = result.panel("PUMA short")
+    assert residual["error_norm_rms"] == pytest.approx(base["error_norm_rms"], rel=1e-12)
+    assert residual["torque_step_norm_rms"] == pytest.approx(
+        base["torque_step_norm_rms"], rel=1e-12
+    )
+
+
+def test_a_trained_extra_for_none_of_the_conditions_fails_before_any_episode(
+    tmp_path, capsys
+) -> None:
+    model = _stub_run(tmp_path, "PUMA560-v0")
+    scara = F.FrontierCondition("SCARA short", "SCARA-v0", {"episode_seconds": 0.2})
+    with pytest.raises(
+        ValueError, match="trained on PUMA560-v0; the frontier's conditions run SCARA-v0"
+    ):
+        F.run_frontier([scara], [], extra=[f"residual:{model}"])
+    # from the command line (the default conditions run PUMA560-v0 and SCARA-v0): one line,
+    # exit 2, nothing written
+    (tmp_path / "panda").mkdir()
+    panda = _stub_run(tmp_path / "panda", "Panda-v0")
+    out = tmp_path / "f"
+    code = main(["--suite", "frontier", "--agents", f"residual:{panda}", "--out", str(out)])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "trained on Panda-v0; the frontier's conditions run PUMA560-v0, SCARA-v0" in err
+    assert len(err.strip().splitlines()) == 1 and not out.exists()
