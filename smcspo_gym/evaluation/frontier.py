@@ -391,7 +391,6 @@ def run_frontier(
     """
     from tqdm import tqdm
 
-
     chosen = list(classical_agents() if agents is None else agents)
     for spec in extra:  # a bad spec, or a policy for none of the envs, fails before any episode
         agent = FrontierAgent("extra", lambda_scale=None, spec=spec, env_id=_trained_env(spec))
