@@ -261,6 +261,9 @@ class TrainedLoader(Protocol):
     def load(self, path: str, env_id: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
         """``(env, predictor)``: the env the policy acts in, and the policy."""
 
+    def env_id(self, path: str) -> str | None:
+        """The env the policy was trained on (its run's record), or ``None`` if it names none."""
+
 
 _LOADERS: dict[str, TrainedLoader] = {}
 

@@ -267,27 +267,22 @@ def _trained_env(text: str) -> str | None:
         ValueError: For a bad spec or an unreadable ``config.json``.
         FileNotFoundError: If the model or its ``config.json`` is missing.
     """
-    from smcspo_gym.evaluation.run import TRAINED_PREFIXES, parse_agent
+    from smcspo_gym.evaluation.run import TRAINED_PREFIXES, loader, parse_agent
 
     spec = parse_agent(text)
     if spec.kind not in TRAINED_PREFIXES:
         return None
-    from smcspo_gym.rl.run_dir import read_config, resolve_model_path
-
-    env_id = read_config(resolve_model_path(spec.path or "")[1]).get("env_id")
-    return str(env_id) if env_id else None
+    return (spec.loader or loader(spec.kind, spec.label)).env_id(spec.path or "")
 
 
 def _extra(agent: FrontierAgent, condition: FrontierCondition, kwargs: dict[str, Any]) -> Any:
     """An ``--agents`` spec on the condition: ``(env, predictor)``, as ``smcspo-eval`` builds it."""
     from smcspo_gym.evaluation.records import Condition, Run
-    from smcspo_gym.evaluation.run import TRAINED_PREFIXES, build_agent, parse_agent
+    from smcspo_gym.evaluation.run import TRAINED_PREFIXES, _load_trained, build_agent, parse_agent
 
     spec = parse_agent(agent.spec or "")
-    if spec.kind in TRAINED_PREFIXES:
-        from smcspo_gym.rl.policies import load_trained
-
-        return load_trained(spec.path or "", condition.env_id, kwargs)
+    if spec.kind in TRAINED_PREFIXES:  # by the RL layer's registered loader (a higher layer)
+        return _load_trained(spec, condition.env_id, kwargs)
     env = gym.make(condition.env_id, **kwargs, velocity_sensor=spec.needs_velocity)
     plain = {k: v for k, v in condition.options.items()}
     run = Run(Condition.of(condition.env_id, plain), spec, "paper" if spec.classical else None)

@@ -362,6 +362,16 @@ class TrainedPolicyLoader:
         self.check(path)
         return load_trained(path, env_id, env_kwargs)
 
+    def env_id(self, path: str) -> str | None:
+        """The ``env_id`` its ``config.json`` names (``None`` if none: not smcspo-train's).
+
+        Raises:
+            FileNotFoundError: If the model or its ``config.json`` is missing.
+            ValueError: If ``config.json`` is unreadable.
+        """
+        env_id = read_config(resolve_model_path(path)[1]).get("env_id")
+        return str(env_id) if env_id else None
+
 
 # The RL layer hands its loaders down to the registry (which imports nothing above it).
 register_loader("residual", TrainedPolicyLoader("residual"))
