@@ -131,13 +131,6 @@ def build_parser() -> argparse.ArgumentParser:
         "frontier.csv, frontier.md, frontier.png); --agents adds agents to its figure",
     )
     p.add_argument(
-        "--workers",
-        type=positive_int,
-        default=1,
-        help="--suite frontier only: processes to run its episodes in (default 1); the results "
-        "are the same, and its CPU time counts every worker's",
-    )
-    p.add_argument(
         "--classical",
         nargs="+",
         default=None,
@@ -158,8 +151,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--workers",
         type=positive_int,
         default=None,
-        help="processes that run the episodes, each on a core; the results do not depend on "
-        f"it (default: the cores available, {available_cores()} here)",
+        help="processes that run the episodes (of the default run and of --suite frontier), "
+        "each on a core; the results do not depend on it, and the frontier's CPU time counts "
+        f"every worker's (default: the cores available, {available_cores()} here)",
     )
     p.add_argument("--no-figures", action="store_true", help="write no PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
@@ -192,8 +186,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--references is for --suite frontier")
     if args.classical is not None and args.suite != "frontier":
         parser.error("--classical is for --suite frontier")
-    if args.workers != 1 and args.suite != "frontier":
-        parser.error("--workers is for --suite frontier")
     if args.suite is not None:
         given = [
             flag
@@ -333,7 +325,7 @@ def _run_frontier_suite(args: argparse.Namespace, argv: Sequence[str] | None) ->
             extra=extra,
             seeds=range(args.seed, args.seed + args.episodes),
             progress=not args.quiet,
-            workers=args.workers,
+            workers=available_cores() if args.workers is None else args.workers,
         )
     except (ValueError, FileNotFoundError, ImportError) as exc:
         return _fail(exc)
