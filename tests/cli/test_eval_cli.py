@@ -353,7 +353,7 @@ def test_script_entry_point() -> None:
     )
     assert proc.returncode == 2
     assert proc.stderr.strip() == (
-        "smcspo-eval: error: unknown env 'Nope-v0'; envs are: SCARA-v0, PUMA560-v0"
+        "smcspo-eval: error: unknown env 'Nope-v0'; envs are: SCARA-v0, PUMA560-v0, Panda-v0"
     )
 
 

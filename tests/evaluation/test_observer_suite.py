@@ -104,7 +104,7 @@ def test_the_suite_writes_its_tables_json_csv_and_real_pngs_end_to_end(
     labels = [c[0] for c in suite_mod.CONDITIONS] + [suite_mod.SENSITIVITY[0]]
     for label in labels:
         assert f"### Observers, passive: {label}" in text
-    for label in labels[:3]:
+    for label in labels[:-1]:  # every condition but the encoder-sensitivity one
         assert f"### Observers, active: {label}" in text
     assert "| adrc |" in text and "| smc:eso |" in text and "| ctm:levant |" in text
     doc = json.loads((out_dir / "observers.json").read_text())
@@ -116,13 +116,15 @@ def test_the_suite_writes_its_tables_json_csv_and_real_pngs_end_to_end(
     for name in observers.NAMES:
         e = puma["passive"]["poles"][name]
         assert len(e["psi_rel_rms"]) == 3 and all(np.isfinite(e["psi_rel_rms"]))
-    assert doc["conditions"][3]["active"] is None  # the 1000-count condition: passive only
+    assert doc["conditions"][-1]["active"] is None  # the 1000-count condition: passive only
+    assert all(c["active"] is not None for c in doc["conditions"][:-1])
     rows = list(csv.DictReader(io.StringIO((out_dir / "observers.csv").read_text())))
     passive = [r for r in rows if r["scoring"] == "passive"]
     active = [r for r in rows if r["scoring"] == "active"]
-    # 2 + 3 + 3 + 3 joints; 8 observers poles, 7 bandwidth (no Levant).
-    assert len(passive) == 15 * 11
-    assert len(active) == 17 * (2 + 3 + 3)  # SMCSPO + 2 laws x 8 observers
+    # SCARA, PUMA x 2, Panda, PUMA 1000 counts: 2 + 3 + 3 + 7 + 3 joints; 8 observers poles,
+    # 7 bandwidth (no Levant).
+    assert len(passive) == 15 * (2 + 3 + 3 + 7 + 3)
+    assert len(active) == 17 * (2 + 3 + 3 + 7)  # SMCSPO + 2 laws x 8 observers
     pngs = sorted(out_dir.glob("*.png"))
     assert len(pngs) == 2 * len(labels)
     for png in pngs:

@@ -159,7 +159,7 @@ def test_a_trained_agents_cell_key_hashes_the_model_files_content_not_its_path(t
     run = tmp_path / "run"
     run.mkdir()
     (run / "model.zip").write_bytes(b"the first model")
-    (run / "config.json").write_text('{"algo": "sac"}')
+    (run / "config.json").write_text('{"algo": "sac", "residual": {"scale": 1.0}}')
 
     def keys(agent: str) -> list[str]:
         return [c.key for c in tiny_spec(agents=(agent,), grid={"payload_kg": [0]}).cells()]
@@ -172,7 +172,7 @@ def test_a_trained_agents_cell_key_hashes_the_model_files_content_not_its_path(t
     (run / "config.json").write_text('{"algo": "sac", "residual": {"scale": 0.5}}')
     assert set(keys(f"residual:{run / 'model.zip'}")).isdisjoint(retrained)
     (run / "model.zip").write_bytes(b"the first model")
-    (run / "config.json").write_text('{"algo": "sac"}')
+    (run / "config.json").write_text('{"algo": "sac", "residual": {"scale": 1.0}}')
     assert keys(f"residual:{run / 'model.zip'}") == first
     # A run folder names the same files as its model.zip: the same content hash.
     from smcspo_gym.sweep.agent_specs import model_digest
@@ -492,6 +492,7 @@ def test_ctrl_c_on_a_local_sweep_prints_one_tidy_line_and_no_worker_tracebacks(t
         + ["sweep_agents:hangs", *TINY, "--seeds", "0", "1", "--workers", "2"]
         + ["--out", str(out), "--quiet", "--no-figures"],
         env={**os.environ, "PYTHONPATH": path},
+        cwd=tmp_path,  # not the checkout: `-m` would import its smcspo_gym, shadowing the install
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,

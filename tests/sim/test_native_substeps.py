@@ -109,7 +109,10 @@ def test_a_source_tree_that_shadows_a_built_copy_says_so_and_how_to_avoid_it(tmp
     skip = shutil.ignore_patterns("*.so", "*.pyd", "__pycache__")
     shutil.copytree(package, src / "smcspo_gym", ignore=skip)
     shutil.copytree(Path(agents.__file__).parent, src / "agents", ignore=skip)
-    shutil.copytree(package.parent / "assets", src / "assets")
+    # The assets as a checkout has them: <repo>/assets, wherever the install put them
+    # (an editable install: the checkout's; a wheel: the smcspo_gym.assets package).
+    assets = Path(sim_module.asset_path("scara.urdf")).parent
+    shutil.copytree(assets, src / "assets", ignore=skip)
     built = Path(sim_module._substeps.__file__)
     (site / "smcspo_gym" / "sim").mkdir(parents=True)
     shutil.copy2(built, site / "smcspo_gym" / "sim" / built.name)
