@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents.validation import per_joint
+
 ArrayLike = float | Sequence[float] | np.ndarray
 
 
@@ -58,26 +60,19 @@ def per_joint_gain(name: str, value: ArrayLike, n: int | None = None) -> np.ndar
             broadcast), and any other count is refused.
 
     Raises:
-        TypeError: For a string, a bool or anything that is not numbers.
+        TypeError: For a string, a bool or anything that is not numbers
+            (:class:`~agents.validation.PerJointTypeError`).
         ValueError: For the wrong count, or a value that is not positive and finite.
     """
-    if isinstance(value, (str, bytes, bool, np.bool_)):
-        raise TypeError(
-            f"{name} must be a number or numbers, got {value!r} ({type(value).__name__})"
+    values = per_joint(name, value, None, "positive")
+    if n is None:
+        return np.array(values)
+    if len(values) not in (1, n):
+        raise ValueError(
+            f"{name} must be a number or {n} numbers (one per joint), got {len(values)} "
+            f"values: {value!r}"
         )
-    try:
-        array = np.asarray(value)
-    except (TypeError, ValueError):
-        array = np.asarray(None)
-    if array.dtype.kind not in "iuf":
-        raise TypeError(f"{name} must be a number or numbers, got {value!r}")
-    array = np.atleast_1d(array.astype(float))
-    count = "one number" if n is None else f"one number or {n} (one per joint)"
-    if array.ndim != 1 or (n is not None and array.size not in (1, n)):
-        raise ValueError(f"{name} must be {count}, got {array.size} values: {value!r}")
-    if not np.all(np.isfinite(array)) or np.any(array <= 0):
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    return array if n is None else np.broadcast_to(array, (n,)).copy()
+    return np.broadcast_to(np.array(values), (n,)).copy()
 
 
 def design(lambda_d: ArrayLike, robust_gain: ArrayLike) -> Gains:

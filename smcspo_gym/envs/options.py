@@ -19,12 +19,13 @@ import dataclasses
 import math
 import numbers
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from agents import validation
 from smcspo_gym.envs import trajectories
 from smcspo_gym.envs.robots import RobotSpec
 
@@ -42,7 +43,7 @@ DEFAULT_EPISODE_SECONDS = 8.0
 MAX_ACTUATOR_TIME_CONSTANT = 1.0
 
 
-class OptionTypeError(TypeError, ValueError):
+class OptionTypeError(validation.PerJointTypeError):
     """An option of the wrong type (a string where a number belongs, a number for a flag).
 
     A ``TypeError``, and also a ``ValueError``, so that code written against the documented
@@ -313,30 +314,19 @@ def _choice(name: str, value: Any, choices: tuple[str, ...]) -> str:
 def per_joint(name: str, value: Any, n: int, *, minimum: float = -math.inf) -> tuple[float, ...]:
     """A number (for every joint) or ``n`` numbers, each finite and ``>= minimum``.
 
+    The check is :func:`agents.validation.per_joint`'s (``minimum`` is ``-inf`` or ``0``).
+
     Raises:
-        TypeError: For anything but numbers (strings included).
+        TypeError: For anything but numbers (strings included): an :class:`OptionTypeError`.
         ValueError: For the wrong count, a non-finite value or one below ``minimum``.
     """
-    if _is_number(value):
-        values = [float(value)] * n
-    elif isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
-        raise OptionTypeError(
-            f"{name} must be a number or {n} numbers (one per joint), got {value!r} "
-            f"({type(value).__name__})"
-        )
-    else:
-        items = list(np.asarray(value, dtype=object).ravel()) if np.ndim(value) else [value]
-        if np.ndim(value) > 1 or len(items) != n:
-            raise ValueError(
-                f"{name} must be a number or {n} numbers (one per joint), got {len(items)} "
-                f"values: {value!r}"
-            )
-        values = [_number(f"{name}[{j}]", v) for j, v in enumerate(items)]
-    for j, x in enumerate(values):
-        if not math.isfinite(x) or x < minimum:
-            bound = "" if minimum == -math.inf else f" and >= {minimum:g}"
-            raise ValueError(f"{name} must be finite{bound} for every joint; joint {j} is {x!r}")
-    return tuple(values)
+    if minimum not in (-math.inf, 0.0):
+        raise ValueError(f"per_joint checks minimum -inf or 0, got {minimum!r}")
+    constraint = "finite" if minimum == -math.inf else "non-negative"
+    try:
+        return validation.per_joint(name, value, n, constraint)
+    except validation.PerJointTypeError as err:
+        raise OptionTypeError(str(err)) from None
 
 
 def _trajectory(name: str, value: Any, n: int) -> trajectories.Trajectory | None:

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.validation import per_joint_array
 from smcspo_gym.envs import nominal, trajectories
 from smcspo_gym.sim import drive as drive_model
 from smcspo_gym.sim import urdf as urdf_model
@@ -348,31 +349,6 @@ URDF_FIELDS: dict[str, Any] = {
 MIN_ROBUST_GAIN = 1.0
 
 
-def _per_joint_array(
-    name: str, value: Any, n: int, *, positive: bool = False, minimum: float | None = None
-) -> np.ndarray:
-    """``value`` (a number, or one per joint) as a finite float array of shape (n,)."""
-    if isinstance(value, (str, bytes, bool)):
-        raise ValueError(f"{name} must be a number or {n} numbers (one per joint), got {value!r}")
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number or {n} numbers, got {value!r}") from None
-    if array.ndim == 0:
-        array = np.full(n, float(array))
-    if array.shape != (n,):
-        raise ValueError(
-            f"{name} must be a number or {n} numbers (one per joint), got shape {array.shape}"
-        )
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be finite, got {array.tolist()}")
-    if positive and np.any(array <= 0.0):
-        raise ValueError(f"{name} must be positive, got {array.tolist()}")
-    if minimum is not None and np.any(array < minimum):
-        raise ValueError(f"{name} must be >= {minimum:g}, got {array.tolist()}")
-    return array
-
-
 def _coulomb_pairs(value: Any, n: int) -> np.ndarray:
     """Coulomb levels as (n, 2) ``(Tc+ >= 0, Tc- <= 0)``: from one level, n levels or n pairs."""
     try:
@@ -380,7 +356,7 @@ def _coulomb_pairs(value: Any, n: int) -> np.ndarray:
     except (TypeError, ValueError):
         raise ValueError(f"coulomb must be numbers, got {value!r}") from None
     if array.ndim <= 1:
-        levels = _per_joint_array("coulomb", value, n, minimum=0.0)
+        levels = per_joint_array("coulomb", value, n, "non-negative")
         return np.stack([levels, -levels], axis=1)
     if array.shape != (n, 2) or not np.all(np.isfinite(array)):
         raise ValueError(
@@ -560,14 +536,16 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
             raise ValueError(f"joints {missing} have no <limit effort>: pass torque_limit=")
         torque = np.array([float(j.effort) for j in joints])  # type: ignore[arg-type]
     else:
-        torque = _per_joint_array("torque_limit", f["torque_limit"], n, positive=True)
+        torque = per_joint_array("torque_limit", f["torque_limit"], n, "positive", joints=names)
     if f["velocity_limit"] is None:
         missing = [j.name for j in joints if not j.velocity]
         if missing:
             raise ValueError(f"joints {missing} have no <limit velocity>: pass velocity_limit=")
         velocity = np.array([float(j.velocity) for j in joints])  # type: ignore[arg-type]
     else:
-        velocity = _per_joint_array("velocity_limit", f["velocity_limit"], n, positive=True)
+        velocity = per_joint_array(
+            "velocity_limit", f["velocity_limit"], n, "positive", joints=names
+        )
     urdf_limits = [
         (-math.inf, math.inf) if j.type == "continuous" else (float(j.lower), float(j.upper))  # type: ignore[arg-type]
         for j in joints
@@ -609,7 +587,7 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
             home.append(min(max(0.0, lo + margin), hi - margin))
         home_arr = np.array(home)
     else:
-        home_arr = _per_joint_array("home", f["home"], n)
+        home_arr = per_joint_array("home", f["home"], n, joints=names)
     for j, h, (lo, hi) in zip(joints, home_arr.tolist(), limits):
         if not lo < h < hi:
             raise ValueError(
@@ -638,17 +616,17 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
     gear = (
         np.ones(n)
         if f["gear_ratio"] is None
-        else _per_joint_array("gear_ratio", f["gear_ratio"], n)
+        else per_joint_array("gear_ratio", f["gear_ratio"], n, "non-zero", joints=names)
     )
-    if np.any(gear == 0.0):
-        raise ValueError(f"gear_ratio must be non-zero, got {gear.tolist()}")
     viscous = (
-        None if f["viscous"] is None else _per_joint_array("viscous", f["viscous"], n, minimum=0.0)
+        None
+        if f["viscous"] is None
+        else per_joint_array("viscous", f["viscous"], n, "non-negative", joints=names)
     )
     armature = (
         None
         if f["armature"] is None
-        else _per_joint_array("armature", f["armature"], n, minimum=0.0)
+        else per_joint_array("armature", f["armature"], n, "non-negative", joints=names)
     )
     coulomb = None if f["coulomb"] is None else _coulomb_pairs(f["coulomb"], n)
     sigmoid = None
@@ -693,7 +671,9 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
     fixed_gain = (
         None
         if f["robust_gain"] is None
-        else tuple(_per_joint_array("robust_gain", f["robust_gain"], n, positive=True).tolist())
+        else tuple(
+            per_joint_array("robust_gain", f["robust_gain"], n, "positive", joints=names).tolist()
+        )
     )
     candidates: list[tuple[str, Any]] = [
         ("rigid", nominal.RigidBodyInertia(tree, robot=robot)),
@@ -739,7 +719,7 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
     residual = (
         0.1 * torque
         if f["residual_scale"] is None
-        else _per_joint_array("residual_scale", f["residual_scale"], n, positive=True)
+        else per_joint_array("residual_scale", f["residual_scale"], n, "positive", joints=names)
     )
     encoder = f["encoder_counts"]
     if encoder is not None:

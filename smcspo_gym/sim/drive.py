@@ -47,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents import validation
 from smcspo_gym.sim import linalg
 from smcspo_gym.sim.linalg import Matrix
 
@@ -54,15 +55,28 @@ from smcspo_gym.sim.linalg import Matrix
 TERMS = ("viscous", "coulomb", "armature", "sigmoid")
 
 
-def _per_joint(name: str, value: object, n: int, shape: tuple[int, ...]) -> np.ndarray | None:
-    """``value`` as a finite float array of ``shape``, or ``None`` for no term (None or zeros)."""
+def _per_joint(name: str, value: object, n: int, constraint: str) -> np.ndarray | None:
+    """``value`` as ``n`` checked floats, or ``None`` for no term (None or zeros).
+
+    The check is :func:`agents.validation.per_joint`'s.
+    """
+    if value is None:
+        return None
+    array = validation.per_joint_array(f"drive {name}", value, n, constraint)
+    return array if np.any(array) else None
+
+
+def _coulomb(value: object, n: int) -> np.ndarray | None:
+    """Coulomb levels of shape (n, 2), each column checked, or ``None`` for no term."""
     if value is None:
         return None
     array = np.asarray(value, dtype=float)
-    if array.shape != shape:
-        raise ValueError(f"drive {name} must have shape {shape} for {n} joints, got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"drive {name} must be finite, got {array.tolist()}")
+    if array.shape != (n, 2):
+        raise ValueError(
+            f"drive coulomb must have shape {(n, 2)} for {n} joints, got {array.shape}"
+        )
+    for k, side in enumerate(("Tc+", "Tc-")):
+        validation.per_joint(f"drive coulomb {side}", array[:, k], n)
     return array if np.any(array) else None
 
 
@@ -123,15 +137,13 @@ class Drive:
             ValueError: For a wrong shape, a non-finite value, a Coulomb level of the wrong sign,
                 a negative rotor inertia or payload, a sigmoid slope that is not positive.
         """
-        v = _per_joint("viscous", viscous, n, (n,))
-        c = _per_joint("coulomb", coulomb, n, (n, 2))
-        a = _per_joint("armature", armature, n, (n,))
+        v = _per_joint("viscous", viscous, n, "finite")
+        c = _coulomb(coulomb, n)
+        a = _per_joint("armature", armature, n, "non-negative")
         if c is not None and (np.any(c[:, 0] < 0.0) or np.any(c[:, 1] > 0.0)):
             raise ValueError(
                 f"drive coulomb levels must be (Tc+ >= 0, Tc- <= 0) per joint, got {c.tolist()}"
             )
-        if a is not None and np.any(a < 0.0):
-            raise ValueError(f"drive armature must be >= 0 per joint, got {a.tolist()}")
         payload = float(payload_kg)
         if not (math.isfinite(payload) and payload >= 0.0):
             raise ValueError(f"drive payload_kg must be finite and >= 0, got {payload_kg!r}")

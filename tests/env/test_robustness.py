@@ -518,7 +518,7 @@ def test_velocity_controllers_on_position_only_say_what_to_change(env_id: str, c
     [
         ({"lambda_d": "50"}, TypeError, r"lambda_d must be a number or numbers, got '50'"),
         ({"lambda_d": True}, TypeError, "lambda_d must be a number"),
-        ({"lambda_d": [50.0, 50.0]}, ValueError, r"lambda_d must be one number or 3 \(one per"),
+        ({"lambda_d": [50.0, 50.0]}, ValueError, r"lambda_d must be a number or 3 numbers"),
         ({"lambda_d": -1.0}, ValueError, "lambda_d must be positive and finite"),
     ],
     ids=["string", "bool", "wrong-length", "negative"],
@@ -541,7 +541,7 @@ def test_a_wrong_length_robust_gain_is_named() -> None:
 
     env = gym.make("PUMA560-v0")
     try:
-        with pytest.raises(ValueError, match=r"robust_gain must be one number or 3 \(one per"):
+        with pytest.raises(ValueError, match=r"robust_gain must be a number or 3 numbers"):
             SMCSPO.from_env(env, robust_gain=[1.0, 2.0])
         with pytest.raises(TypeError, match="robust_gain must be a number"):
             SMCSPO.from_env(env, robust_gain="500")
