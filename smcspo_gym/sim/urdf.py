@@ -28,6 +28,7 @@ import math
 import os
 import tempfile
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -370,13 +371,13 @@ def parse(path: str | os.PathLike[str]) -> Urdf:
     visit(roots[0])
     if len(ordered) != len(joints):
         raise ValueError(f"URDF file {str(path)!r} has joints in a loop: not a tree")
-    base = file.resolve().parent
     for mesh in root.iter("mesh"):
         name = mesh.get("filename", "")
-        if name and "://" not in name and not (base / name).is_file():
+        if name and resolve_mesh(file, name) is None:
             raise ValueError(
-                f"URDF file {str(path)!r} names the mesh {name!r}, which is not there "
-                "(PyBullet would refuse to load it)"
+                f"URDF file {str(path)!r} names the mesh {name!r}, which is not there: looked "
+                f"for {_mesh_name(name)!r} in the URDF's folder and its parents, as PyBullet "
+                "does (PyBullet would refuse to load it)"
             )
     return Urdf(
         path=str(file.resolve()),
@@ -387,25 +388,63 @@ def parse(path: str | os.PathLike[str]) -> Urdf:
     )
 
 
+#: The prefixes PyBullet drops from a mesh name before it looks for the file.
+MESH_PREFIXES = ("package://", "model://", "file://")
+
+
+def _mesh_name(filename: str) -> str:
+    """``filename`` without the prefix PyBullet drops (``package://``, ``model://``)."""
+    for prefix in MESH_PREFIXES:
+        if filename.startswith(prefix):
+            return filename[len(prefix) :]
+    return filename
+
+
+def resolve_mesh(
+    urdf_path: str | os.PathLike[str],
+    filename: str,
+    search_paths: Sequence[str | os.PathLike[str]] = (),
+) -> str | None:
+    """The absolute path of the mesh ``filename`` named in the URDF at ``urdf_path``, or None.
+
+    As PyBullet's URDF importer finds it (bullet3 ``UrdfFindMeshFile``): a ``package://`` or
+    ``model://`` prefix is dropped, and the rest is looked for in the URDF's folder, then in each
+    of its parents up to the root, then in each of ``search_paths`` (PyBullet's
+    ``setAdditionalSearchPath``). PyBullet also tries the working directory and two of its
+    parents; those are left out here, so that the answer does not depend on where the program
+    runs.
+    """
+    name = _mesh_name(filename)
+    if os.path.isabs(name):
+        return str(Path(name)) if os.path.isfile(name) else None
+    folder = Path(os.path.abspath(urdf_path)).parent
+    for base in (folder, *folder.parents, *(Path(p) for p in search_paths)):
+        candidate = base / name
+        if candidate.is_file():
+            return str(Path(os.path.abspath(candidate)))
+    return None
+
+
 def fixed_copy(path: str, joints: tuple[str, ...]) -> str:
     """A copy of the URDF at ``path`` with ``joints`` made ``fixed`` (at their zero), for PyBullet.
 
-    Mesh file names relative to the URDF are made absolute, so that the copy finds them. The
+    Every mesh file name (relative, or ``package://``) is written as the absolute path that
+    :func:`resolve_mesh` finds, so that the copy, in another folder, finds them too. The
     copy is written once per content into a folder of the temporary directory (atomically, so
     that vector-env workers may race) and its path returned.
     """
     from smcspo_gym import io  # the one atomic writer
 
     tree = ET.parse(path)
-    base = os.path.dirname(os.path.abspath(path))
     names = set(joints)
     for element in tree.getroot().iter("joint"):
         if element.get("name") in names:
             element.set("type", "fixed")
     for mesh in tree.getroot().iter("mesh"):
         filename = mesh.get("filename", "")
-        if filename and "://" not in filename and not os.path.isabs(filename):
-            mesh.set("filename", os.path.join(base, filename))
+        found = resolve_mesh(path, filename) if filename else None
+        if found is not None:
+            mesh.set("filename", found)
     text = ET.tostring(tree.getroot(), encoding="unicode")
     digest = hashlib.sha256((os.path.abspath(path) + "\n" + text).encode()).hexdigest()[:16]
     folder = (
