@@ -26,6 +26,7 @@ import copy
 import dataclasses
 import math
 import os
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -343,6 +344,7 @@ URDF_FIELDS: dict[str, Any] = {
     "residual_scale": None,
     "tachometer_ripple": 0.05,
     "tachometer_segments": 7,
+    "repair_inertia": False,
 }
 
 #: The least default robust gain, rad/s^2 (for a perturbation that vanishes along the reference).
@@ -436,6 +438,51 @@ def peak_perturbation(
     return peak
 
 
+def consistent_inertias(
+    doc: urdf_model.Urdf, repair: Any
+) -> tuple[urdf_model.Urdf, str, dict[str, tuple[float, float, float]]]:
+    """The rigid-body check of the links' inertias: ``(urdf, file for PyBullet, restore)``.
+
+    A link whose inertia breaks the triangle inequality is zeroed by PyBullet on load. Without
+    ``repair``, a diagonal one is restored by the simulator (``restore``) and any other is
+    refused; with it, every such tensor is replaced by the nearest consistent one
+    (:func:`~smcspo_gym.sim.urdf.consistent_inertia`), in the returned :class:`Urdf` (so the
+    ``"rigid"`` model uses it) and in a copy of the file that PyBullet loads, with a warning
+    naming each link and the relative change.
+    """
+    if not isinstance(repair, (bool, np.bool_)):
+        raise ValueError(f"repair_inertia must be True or False, got {repair!r}")
+    violations = doc.triangle_violations()
+    if not repair:
+        for link in violations:
+            if any(doc.links[link].inertia[k] for k in (1, 2, 4)):
+                raise ValueError(
+                    f"link {link!r} has an inertia that breaks the triangle inequality "
+                    f"(principal moments {_moments(doc.links[link])}) and is not diagonal: "
+                    "PyBullet would zero it; pass repair_inertia=True for the nearest "
+                    "consistent tensor, or fix the URDF"
+                )
+        return doc, doc.path, dict(violations)
+    if not violations:
+        return doc, doc.path, {}
+    repaired = {}
+    for link in violations:
+        repaired[link], change = urdf_model.consistent_inertia(doc.links[link].inertia)
+        warnings.warn(
+            f"repair_inertia: link {link!r}'s inertia broke the triangle inequality "
+            f"(principal moments {_moments(doc.links[link])}); its two smaller moments were "
+            f"raised to the nearest consistent tensor, axes kept: a relative change of "
+            f"{change:.3g}",
+            UserWarning,
+            stacklevel=3,
+        )
+    return doc.with_inertias(repaired), urdf_model.pybullet_copy(doc.path, inertias=repaired), {}
+
+
+def _moments(link: urdf_model.Link) -> list[float]:
+    return [float(f"{x:.6g}") for x in np.linalg.eigvalsh(link.inertia_matrix())]
+
+
 def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
     """A :class:`RobotSpec` from a URDF and the fields a URDF cannot hold (``from_urdf``).
 
@@ -485,6 +532,10 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
             - ``residual_scale``: residual-RL torque per unit action (default 0.1 x
               ``torque_limit``).
             - ``tachometer_ripple`` (0.05), ``tachometer_segments`` (7).
+            - ``repair_inertia``: replace every link inertia that breaks the triangle
+              inequality by the nearest consistent one, with a warning (default False: a
+              diagonal one is restored as it is, any other refused; see
+              :func:`consistent_inertias`).
 
     Raises:
         ValueError: For a URDF that is missing or does not parse, a joint that is not in it or
@@ -648,12 +699,7 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
             raise ValueError(f"{key} must be a positive rate in Hz, got {value!r}")
 
     # Rigid body and nominal models.
-    for link in doc.triangle_violations():
-        if any(doc.links[link].inertia[k] for k in (1, 2, 4)):
-            raise ValueError(
-                f"link {link!r} has an inertia that breaks the triangle inequality and is not "
-                "diagonal: PyBullet would zero it; fix the URDF"
-            )
+    doc, urdf_file, restore = consistent_inertias(doc, f["repair_inertia"])
     tree = urdf_model.RigidTree.build(doc, names)
     m_home = tree.mass_matrix(home_arr)
     if np.min(np.linalg.eigvalsh(m_home)) <= 0.0:
@@ -735,7 +781,7 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
     )
     return RobotSpec(
         name=robot,
-        urdf=doc.path,
+        urdf=urdf_file,
         joint_names=names,
         payload_link=payload,
         restore_inertia={},
@@ -764,7 +810,7 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
         position_limits=tuple(limits),
         fixed_joints=fixed,
         massless_links=doc.massless_links,
-        restore_inertia_links=dict(doc.triangle_violations()),
+        restore_inertia_links=restore,
         home=tuple(home_arr.tolist()),
         sigmoid_friction=(
             None if drive.sigmoid is None else tuple(tuple(r) for r in drive.sigmoid.tolist())

@@ -23,12 +23,13 @@ sets such links to zero mass, see :attr:`Urdf.massless_links`).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import os
 import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -147,12 +148,21 @@ class Urdf:
             name for name, link in self.links.items() if not link.has_inertial and name != self.root
         )
 
+    def with_inertias(
+        self, inertias: Mapping[str, tuple[float, float, float, float, float, float]]
+    ) -> Urdf:
+        """This URDF with the ``<inertia>`` values of some links replaced (link name -> six)."""
+        links = dict(self.links)
+        for name, values in inertias.items():
+            links[name] = dataclasses.replace(links[name], inertia=tuple(values))
+        return dataclasses.replace(self, links=links)
+
     def triangle_violations(self) -> dict[str, tuple[float, float, float]]:
         """Links whose principal inertias break the triangle inequality, and those inertias.
 
         PyBullet zeroes such an inertia on load ("Bad inertia tensor"); the simulator restores
-        it. Only diagonal tensors can be restored that way; others are refused by
-        :func:`parse` with a ``ValueError``.
+        a diagonal one with ``changeDynamics``. ``RobotSpec.from_urdf`` refuses the others, or
+        with ``repair_inertia=True`` replaces every one by :func:`consistent_inertia`.
         """
         out = {}
         for name, link in self.links.items():
@@ -425,6 +435,39 @@ def resolve_mesh(
     return None
 
 
+#: Relative margin by which a repaired inertia clears the triangle inequality
+#: (:func:`consistent_inertia`): far above the rounding of the written tensor and of PyBullet's
+#: own diagonalisation, far below any physical meaning.
+TRIANGLE_MARGIN = 1e-9
+
+
+def consistent_inertia(
+    inertia: Sequence[float],
+) -> tuple[tuple[float, float, float, float, float, float], float]:
+    """The nearest physically consistent tensor to ``inertia``, and the relative change.
+
+    ``inertia`` is ``(ixx, ixy, ixz, iyy, iyz, izz)`` as a URDF's ``<inertia>`` gives it. Its
+    principal moments ``e0 <= e1 <= e2`` must satisfy the triangle inequality
+    ``e0 + e1 >= e2`` (a rigid body's do); where they break it by ``d``, ``e0`` and ``e1`` are
+    raised by ``d / 2`` each (the least change of the moments, in the 2-norm, that restores it,
+    with :data:`TRIANGLE_MARGIN`), the principal axes and ``e2`` kept. The change is the
+    Frobenius norm of the difference over that of the tensor (0 for a consistent tensor, which
+    is returned as it is).
+    """
+    ixx, ixy, ixz, iyy, iyz, izz = (float(x) for x in inertia)
+    tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    moments, axes = np.linalg.eigh(tensor)
+    deficit = moments[2] * (1.0 + TRIANGLE_MARGIN) - moments[0] - moments[1]
+    if deficit <= 0.0:
+        return (ixx, ixy, ixz, iyy, iyz, izz), 0.0
+    raised = moments + np.array([0.5 * deficit, 0.5 * deficit, 0.0])
+    out = axes @ np.diag(raised) @ axes.T
+    out = 0.5 * (out + out.T)
+    change = float(np.linalg.norm(out - tensor) / np.linalg.norm(tensor))
+    values = (out[0, 0], out[0, 1], out[0, 2], out[1, 1], out[1, 2], out[2, 2])
+    return tuple(float(x) for x in values), change  # type: ignore[return-value]
+
+
 def fixed_copy(path: str, joints: tuple[str, ...]) -> str:
     """A copy of the URDF at ``path`` with ``joints`` made ``fixed`` (at their zero), for PyBullet.
 
@@ -433,6 +476,20 @@ def fixed_copy(path: str, joints: tuple[str, ...]) -> str:
     copy is written once per content into a folder of the temporary directory (atomically, so
     that vector-env workers may race) and its path returned.
     """
+    return pybullet_copy(path, joints=joints)
+
+
+def pybullet_copy(
+    path: str,
+    joints: Sequence[str] = (),
+    inertias: Mapping[str, Sequence[float]] | None = None,
+) -> str:
+    """A copy of the URDF at ``path`` for PyBullet: ``joints`` fixed, ``inertias`` replaced.
+
+    As :func:`fixed_copy`, and each link of ``inertias`` (link name -> ``(ixx, ixy, ixz, iyy,
+    iyz, izz)``, in its ``<inertial>`` frame) gets those values in its ``<inertia>`` (written
+    as ``repr`` of the floats: read back, they are the same floats).
+    """
     from smcspo_gym import io  # the one atomic writer
 
     tree = ET.parse(path)
@@ -440,6 +497,13 @@ def fixed_copy(path: str, joints: tuple[str, ...]) -> str:
     for element in tree.getroot().iter("joint"):
         if element.get("name") in names:
             element.set("type", "fixed")
+    for element in tree.getroot().iter("link"):
+        values = (inertias or {}).get(element.get("name", ""))
+        tensor = None if values is None else element.find("inertial/inertia")
+        if tensor is not None:
+            keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+            for key, value in zip(keys, values):  # type: ignore[arg-type]
+                tensor.set(key, repr(float(value)))
     for mesh in tree.getroot().iter("mesh"):
         filename = mesh.get("filename", "")
         found = resolve_mesh(path, filename) if filename else None

@@ -69,3 +69,87 @@ def test_the_fixed_copy_names_every_mesh_by_its_absolute_path() -> None:
     copy = urdf_model.fixed_copy(PANDA, ("panda_finger_joint1",))
     names = [m.get("filename") for m in ET.parse(copy).iter("mesh")]
     assert names and all(Path(n).is_absolute() and Path(n).is_file() for n in names)
+
+
+# ------------------------------------------------------- inertias off the triangle (item 2)
+def _rotated(moments: tuple[float, float, float]) -> str:
+    """``<inertia>`` attributes of principal ``moments`` about axes turned off the link's."""
+    r = urdf_model.rpy_matrix((0.3, -0.5, 0.9))
+    t = r @ np.diag(moments) @ r.T
+    values = (t[0, 0], t[0, 1], t[0, 2], t[1, 1], t[1, 2], t[2, 2])
+    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    return " ".join(f'{k}="{float(v)!r}"' for k, v in zip(keys, values))
+
+
+def _two_link(tmp_path: Path, moments: tuple[float, float, float]) -> Path:
+    """A two-joint arm whose first link has principal ``moments`` on turned axes."""
+    text = f"""<?xml version="1.0"?>
+<robot name="cad">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0.2 0.01 0"/><mass value="2"/>
+    <inertia {_rotated(moments)}/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.2 0 0.02"/><mass value="1"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.012" iyz="0" izz="0.011"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="20" velocity="4"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="10" velocity="4"/>
+  </joint>
+</robot>
+"""
+    path = tmp_path / "cad.urdf"
+    path.write_text(text)
+    return path
+
+
+#: Principal moments that break the triangle inequality by 0.3 %, as CAD exports do.
+CAD_MOMENTS = (0.01, 0.01, 0.02006)
+
+
+def test_an_inertia_off_the_triangle_is_refused_naming_the_option(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=r"link 'l1' has an inertia .*repair_inertia=True"):
+        RobotSpec.from_urdf(_two_link(tmp_path, CAD_MOMENTS))
+    with pytest.raises(ValueError, match="repair_inertia must be True or False"):
+        RobotSpec.from_urdf(_two_link(tmp_path, CAD_MOMENTS), repair_inertia="yes")
+
+
+def test_the_consistent_inertia_raises_the_two_smaller_moments_just_enough_axes_kept() -> None:
+    r = urdf_model.rpy_matrix((0.3, -0.5, 0.9))
+    t = r @ np.diag(CAD_MOMENTS) @ r.T
+    six = (t[0, 0], t[0, 1], t[0, 2], t[1, 1], t[1, 2], t[2, 2])
+    out, change = urdf_model.consistent_inertia(six)
+    fixed = np.array([[out[0], out[1], out[2]], [out[1], out[3], out[4]], [out[2], out[4], out[5]]])
+    moments = np.linalg.eigvalsh(fixed)
+    np.testing.assert_allclose(moments, [0.01003, 0.01003, 0.02006], rtol=1e-8)
+    assert moments[0] + moments[1] >= moments[2]
+    # Axes kept: the turned frame still diagonalises the repaired tensor.
+    body = r.T @ fixed @ r
+    assert np.max(np.abs(body - np.diag(np.diag(body)))) < 1e-15
+    assert change == pytest.approx(np.linalg.norm(fixed - t) / np.linalg.norm(t))
+    assert 1e-3 < change < 2e-3
+    consistent = (0.01, 0.0, 0.0, 0.02, 0.0, 0.02)
+    assert urdf_model.consistent_inertia(consistent) == (consistent, 0.0)
+
+
+def test_a_repaired_inertia_is_what_pybullet_loads_and_what_the_rigid_model_uses(
+    tmp_path: Path,
+) -> None:
+    import pybullet
+
+    with pytest.warns(UserWarning, match=r"repair_inertia: link 'l1'.*relative change of 0\.00"):
+        spec = RobotSpec.from_urdf(_two_link(tmp_path, CAD_MOMENTS), repair_inertia=True)
+    assert spec.restore_inertia_links == {}
+    rigid = spec.nominal_models(spec)["rigid"]
+    env = ArmTrackingEnv(spec)
+    try:
+        env.reset(seed=0)
+        sim = env.sim
+        loaded = pybullet.getDynamicsInfo(sim.body_id, 0, physicsClientId=sim.client_id)[2]
+        assert sorted(loaded) == pytest.approx([0.01003, 0.01003, 0.02006], rel=1e-8)
+        for q in ([0.0, 0.0], [0.7, -1.1], [-1.5, 1.9]):
+            m_pb = np.array(
+                pybullet.calculateMassMatrix(sim.body_id, q, physicsClientId=sim.client_id)
+            )
+            np.testing.assert_allclose(rigid.inertia(np.array(q)), m_pb, rtol=0, atol=1e-12)
+    finally:
+        env.close()
