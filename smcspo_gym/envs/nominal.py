@@ -234,9 +234,14 @@ class AddedInertia:
         name: Label used in reports.
     """
 
-    base: ScaraInertia | PumaSlenderRod
+    base: ScaraInertia | PumaSlenderRod | RigidBodyInertia
     diagonal: tuple[float, ...]
     name: str = "paper+motor"
+
+    @property
+    def default_gains(self) -> Mapping[str, Any] | None:
+        """The base model's ``default_gains`` (``None`` if it has none)."""
+        return getattr(self.base, "default_gains", None)
 
     @property
     def n_joints(self) -> int:

@@ -721,10 +721,8 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
             per_joint_array("robust_gain", f["robust_gain"], n, "positive", joints=names).tolist()
         )
     )
-    candidates: list[tuple[str, Any]] = [
-        ("rigid", nominal.RigidBodyInertia(tree, robot=robot)),
-        ("diagonal", nominal.ConstantInertia.diagonal_of(m_home, robot=robot)),
-    ]
+    explicit_step_check(viscous, m_home, armature, physics_hz, names)
+    candidates = derived_models(tree, m_home, armature, robot)
     for key, model in dict(f["nominal_models"] or {}).items():
         if key in ("rigid", "diagonal"):
             raise ValueError(f"nominal_models may not replace {key!r}")
@@ -818,8 +816,66 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
     )
 
 
+def explicit_step_check(
+    viscous: np.ndarray | None,
+    m_home: np.ndarray,
+    armature: np.ndarray | None,
+    physics_hz: float,
+    names: Sequence[str],
+) -> None:
+    """Refuse viscous friction that the explicit physics step cannot take.
+
+    The drive applies ``-B qd`` explicitly at each physics step ``dt``
+    (:mod:`smcspo_gym.sim.drive`), so a joint alone follows ``qd+ = (1 - B dt / I) qd``,
+    with ``I = 1 / [(M + A)^-1]_jj`` the inertia the joint sees at the home pose (the others
+    free): the step is stable only for ``B dt / I < 2``, that is ``B < 2 I / dt``. Measured on
+    pybullet_data's iiwa (joint 7, 10 kHz): 0.9 times that bound tracks, 1.1 times leaves the
+    velocity limit within 5 control steps.
+
+    Raises:
+        ValueError: Naming the joint, its ``viscous``, ``viscous * dt / inertia`` and the bound.
+    """
+    if viscous is None:
+        return
+    total = m_home + (0.0 if armature is None else np.diag(armature))
+    seen = 1.0 / np.diag(np.linalg.inv(total))
+    dt = 1.0 / physics_hz
+    for name, b, inertia in zip(names, viscous.tolist(), seen.tolist()):
+        if b * dt / inertia >= 2.0:
+            raise ValueError(
+                f"viscous of {name!r} is {b:g} N*m*s/rad: the explicit friction step is unstable "
+                f"at physics_hz={physics_hz:g} (viscous * dt_physics / inertia = {b:g} * "
+                f"{dt:g} / {inertia:.4g} = {b * dt / inertia:.3g}, must be < 2); the stable "
+                f"bound is viscous < 2 * inertia / dt_physics = {2.0 * inertia / dt:.4g} "
+                "N*m*s/rad: lower viscous, or raise physics_hz"
+            )
+
+
+def derived_models(
+    tree: urdf_model.RigidTree, m_home: np.ndarray, armature: np.ndarray | None, robot: str
+) -> list[tuple[str, Any]]:
+    """The nominal models a spec derives from its URDF: ``"rigid"`` and ``"diagonal"``.
+
+    Both include the drive inertia the spec declares (``armature``, ``Jm G^2``), as the PUMA's
+    ``"paper+motor"`` does: ``M(q) + A`` and the diagonal of ``M(home) + A``.
+    """
+    rigid: Any = nominal.RigidBodyInertia(tree, robot=robot)
+    if armature is None or not np.any(armature):
+        return [
+            ("rigid", rigid),
+            ("diagonal", nominal.ConstantInertia.diagonal_of(m_home, robot=robot)),
+        ]
+    added = tuple(armature.tolist())
+    return [
+        ("rigid", nominal.AddedInertia(rigid, added, name="rigid")),
+        ("diagonal", nominal.ConstantInertia.diagonal_of(m_home + np.diag(added), robot=robot)),
+    ]
+
+
 def _with_gains(model: Any, gains: dict[str, Any]) -> Any:
     """``model`` with ``default_gains`` set, if it is one of our dataclasses (else unchanged)."""
+    if isinstance(model, nominal.AddedInertia):
+        return dataclasses.replace(model, base=_with_gains(model.base, gains))
     if dataclasses.is_dataclass(model) and "default_gains" in {
         x.name for x in dataclasses.fields(model)
     }:

@@ -153,3 +153,62 @@ def test_a_repaired_inertia_is_what_pybullet_loads_and_what_the_rigid_model_uses
             np.testing.assert_allclose(rigid.inertia(np.array(q)), m_pb, rtol=0, atol=1e-12)
     finally:
         env.close()
+
+
+# ------------------------------------------------------ the drive the spec declares (item 5)
+def test_the_derived_nominal_models_include_the_declared_armature() -> None:
+    bare = RobotSpec.from_urdf(KUKA)
+    spec = RobotSpec.from_urdf(KUKA, armature=0.05)
+    q = np.array([0.3, -0.4, 0.5, 1.0, -0.2, 0.6, 0.1])
+    for name in ("rigid", "diagonal"):
+        without = bare.nominal_models(bare)[name]
+        model = spec.nominal_models(spec)[name]
+        np.testing.assert_array_equal(model.inertia(q), without.inertia(q) + 0.05 * np.eye(7))
+        assert model.name == name and model.robot == "lbr_iiwa"
+        assert model.default_gains["lambda_d"] == without.default_gains["lambda_d"]
+
+
+def test_smcspo_on_the_default_rigid_model_tracks_an_iiwa_with_armature() -> None:
+    """Past step 2165, where the rigid model without the armature left the velocity limit."""
+    from agents import SMCSPO
+
+    spec = RobotSpec.from_urdf(KUKA, armature=0.05)
+    env = ArmTrackingEnv(spec)
+    try:
+        obs, _ = env.reset(seed=0)
+        agent = SMCSPO.from_env(env)
+        agent.reset()
+        worst = 0.0
+        for step in range(2500):
+            action, _ = agent.predict(obs)
+            obs, _, terminated, _, info = env.step(action)
+            assert not terminated, (step, info.get("failure"))
+            worst = max(worst, float(np.max(np.abs(obs[:7] - obs[7:14]))))
+        assert worst < 0.05
+    finally:
+        env.close()
+
+
+def test_viscous_friction_the_explicit_step_cannot_take_is_refused_with_its_bound() -> None:
+    # 1e3 N*m*s/rad ended the episode at step 1 at 9254 rad/s; joint 1 sees 0.0485 kg*m^2.
+    with pytest.raises(
+        ValueError,
+        match=r"viscous of 'lbr_iiwa_joint_1' is 1000 N\*m\*s/rad: the explicit friction step "
+        r"is unstable at physics_hz=10000 .* bound is viscous < 2 \* inertia / dt_physics = 970\.9",
+    ):
+        RobotSpec.from_urdf(KUKA, viscous=1e3)
+    # Joint 7 sees 9.0e-4 kg*m^2 at home: the bound is 18.03 at 10 kHz, 36.07 at 20 kHz.
+    with pytest.raises(ValueError, match=r"'lbr_iiwa_joint_7' .* = 18\.03 N\*m\*s/rad"):
+        RobotSpec.from_urdf(KUKA, viscous=[0.0] * 6 + [20.0])
+    RobotSpec.from_urdf(KUKA, viscous=[0.0] * 6 + [20.0], physics_hz=20000.0)
+    RobotSpec.from_urdf(KUKA, viscous=[0.0] * 6 + [16.0])
+
+
+def test_the_velocity_limit_failure_says_what_was_seen_and_what_to_check() -> None:
+    from smcspo_gym.envs.failures import speed_failure
+
+    text = speed_failure("lbr_iiwa_joint_7", -10.0004, 10.0)
+    assert text.startswith("lbr_iiwa_joint_7 speed -10 rad/s exceeds the velocity limit 10 rad/s")
+    for what in ("controller", "nominal model", "armature", "drive value", "physics rate"):
+        assert what in text
+    assert "unstable physics" not in text
