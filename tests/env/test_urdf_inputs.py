@@ -212,3 +212,101 @@ def test_the_velocity_limit_failure_says_what_was_seen_and_what_to_check() -> No
     for what in ("controller", "nominal model", "armature", "drive value", "physics rate"):
         assert what in text
     assert "unstable physics" not in text
+
+
+# ---------------------------------------------------------------- bad-input messages (item 8)
+def _scaled_identity(q: np.ndarray) -> np.ndarray:
+    return np.eye(7) * np.array([1.0, 1.0, 1.0, 1.0, 1.0, 1.0, -0.01])
+
+
+def _singular(q: np.ndarray) -> np.ndarray:
+    return np.diag([1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0])
+
+
+def _asymmetric(q: np.ndarray) -> np.ndarray:
+    m = np.eye(7)
+    m[0, 6] = 0.5
+    return m
+
+
+@pytest.mark.parametrize(
+    ("function", "message"),
+    [
+        (_singular, r"nominal model 'mine' is singular at the home pose"),
+        (_scaled_identity, r"nominal model 'mine' is not positive definite at the home pose"),
+        (_asymmetric, r"nominal model 'mine' is not symmetric at the home pose"),
+    ],
+    ids=["singular", "negative", "asymmetric"],
+)
+def test_a_custom_nominal_model_is_checked_at_home_naming_it(
+    function: object, message: str
+) -> None:
+    with pytest.raises(ValueError, match=message):
+        RobotSpec.from_urdf(KUKA, nominal_models={"mine": function})
+    with pytest.raises(ValueError, match=message):
+        RobotSpec.from_urdf(KUKA, nominal_models={"mine": function}, robust_gain=10.0)
+
+
+MASSLESS = """<?xml version="1.0"?>
+<robot name="massless">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0.2 0 0"/><mass value="2"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial></link>
+  <link name="l2"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="{effort}" velocity="4"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="10" velocity="{velocity}"/></joint>
+</robot>
+"""
+
+
+def test_a_singular_urdf_mass_matrix_names_the_joint_and_the_link_that_move_no_mass(
+    tmp_path: Path,
+) -> None:
+    path = tmp_path / "massless.urdf"
+    path.write_text(MASSLESS.format(effort=20, velocity=4))
+    with pytest.raises(ValueError, match=r"joint 'j2' moves no mass or inertia: link 'l2'"):
+        RobotSpec.from_urdf(path)
+
+
+def test_a_zero_effort_or_velocity_limit_is_called_zero_not_missing(tmp_path: Path) -> None:
+    path = tmp_path / "zero.urdf"
+    path.write_text(MASSLESS.format(effort=0, velocity=4))
+    with pytest.raises(ValueError, match=r"joints \['j1'\] have <limit effort=\"0\">"):
+        RobotSpec.from_urdf(path, torque_limit=None)
+    path.write_text(MASSLESS.format(effort=1, velocity=0))
+    with pytest.raises(ValueError, match=r"joints \['j2'\] have <limit velocity=\"0\">"):
+        RobotSpec.from_urdf(path)
+
+
+def test_the_rigid_trees_inverse_dynamics_names_a_bad_argument() -> None:
+    spec = RobotSpec.from_urdf(KUKA)
+    tree = spec.nominal_models(spec)["rigid"].tree
+    zero = np.zeros(7)
+    for k, name in enumerate(("q", "qd", "qdd")):
+        args = [zero, zero, zero]
+        args[k] = "abc"
+        with pytest.raises(ValueError, match=rf"^{name} must be 7 finite numbers, got 'abc'"):
+            tree.inverse_dynamics(*args)
+    with pytest.raises(ValueError, match=r"^qd must be 7 finite numbers"):
+        tree.inverse_dynamics(zero, np.zeros(6), zero)
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"physics_hz": 1500.0}, r"physics_hz \(1500\) must be a whole multiple of control_hz"),
+        ({"control_hz": 1000.0, "physics_hz": 500.0}, r"physics_hz \(500\) must be a whole"),
+        ({"tachometer_segments": 0}, r"tachometer_segments must be a whole number >= 1"),
+        ({"tachometer_segments": 2.5}, r"tachometer_segments must be a whole number >= 1"),
+        ({"tachometer_ripple": -0.1}, r"tachometer_ripple must be a finite number >= 0"),
+    ],
+    ids=["ratio", "slower", "segments-0", "segments-float", "ripple"],
+)
+def test_rates_and_the_tachometer_are_checked_in_from_urdf(
+    fields: dict[str, object], message: str
+) -> None:
+    with pytest.raises(ValueError, match=message):
+        RobotSpec.from_urdf(KUKA, **fields)
