@@ -66,7 +66,7 @@ def register() -> None:
             )
 
 
-def register_arm(env_id: str, spec: Any, **options: Any) -> None:
+def register_arm(env_id: str, spec: Any, *, replace: bool = False, **options: Any) -> None:
     """Register ``env_id`` for the arm ``spec`` so that ``gym.make(env_id)`` builds it.
 
     The registration carries the spec itself in the env spec's kwargs (with the entry point
@@ -75,19 +75,23 @@ def register_arm(env_id: str, spec: Any, **options: Any) -> None:
     ``gym.make_vec`` or ``gym.make(env.spec)``). A worker that calls ``gym.make(env_id)`` by
     name in a fresh process needs the id registered there too: register at import of a module
     of yours and make it as ``gym.make("your_module:MyArm-v0")``. Registering an id again
-    replaces it.
+    replaces it, with Gymnasium's warning ("Overriding environment ... already in registry")
+    unless ``replace=True``; a built-in id (:data:`ALL_ENV_IDS`) is replaced only with
+    ``replace=True``.
 
     Args:
         env_id: The Gymnasium id, e.g. ``"MyArm-v0"``.
         spec: A :class:`~smcspo_gym.envs.robots.RobotSpec` (``RobotSpec.from_urdf(...)``).
+        replace: Replace a registered id without a warning, a built-in one included.
         **options: Env options that become this id's defaults (``gym.make`` may override them).
 
     Raises:
         TypeError: If ``spec`` is not a RobotSpec.
-        ValueError: For an option that is not valid for the arm, or a spec that does not pickle
-            (a vector env could not rebuild it).
+        ValueError: For an option that is not valid for the arm, a spec that does not pickle
+            (a vector env could not rebuild it), or a built-in id without ``replace=True``.
     """
     import pickle
+    import warnings
 
     from smcspo_gym.envs.episode import wrapper_spec
     from smcspo_gym.envs.options import EnvOptions
@@ -105,6 +109,15 @@ def register_arm(env_id: str, spec: Any, **options: Any) -> None:
             f"the spec of {env_id!r} does not pickle ({err}); vector envs could not rebuild it: "
             "use module-level functions, not lambdas, for its reference and nominal models"
         ) from None
+    if env_id in ALL_ENV_IDS and not replace:
+        raise ValueError(
+            f"{env_id} is a built-in id of smcspo-gym: register your arm under an id of its own "
+            "(e.g. 'MyArm-v0'), or pass replace=True to replace the built-in one"
+        )
+    if env_id in gym.registry and not replace:
+        warnings.warn(
+            f"Overriding environment {env_id} already in registry.", UserWarning, stacklevel=2
+        )
     gym.registry.pop(env_id, None)
     gym.register(
         id=env_id,

@@ -7,6 +7,7 @@ LBR iiwa (``kuka_iiwa/model.urdf``, BSD), and small URDFs written here.
 
 from __future__ import annotations
 
+import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -310,3 +311,43 @@ def test_rates_and_the_tachometer_are_checked_in_from_urdf(
 ) -> None:
     with pytest.raises(ValueError, match=message):
         RobotSpec.from_urdf(KUKA, **fields)
+
+
+# -------------------------------------------------------- register_arm over an id (item 9)
+def test_register_arm_over_an_existing_id_warns_as_gymnasium_does() -> None:
+    import gymnasium as gym
+
+    import smcspo_gym
+
+    spec = RobotSpec.from_urdf(KUKA)
+    try:
+        smcspo_gym.register_arm("TestOverride-v0", spec)
+        with pytest.warns(UserWarning, match="Overriding environment TestOverride-v0"):
+            smcspo_gym.register_arm("TestOverride-v0", spec, episode_seconds=0.5)
+        assert gym.spec("TestOverride-v0").kwargs["episode_seconds"] == 0.5
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            smcspo_gym.register_arm("TestOverride-v0", spec, replace=True)
+        assert "episode_seconds" not in gym.spec("TestOverride-v0").kwargs
+    finally:
+        gym.registry.pop("TestOverride-v0", None)
+
+
+@pytest.mark.parametrize("env_id", ["PUMA560-v0", "SCARA-v0", "Panda-v0"])
+def test_register_arm_refuses_a_built_in_id_unless_told_to_replace_it(env_id: str) -> None:
+    import gymnasium as gym
+
+    import smcspo_gym
+
+    spec = RobotSpec.from_urdf(KUKA)
+    before = gym.spec(env_id)
+    with pytest.raises(ValueError, match=rf"{env_id} is a built-in id .* replace=True"):
+        smcspo_gym.register_arm(env_id, spec)
+    assert gym.spec(env_id) is before
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            smcspo_gym.register_arm(env_id, spec, replace=True)
+        assert gym.spec(env_id).kwargs["robot"] == spec
+    finally:
+        gym.registry[env_id] = before
