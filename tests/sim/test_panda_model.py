@@ -18,8 +18,10 @@ real robot's log of exciting trajectory 1 (``tests/data/panda/``, see its README
    base parameter of the recursion's regressor.
 3. ``Panda-v0``'s ``inverse_dynamics`` (rigid body plus Gaz et al.'s friction, the model the
    physics runs) against the torques the real Panda measured: the RMS residual on every joint
-   at most 1.1 times that of Gaz et al.'s own model (0.78, 1.38, 0.80, 0.79, 0.16, 0.16,
-   0.07 N*m, REFERENCE.md section 8).
+   at most 1.02 times what the model reaches today (:data:`RESIDUAL_TODAY`), which is below
+   Gaz et al.'s own model's (0.78, 1.38, 0.80, 0.79, 0.16, 0.16, 0.07 N*m, their paper's
+   Section V on exciting trajectory 1), so that a transcription error in the friction table or
+   the link data fails it.
 """
 
 from __future__ import annotations
@@ -43,8 +45,18 @@ DATA = ROOT / "tests" / "data" / "panda" / "exciting_traj_1.npz"
 
 #: Gaz et al.'s model's RMS residual on the real robot's exciting trajectory 1, N*m per joint.
 GAZ_RESIDUAL = np.array([0.78, 1.38, 0.80, 0.79, 0.16, 0.16, 0.07])
-#: The issue's bound: at most this factor times Gaz et al.'s residual on every joint.
-RESIDUAL_FACTOR = 1.1
+#: What ``Panda-v0``'s ``inverse_dynamics`` reaches on that log today, N*m per joint (measured
+#: 0.755901, 1.325620, 0.775787, 0.763922, 0.159245, 0.157369, 0.067496).
+RESIDUAL_TODAY = np.array([0.7559, 1.3256, 0.7758, 0.7639, 0.1592, 0.1574, 0.0675])
+#: The bound is this factor times :data:`RESIDUAL_TODAY` on every joint. 1.1 times Gaz et al.'s
+#: residual let a sign error through (``p3`` of joint 6 flipped: 0.175 N*m, under 0.176); at
+#: 1.02 that flip fails (0.1752 > 0.1605), as does a flipped sign of every ``p1`` and ``p2``
+#: and of ``p3`` on joints 2, 5, 6, 7. The offsets ``p3`` of joints 1, 3 and 4 are too small
+#: to show in this log's torques: their flipped signs raise those joints' residuals by 1.1 %,
+#: 1.2 % and 0.4 % only.
+RESIDUAL_FACTOR = 1.02
+#: The per-joint bound on the residual, N*m.
+RESIDUAL_BOUND = RESIDUAL_FACTOR * RESIDUAL_TODAY
 
 
 def _generator() -> ModuleType:
@@ -269,23 +281,23 @@ def test_the_kept_samples_are_the_ones_the_residual_is_defined_on() -> None:
 def test_panda_inverse_dynamics_explains_the_real_robots_torques_as_well_as_gaz_model(
     panda,
 ) -> None:
-    """RMS residual per joint at most 1.1x Gaz et al.'s (measured: 0.756, 1.326, 0.776, 0.764,
-    0.159, 0.157, 0.068 N*m)."""
+    """RMS residual per joint at most 1.02x today's (:data:`RESIDUAL_TODAY`), under Gaz et al.'s."""
+    assert np.all(RESIDUAL_TODAY < GAZ_RESIDUAL)
     residual = _residuals(panda)
-    bound = RESIDUAL_FACTOR * GAZ_RESIDUAL
-    assert np.all(residual <= bound), f"residual {residual.round(4)} N*m, bound {bound}"
+    bound = RESIDUAL_BOUND
+    assert np.all(residual <= bound), f"residual {residual.round(4)} N*m, bound {bound.round(4)}"
 
 
 def test_the_friction_model_is_needed_and_has_the_right_sign() -> None:
-    """Without Gaz et al.'s friction, or with its sign flipped, the bound is missed."""
+    """Without Gaz et al.'s friction, or with its sign flipped, every joint misses the bound."""
     env = gym.make("Panda-v0", sigmoid_friction=False)
     try:
         env.reset(seed=0)
         without = _residuals(env.unwrapped)
     finally:
         env.close()
-    bound = RESIDUAL_FACTOR * GAZ_RESIDUAL
-    assert np.any(without > bound)
+    bound = RESIDUAL_BOUND
+    assert np.all(without > bound), without.round(4)
     assert without[6] > 3 * bound[6]  # the wrist's torques are mostly friction
     data = np.load(DATA)
     drive = np.array(
@@ -310,7 +322,7 @@ def test_the_friction_model_is_needed_and_has_the_right_sign() -> None:
         env.close()
     flipped = with_friction - 2 * drive
     rms_flipped = np.sqrt(np.mean((data["tau"] - flipped) ** 2, axis=0))
-    assert np.all(rms_flipped[3:] > bound[3:])
+    assert np.all(rms_flipped > bound), rms_flipped.round(4)
 
 
 def test_panda_spec_is_the_datasheet() -> None:
