@@ -1,6 +1,6 @@
-"""ArmTrackingEnv: one Gymnasium env class for both arms of the paper.
+"""ArmTrackingEnv: one Gymnasium env class for every arm (the paper's, the Panda, any URDF).
 
-The two plants differ in data (a :class:`~smcspo_gym.envs.robots.RobotSpec`, a nominal model and a
+Arms differ in data (a :class:`~smcspo_gym.envs.robots.RobotSpec`, a nominal model and a
 reference trajectory), not in subclasses. See :class:`ArmTrackingEnv` for the documentation.
 """
 
@@ -47,139 +47,65 @@ def resolve_robot(robot: str | RobotSpec) -> RobotSpec:
 class ArmTrackingEnv(gym.Env):
     """Joint-space trajectory tracking of a robot arm under position-only sensing.
 
-    The paper's two plants (Moura, Elmali and Olgac 1997), simulated in PyBullet:
-
-    - ``SCARA-v0``: the Section 8 two-link horizontal arm, eq. (51): slender rods of 0.3 m and
-      5 kg, viscous friction 5.5 N*m*s on both joints, control at 1 kHz, reference
-      ``theta1d = (pi/18) sin(pi t/2)``, ``theta2d = (pi/18) cos(pi t/2)``.
-    - ``PUMA560-v0``: the Section 9 experiment, the first three joints of a PUMA 560 (wrist present
-      as fixed links), Corke/Armstrong-Helouvry parameters, joint angles as in
-      roboticstoolbox-python. Gravity, link-side viscous friction ``B G^2``, asymmetric Coulomb
-      friction ``|G| Tc`` with stick/slip, exact reflected rotor inertia ``Jm G^2``, encoders with
-      5000 counts per motor revolution, control at 600 Hz, reference eq. (57) on the toolbox's
-      joint angles from ``q = 0`` (see :func:`smcspo_gym.envs.trajectories.paper_puma`).
-
-    Any other arm is a spec from its URDF, ``RobotSpec.from_urdf`` (``docs/arms.md``), made into an
-    id by ``smcspo_gym.register_arm``: the same class, the same API.
-
-    Each control step holds the torque for ``physics_hz / control_hz`` physics steps. The default
-    physics rates were chosen from measured accuracy (``tests/sim/test_physics_accuracy.py``):
-    against a DOP853 integration of the same model over a 1 s open-loop run at constant torque,
-    the largest position error is 2.2e-4 rad for the PUMA at 6 kHz (0.05 % of the 0.43 rad
-    travelled) and 5.5e-5 rad for the SCARA at 10 kHz; the error is first order in the step
-    (PUMA 1.1e-3 rad at 1.2 kHz, 1.1e-4 at 12 kHz). The budget is 0.1 % of the travel: about two
-    orders of magnitude below the model errors the controllers must reject.
+    ## Description
+    An arm of ``n`` revolute joints, simulated in PyBullet, tracks a reference ``q_ref(t)`` with
+    joint torques, seeing measured positions only (the setting of Moura, Elmali and Olgac 1997).
+    Everything that differs per arm is data in its :class:`~smcspo_gym.envs.robots.RobotSpec`:
+    the URDF, the drive (friction, rotor inertia, gear ratios), the sensing, the rates, the
+    torque and velocity limits, the default reference and the controllers' nominal models
+    (``env.unwrapped.nominal_model``). The registered ids are ``SCARA-v0`` (the paper's Section
+    8), ``PUMA560-v0`` (Section 9) and ``Panda-v0`` (``docs/panda.md``); ``RobotSpec.from_urdf``
+    and ``smcspo_gym.register_arm`` make any other arm an id (``docs/arms.md``). Each control
+    step holds the torque for ``physics_hz / control_hz`` physics substeps (``env.unwrapped.dt``
+    is the control period). The figures per arm are in ``docs/environments.md``.
 
     ## Action Space
-    ``Box(-limit, limit, (n,), float64)``: joint torques in N*m. Limits are PUMA
-    ``(100, 200, 100)`` (the paper's motion needs about 60 N*m peak on joint 2, gravity included)
-    and SCARA ``(50, 50)``. Torques outside the limits are clipped; ``info["torque"]`` is the
-    clipped command. With ``actuator_time_constant`` the motor torque lags behind it inside the
-    physics substeps (``env.unwrapped.sim.actuator_torque`` holds the lagged torque of the last
-    physics step); without, the two are the same. A non-finite action, or one of the wrong
-    shape, raises ``ValueError``.
+    ``Box(-limit, limit, (n,), float64)``: joint torques in N*m, the spec's ``torque_limit``.
+    Torques outside the limits are clipped; ``info["torque"]`` is the applied torque. A
+    non-finite action, or one of the wrong shape, raises ``ValueError``. With
+    ``actuator_time_constant`` the motor torque lags the command inside the substeps.
 
     ## Observation Space
-    ``Box(-inf, inf, (4n,), float64)``: ``[q_measured, q_ref, qd_ref, qdd_ref]``, each of length n
-    (n = 2 for SCARA, 3 for PUMA). With ``velocity_sensor=True``, ``qd_measured`` (tachometer) is
-    appended: ``(5n,)``. Positions in rad, velocities in rad/s, accelerations in rad/s^2.
-    With ``measurement_delay = d``, the measured parts (encoder, and tachometer if present) are
-    the readings of ``d`` control steps before; the reference parts are not delayed.
+    ``Box(-inf, inf, (4n,), float64)``: ``[q_measured, q_ref, qd_ref, qdd_ref]`` in rad, rad/s
+    and rad/s^2; ``q_measured`` is quantised by the encoder if the arm has one
+    (``encoder_counts``), else ideal. With ``velocity_sensor=True`` a tachometer reading is
+    appended, ``(5n,)``. With ``measurement_delay = d`` the measured parts are ``d`` control
+    steps old; the reference parts are not delayed.
 
     ## Rewards
-    ``reward = reward_tracking + reward_torque + reward_torque_change``, the terms in ``info``, with
-    ``x = sum((q - q_ref)^2) / reward_error_scale^2`` (true, not measured, ``q``) and
+    ``reward = reward_tracking + reward_torque (+ reward_torque_change)``, each term in ``info``,
+    with ``x = sum((q - q_ref)^2) / reward_error_scale^2`` on the true ``q``:
+    ``reward_tracking = -log(1 + x)`` (``reward_shape="log"``, the default) or ``-x``
+    (``"quadratic"``); ``reward_torque = -reward_torque_weight * sum((u / limit)^2)``;
+    ``reward_torque_change = -torque_change_penalty * sum(((u_k - u_(k-1)) / limit)^2)``, added
+    only when its weight is not 0 (the default), 0 on an episode's first step.
 
-    - ``reward_tracking = -log(1 + x)`` (``reward_shape="log"``, the default): about ``-x`` for
-      small errors, so it still ranks fine tracking, but only logarithmic in large ones, so an
-      untrained policy gets rewards of order -10 per step (not -10^4) and off-the-shelf RL
-      libraries need no reward normalisation. At the default scale of 10 mrad, SMCSPO's tracking
-      on the paper's PUMA motion (about 7 mrad) earns about -0.4 per step;
-    - ``reward_tracking = -x`` (``reward_shape="quadratic"``, the default of smcspo-gym 0.1,
-      which ``smcspo-train`` keeps for its runs and records in their config.json);
-    - ``reward_torque = -reward_torque_weight * sum((torque / limit)^2)``;
-    - ``reward_torque_change = -torque_change_penalty * sum(((u_k - u_(k-1)) / limit)^2)``, the
-      smoothness term: the torque change of this control step over the previous one, per joint
-      normalised by its torque limit (a dimensionless weight, like ``reward_torque_weight``). The
-      first step of an episode has no previous torque; its change counts as 0, as in the control
-      activity of :mod:`smcspo_gym.episodes`. With the default weight 0 the term is 0 and is not
-      added, so the reward is the sum of the two other terms, bit for bit.
+    ``info`` holds the true state ``q``, ``qd``, the reference ``q_ref``, ``qd_ref``,
+    ``qdd_ref``, ``time`` and, after a step, ``torque``, the reward terms and ``perturbation``:
+    the true ``Psi`` of eq. (2), rad/s^2, over the control step, ``(qd[k+1] - qd[k]) / dt -
+    (I(q[k])^-1 + I(q[k+1])^-1) u / 2``, all that the nominal model ``I`` leaves out.
+    ``env.unwrapped.inverse_dynamics(q, qd, qdd)`` is the torque the simulated plant needs.
 
-    ## Info
-    Every step: ``time`` (s, after the step), ``q``, ``qd`` (the true state), ``q_ref``,
-    ``qd_ref``, ``qdd_ref``, ``torque`` (applied, N*m), ``perturbation`` and the reward terms.
-    ``reset`` gives the same keys but ``torque``, ``perturbation`` and the reward terms.
-
-    ``perturbation`` is the true ``Psi`` of eq. (2) in rad/s^2, averaged over the control step:
-    the mean true acceleration minus the nominal model's acceleration,
-    ``(qd[k+1] - qd[k]) / dt - (I(q[k])^-1 + I(q[k+1])^-1) u / 2`` (trapezoid in q, exact for the
-    velocity change). It is everything the controllers' nominal model leaves out.
-
-    ## Inverse dynamics
-    ``env.unwrapped.inverse_dynamics(q, qd, qdd)``: the torque the simulated plant needs, from the
-    model the physics runs (drive terms, payload and mass scale included); see
-    :meth:`inverse_dynamics`.
+    ## Starting State
+    ``reset(seed=...)`` rebuilds the PyBullet world and puts the arm at the reference's start
+    plus ``initial_offset``, at the reference's velocity. Randomness (encoder noise, a reference
+    with ``reset(rng)``, tachometer phases) comes from the env's ``np_random``. ``reset(options=)``
+    takes ``initial_offset``, ``trajectory`` and ``payload_kg``.
 
     ## Episode End
-    ``truncated`` after ``episode_seconds``, or after ``gym.make``'s ``max_episode_steps`` if it
-    is given (both given must agree): one ``TimeLimit`` added by ``gym.make``, see
-    :mod:`smcspo_gym.envs.episode`. The env made directly, without ``gym.make``, never truncates.
-    ``terminated`` with ``info["failure"]`` saying why if the state becomes non-finite, a joint
-    leaves its URDF limits, or a joint speed exceeds the robot's velocity limit (unstable
-    physics); the observation is then the last valid one, so no NaN ever reaches an observation.
+    ``truncated`` after ``episode_seconds`` (or ``gym.make``'s ``max_episode_steps``; both given
+    must agree; see :mod:`smcspo_gym.envs.episode`). The env made without ``gym.make`` never
+    truncates. ``terminated``, with ``info["failure"]`` saying why, if the state becomes
+    non-finite, a joint leaves its position limits or exceeds its velocity limit; the
+    observation is then the last valid one.
 
     ## Arguments
     Args:
-        robot: ``"PUMA560"`` or ``"SCARA"``, or a RobotSpec (e.g. ``RobotSpec.from_urdf(path)``).
-        control_hz: Control rate, Hz. Default: the paper's (PUMA 600, SCARA 1000).
-        physics_hz: Physics rate, Hz; must be a whole multiple of ``control_hz``, else
-            ``ValueError``. Default: PUMA 6000, SCARA 10000.
-        episode_seconds: Episode length, s (default 8.0).
-        gravity: Gravity on (PUMA default True; SCARA's joints are vertical, so it has no effect).
-        viscous_friction: Link-side viscous friction on (default True).
-        armature: Exact reflected rotor inertia ``Jm G^2`` on (default True; SCARA has none).
-        sigmoid_friction: The arm's sigmoid joint friction on (Gaz et al. 2019's model,
-            ``RobotSpec.sigmoid_friction``; default True). Only the Panda has one; on the other
-            arms the option changes nothing.
-        coulomb_friction: ``True`` for the Corke measured levels (asymmetric, link side: PUMA
-            24.7/-27.2, 13.6/-7.7, 7.1/-5.6 N*m), ``False`` for none, or a number (or one per
-            joint) for a symmetric link-side level in N*m. PUMA default True; SCARA default False
-            (``True`` on SCARA means none: no catalogue exists for it).
-        velocity_sensor: Append a tachometer reading with ``tachometer_ripple`` ripple to the
-            observation (default False: position-only sensing).
-        encoder_counts: Encoder counts per motor revolution, or ``None`` for ideal positions.
-            Default: PUMA 5000 (with gear ratios 62.6, 107.8, 53.7), SCARA ``None``.
-        payload_kg: Point mass at the PUMA wrist centre or the SCARA tip, kg (default 0).
-        trajectory: Reference, a callable ``t -> (q, qd, qdd)``; default the paper's. If it has
-            ``reset(rng)``, that is called at every env reset with the env's ``np_random``.
-        initial_offset: Offset of the initial position from the reference's, rad (a number or one
-            per joint). The initial velocity is the reference's. Default 0.
-        render_mode: ``None``, ``"rgb_array"`` (headless, PyBullet's TinyRenderer) or ``"human"``
-            (PyBullet's GUI; needs a display).
-        tachometer_ripple: Relative tachometer ripple (default 0.05, the paper's 5 %).
-        reward_error_scale: Tracking-error scale of the reward, rad (default 0.01).
-        reward_torque_weight: Weight of the torque term of the reward (default 1e-3).
-        reward_shape: ``"log"`` (default) or ``"quadratic"``; see Rewards.
-        torque_change_penalty: Weight of the reward's torque-change (smoothness) term, >= 0
-            (default 0: none); see Rewards.
-        actuator_time_constant: Time constant of a first-order lag of the motor torque behind
-            the command, s (default 0: none), integrated exactly in every physics substep (see
-            :mod:`smcspo_gym.sim.drive`); the lag state starts at 0 at every reset.
-        measurement_delay: The sensor readings in the observation are this many control steps
-            old (an int, default 0); until that many steps exist, the reading at reset is held.
-            The reference in the observation is not delayed: a controller compares a stale
-            reading with the current reference, as a real one does. That pairing leads the
-            observed error by ``d dt qd_ref``, which partly cancels a controller's velocity lag:
-            SMC on measured velocity, whose error is mostly such a lag, tracks better with a
-            delay (see ``docs/conditions.md``).
-        encoder_noise: Standard deviation of Gaussian encoder noise, counts (default 0), added
-            to the position in counts before the rounding; drawn from the env's ``np_random``,
-            so seeded by ``reset(seed=)``. Needs an encoder (``encoder_counts`` not ``None``).
-        mass_scale: Factor on the mass and the inertia of every link of the simulated arm
-            (default 1); the nominal model and the rotor inertia (drive data) are unchanged.
-            The payload, a separate mass, is not scaled. This is parameter mismatch.
-
-    None of the last four may change at ``reset(options=...)``.
+        robot: A name of :data:`~smcspo_gym.envs.robots.ROBOTS` (``"SCARA"``, ``"PUMA560"``,
+            ``"Panda"``) or a RobotSpec (e.g. ``RobotSpec.from_urdf(path)``).
+        **options: The env options, each with its type, default per arm, unit and range in
+            :data:`smcspo_gym.envs.options.OPTIONS` (the table of ``docs/environments.md``);
+            a bad one raises ``ValueError`` naming it.
 
     ## Version History
     - v0: first release.
@@ -651,8 +577,8 @@ class ArmTrackingEnv(gym.Env):
         the constructor arguments, the episode length and the ``spec``, in a new PyBullet world
         that has not been reset, so its ``step`` raises until ``reset()`` is called. The episode
         (state, time, RNG, tachometer phases) is not restored: a PyBullet world cannot be
-        pickled, and ``resetJointState`` into a world that has run is not reliably
-        deterministic (REFERENCE.md, section 2, item 9), so a "resumed" copy would not be exact.
+        pickled, and ``resetJointState`` into a world that has run has been reported not to be
+        deterministic (bullet3 issue #2442), so a "resumed" copy would not be exact.
         Reset options given since (``trajectory``, ``payload_kg``) are carried over: the copy is
         made from the env's current options.
         """
