@@ -263,7 +263,8 @@ class SMCSPO(_Agent):
     and ``x1~ = x1^ - x1``:
 
     - eq. (31): ``s^ = e^' + c e^``, ``e^ = x1^ - x1d``, ``e^' = x2^ - k1 sat(x1~) - x1d'``
-      (ERRATA: the derivative of ``e^`` is taken along the observer, not ``x2^ - x1d'``);
+      (the derivative of ``e^`` taken along the observer, not ``x2^ - x1d'``: only this reading
+      makes eqs. (36) and (37) agree);
     - eq. (37): ``alpha3 u_bar = -K sat(s^) + [k2/eps_o + c k1/eps_o - (k1/eps_o)^2] x1~ + x1d''
       - c (x2^ - x1d') - Psi^``;
     - eq. (12) with ``B = I^-1``: the torque ``u = I(q) (alpha3 u_bar)``.
@@ -363,7 +364,7 @@ class SMCSPO(_Agent):
             r = x1_err / eps_o
             sat_o = -1.0 if r < -1.0 else 1.0 if r > 1.0 else r
             correction = x1_gain * x1_err if abs(x1_err) <= eps_o else sat_gain * sat_o
-            # eq. (31) with the observer-consistent derivative (ERRATA).
+            # eq. (31) with the observer-consistent derivative (see the class docstring).
             s = x2 - k1 * sat_o - qd_ref + c * (x1 - q_ref)
             r = s / eps_c
             sat_s = -1.0 if r < -1.0 else 1.0 if r > 1.0 else r

@@ -4,8 +4,8 @@ The references are what the simulation is tested against:
 
 - PUMA 560: roboticstoolbox-python's ``Puma560`` (Corke/Armstrong-Helouvry), wrist locked at 0,
   integrated by scipy's DOP853 (``puma_reference``).
-- SCARA: the paper's eq. (51) written out here from ERRATA.md, with the physically consistent
-  Coriolis terms, integrated by DOP853 (``scara_reference``).
+- SCARA: the paper's eq. (51) written out here as docs/paper.md reads it, with the physically
+  consistent Coriolis terms, integrated by DOP853 (``scara_reference``).
 """
 
 from __future__ import annotations
@@ -148,7 +148,7 @@ def puma_reference() -> Callable[..., tuple[np.ndarray, np.ndarray]]:
 
 
 def scara_eq51(q: np.ndarray) -> np.ndarray:
-    """Eq. (51)'s inertia matrix, written out from ERRATA.md (slender rods, l = 0.3, m = 5)."""
+    """Eq. (51)'s inertia matrix, as docs/paper.md reads it (slender rods, l = 0.3, m = 5)."""
     l1, l2, lg1, lg2, m1, m2 = 0.3, 0.3, 0.15, 0.15, 5.0, 5.0
     i1, i2 = m1 * l1**2 / 12.0, m2 * l2**2 / 12.0
     c2 = math.cos(q[1])
@@ -159,7 +159,7 @@ def scara_eq51(q: np.ndarray) -> np.ndarray:
 
 
 def scara_bias(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """The physically consistent velocity terms of eq. (51) as a bias torque (ERRATA.md).
+    """The physically consistent velocity terms of eq. (51) as a bias torque (docs/paper.md).
 
     ``h = m2 l1 lg2 sin q2``; joint 1 ``-h (2 qd1 qd2 + qd2^2)``, joint 2 ``+h qd1^2``.
     """

@@ -99,11 +99,12 @@ class PumaSlenderRod:
     These are what the kinetic energy of that geometry gives. The scan prints ``I22``'s ``m3``
     term halved, drops ``m3 ld^2`` from ``I11`` and gives the two ``ld`` terms of ``I12`` opposite
     signs; each of those is inconsistent with the other printed terms, so the derivation is
-    followed (ERRATA.md: where a term cannot be read, use the slender-rod model of the same
-    geometry). The sign of the ``ld`` terms is set by which side of the joint-1 axis the arm
-    plane lies; it is chosen to match the toolbox's PUMA. ``tests/env/test_nominal.py`` checks that
-    sign against the toolbox, and the whole matrix against these formulas written out anew and
-    against the mass matrix of the rods' geometry summed from their Jacobians.
+    followed (where a term cannot be read, the slender-rod model of the same geometry: the
+    reading of ``docs/paper.md``, "Reading the paper's equations"). The sign of the ``ld``
+    terms is set by which side of the joint-1 axis the arm plane lies; it is chosen to match the
+    toolbox's PUMA. ``tests/env/test_nominal.py`` checks that sign against the toolbox, and the
+    whole matrix against these formulas written out anew and against the mass matrix of the
+    rods' geometry summed from their Jacobians.
 
     The paper's angles relate to the toolbox's ``q`` by ``theta = q - q_zero`` with
     ``q_zero = (0, 0, -pi/2)``: the toolbox's ``q3 = -pi/2`` is the stretched-out arm.

@@ -518,7 +518,7 @@ class Eq47Point:
     Attributes:
         env_id: The env.
         delay: A key of :data:`EQ47_DELAYS`.
-        tau_hw: The hardware delay, s: the sampling period (the paper's ``tau_hw``, ERRATA.md)
+        tau_hw: The hardware delay, s: the sampling period (eq. (47)'s ``tau_hw``, read so)
             plus the actuator time constant plus the measurement delay.
         lambda_d: The pole location, rad/s (the other gains from ``agents.design``).
         product: ``lambda_d * tau_hw``.

@@ -1,6 +1,7 @@
 """The drive model: what a PUMA-like drive adds to PyBullet's rigid bodies, per physics step.
 
-PyBullet has no joint friction and no rotor inertia (REFERENCE.md, section 2); this module adds
+PyBullet has no joint friction and no rotor inertia (its URDF ``friction`` attribute has no
+effect on the motion, and it models no armature); this module adds
 them, exactly. It is the contract that ``_substeps.c`` mirrors operation for operation: a change
 here must be made there too, and ``tests/sim/test_native_substeps.py`` asserts that the two
 agree bit for bit.

@@ -2,7 +2,8 @@
 
 - ``PumaSlenderRod`` (Section 9, after eq. (52)) against two references of its own: the
   slender-rod formulas of Section 9 written out term by term from the paper, with the errata's
-  reading (ERRATA.md: where the scan garbles a term, the slender-rod model of the same geometry),
+  reading (docs/paper.md: where the scan garbles a term, the slender-rod model of the same
+  geometry),
   and, independently of any formula, the mass matrix of the geometry itself, summed from the
   rods' Jacobians, ``M = sum_i m_i Jv_i^T Jv_i + Jw_i^T R_i diag(Ix, Iy, Iz) R_i^T Jw_i``.
   The sign of its ``ld`` terms, which the paper cannot fix (it is the side of the joint-1 axis
@@ -41,7 +42,7 @@ def _theta(q: tuple[float, float, float]) -> tuple[float, float, float]:
 
 
 def section9_formulas(q: tuple[float, float, float]) -> np.ndarray:
-    """Section 9's I(theta), written out term by term with ERRATA.md's reading.
+    """Section 9's I(theta), written out term by term with docs/paper.md's reading.
 
     Iz1 + m2 (ld^2 + l2^2 c2^2 / 4) + Ix2 s2^2 + Iy2 c2^2 + m3 (ld^2 + r3^2) + Ix3 s23^2
     + Iy3 c23^2 with r3 = l2 c2 + l3 c23 / 2; I22 = m2 l2^2 / 4 + Iz2 + m3 (l2^2 + l2 l3 c3

@@ -19,8 +19,8 @@ real robot's log of exciting trajectory 1 (``tests/data/panda/``, see its README
 3. ``Panda-v0``'s ``inverse_dynamics`` (rigid body plus Gaz et al.'s friction, the model the
    physics runs) against the torques the real Panda measured: the RMS residual on every joint
    at most 1.02 times what the model reaches today (:data:`RESIDUAL_TODAY`), which is below
-   Gaz et al.'s own model's (0.78, 1.38, 0.80, 0.79, 0.16, 0.16, 0.07 N*m, their paper's
-   Section V on exciting trajectory 1), so that a transcription error in the friction table or
+   Gaz et al.'s own closed-form model's on the same log (0.78, 1.38, 0.80, 0.79, 0.16, 0.16,
+   0.07 N*m, docs/panda.md's residual table), so that a transcription error in the friction table or
    the link data fails it.
 """
 

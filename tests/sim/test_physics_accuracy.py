@@ -7,9 +7,9 @@ SCARA). The error is the largest |q_sim - q_ref| over the 101 samples of the run
 Tolerance at the default rates: 0.1 % of the largest joint travel of the run. This is an
 accuracy budget set a priori, not fitted: it keeps the integration error two orders of magnitude
 below the model uncertainties the paper's controllers are designed for (the nominal PUMA model
-is off by up to 3x on joint 3, REFERENCE.md 2b), so it cannot masquerade as controller
-performance. The error must also fall at first order with the rate (PyBullet's semi-implicit
-Euler): log-log slope within 0.1 of -1, and each ratio within 10 % of the rate ratio.
+is off by up to 3x on joint 3, as it leaves out the rotor inertia), so it cannot masquerade as
+controller performance. The error must also fall at first order with the rate (PyBullet's
+semi-implicit Euler): log-log slope within 0.1 of -1, and each ratio within 10 % of the rate ratio.
 """
 
 from __future__ import annotations

@@ -59,8 +59,8 @@ def test_drive_data_equals_toolbox() -> None:
 def test_link_side_friction_equals_toolbox_friction() -> None:
     """The spec's link-side levels reproduce the toolbox's ``friction(qd)`` in both directions.
 
-    This pins down the ordering of Tc (REFERENCE.md: the "[-,+]" comment in Puma560.py is wrong)
-    and the G^2 / |G| scaling.
+    This pins down the ordering of Tc (as ``Link.py``'s setter reads it, [qd > 0, qd < 0]: the
+    "[-,+]" comment in Puma560.py is wrong) and the G^2 / |G| scaling.
     """
     robot = rtb.models.DH.Puma560()
     for qd in (np.array([0.7, 1.3, 0.2]), np.array([-0.7, -1.3, -0.2])):
@@ -96,13 +96,13 @@ def rigid_sim(make_sim: Callable[..., Simulator]) -> Simulator:
 
 
 def test_rigid_toolbox_has_no_motor_inertia(rigid_toolbox: Any) -> None:
-    """The copy really drops Jm: REFERENCE.md's diagonal without Jm at q = (0, 0.34, 0.34)."""
+    """The copy really drops Jm: the toolbox's diagonal without Jm at q = (0, 0.34, 0.34)."""
     diag = np.diag(rigid_toolbox.inertia(_q6([0.0, 0.34, 0.34])))[:3]
     np.testing.assert_allclose(diag, [2.6489, 1.8730, 0.3618], rtol=0, atol=5e-5)
 
 
 def test_reference_point(rigid_sim: Simulator) -> None:
-    """REFERENCE.md's values at q = (0, 0.34, 0.34): M with Jm, and the gravity torque."""
+    """The toolbox's values at q = (0, 0.34, 0.34), wrist at 0: M with Jm, the gravity torque."""
     q = np.array([0.0, 0.34, 0.34])
     m = rigid_sim.mass_matrix(q) + np.diag(PUMA560.reflected_inertia)
     expected = [[3.4329, -0.3630, -0.1104], [-0.3630, 4.1978, 0.2433], [-0.1104, 0.2433, 0.9387]]

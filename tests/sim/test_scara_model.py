@@ -1,7 +1,7 @@
-"""The SCARA plant against the paper's eq. (51), read as in ERRATA.md.
+"""The SCARA plant against the paper's eq. (51), read as docs/paper.md says.
 
-The analytic reference (``scara_eq51``, ``scara_bias`` in conftest.py) is written out from the
-errata, independently of ``smcspo_gym.envs.nominal``.
+The analytic reference (``scara_eq51``, ``scara_bias`` in conftest.py) is written out from that
+reading ("Reading the paper's equations"), independently of ``smcspo_gym.envs.nominal``.
 """
 
 from __future__ import annotations
@@ -40,8 +40,8 @@ def sim(make_sim: Callable[..., Simulator]) -> Simulator:
 
 
 # ----------------------------------------------------------------------------- mass matrix
-def test_check_point_of_reference_md(sim: Simulator) -> None:
-    """REFERENCE.md: q = (0.3, 1.1) gives M = [[0.95412, 0.25206], [0.25206, 0.15]]."""
+def test_check_point_of_eq51(sim: Simulator) -> None:
+    """Eq. (51) at q = (0.3, 1.1) gives M = [[0.95412, 0.25206], [0.25206, 0.15]]."""
     q = np.array([0.3, 1.1])
     expected = np.array([[0.95412, 0.25206], [0.25206, 0.15]])
     # Printed to 5 decimals: half a unit of the last digit.
@@ -67,7 +67,7 @@ def test_simulator_mass_matrix_is_eq51(sim: Simulator, scara_model: ScaraModel) 
 def test_bias_torque_is_the_consistent_coriolis_form(
     sim: Simulator, scara_model: ScaraModel
 ) -> None:
-    """ERRATA.md: bias ``(-h (2 qd1 qd2 + qd2^2), h qd1^2)``, ``h = m2 l1 lg2 sin q2``."""
+    """Eq. (51)'s consistent bias ``(-h (2 qd1 qd2 + qd2^2), h qd1^2)``, h = m2 l1 lg2 sin q2."""
     _, bias = scara_model
     rng = np.random.default_rng(12)
     for q in _configs(seed=12):

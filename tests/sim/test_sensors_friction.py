@@ -203,7 +203,10 @@ def test_torque_above_breakaway_moves_the_joint(
 
 
 def test_catalogued_levels_are_corke_link_side() -> None:
-    """|G| Tc for joints 1-3 (REFERENCE.md's table): +24.73/-27.24, +13.58/-7.65, +7.09/-5.64."""
+    """|G| Tc, joints 1-3 (the toolbox's motor-side Tc, Corke's data, times the gear ratio |G|).
+
+    +24.73/-27.24, +13.58/-7.65, +7.09/-5.64 N*m.
+    """
     expected = [[24.73, -27.24], [13.58, -7.65], [7.09, -5.64]]
     np.testing.assert_allclose(PUMA560.coulomb, expected, rtol=0, atol=0.006)
 
