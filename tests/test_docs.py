@@ -1,6 +1,9 @@
 """The documentation cannot drift from the code.
 
-- Every Python block of README.md and docs/getting-started.md runs, in order per page.
+- Every Python block of README.md and of every docs/*.md page runs on its own (a fresh
+  namespace: a reader may paste any one block), unless it is marked illustrative
+  (``<!-- illustrative: why -->``) or run by another test (``<!-- run by tests/...: how -->``) on
+  the line before it.
 - Every command shown in a bash block of those two pages runs with short settings, or the block
   is marked illustrative on the page (``<!-- illustrative: why -->`` on the line before it).
 - The README stays a front page (at most 150 lines) and its test command is what `.ci/run` runs.
@@ -32,6 +35,8 @@ GETTING_STARTED = ROOT / "docs" / "getting-started.md"
 RUN_PAGES = (README, GETTING_STARTED)
 DOC_PAGES = (README, *sorted((ROOT / "docs").glob("*.md")))
 ILLUSTRATIVE = "<!-- illustrative:"
+#: A block run by another test (named in the marker), not by this file.
+RUN_ELSEWHERE = "<!-- run by "
 
 sys.path.insert(0, str(ROOT / "scripts"))
 import docs_hooks  # noqa: E402
@@ -40,7 +45,10 @@ import docs_hooks  # noqa: E402
 
 
 def fenced_blocks(text: str) -> list[tuple[str, str, bool]]:
-    """``(language, code, illustrative)`` of each fenced block, in order."""
+    """``(language, code, not run here)`` of each fenced block, in order.
+
+    The flag is set for a block marked illustrative or run by another test.
+    """
     blocks = []
     lines = text.splitlines()
     i = 0
@@ -54,7 +62,7 @@ def fenced_blocks(text: str) -> list[tuple[str, str, bool]]:
         j = i - 1
         while j >= 0 and not lines[j].strip():
             j -= 1
-        illustrative = j >= 0 and lines[j].strip().startswith(ILLUSTRATIVE)
+        illustrative = j >= 0 and lines[j].strip().startswith((ILLUSTRATIVE, RUN_ELSEWHERE))
         body = []
         i += 1
         while i < len(lines) and not re.match(rf"^{re.escape(indent)}```\s*$", lines[i]):
@@ -65,17 +73,39 @@ def fenced_blocks(text: str) -> list[tuple[str, str, bool]]:
     return blocks
 
 
-@pytest.mark.parametrize("page", RUN_PAGES, ids=lambda p: p.name)
-def test_every_python_block_of_the_page_runs(page: Path, tmp_path, monkeypatch) -> None:
-    blocks = [code for lang, code, ill in fenced_blocks(page.read_text()) if lang == "python"]
-    assert blocks, f"{page.name} has no python block"
+def python_blocks() -> list[tuple[Path, int, str]]:
+    """``(page, number on the page, code)`` of every Python block this file runs."""
+    found = []
+    for page in DOC_PAGES:
+        blocks = [c for lang, c, elsewhere in fenced_blocks(page.read_text()) if lang == "python"]
+        runs = [
+            c
+            for lang, c, elsewhere in fenced_blocks(page.read_text())
+            if lang == "python" and not elsewhere
+        ]
+        found += [(page, blocks.index(code) + 1, code) for code in runs]
+    return found
+
+
+def test_the_pages_with_code_have_python_blocks_that_run_here() -> None:
+    pages = {page.name for page, _, _ in python_blocks()}
+    assert {"README.md", "getting-started.md", "agents.md", "panda.md", "arms.md"} <= pages
+
+
+@pytest.mark.parametrize(
+    ("page", "number", "code"),
+    python_blocks(),
+    ids=[f"{page.name}-{n}" for page, n, _ in python_blocks()],
+)
+def test_every_python_block_runs_on_its_own(
+    page: Path, number: int, code: str, tmp_path, monkeypatch
+) -> None:
     monkeypatch.chdir(tmp_path)
     namespace: dict[str, object] = {"__name__": "__docs__"}
-    for n, code in enumerate(blocks):
-        try:
-            exec(compile(code, f"{page.name}[python block {n + 1}]", "exec"), namespace)
-        except Exception as exc:  # pragma: no cover - the failure message
-            pytest.fail(f"{page.name}, python block {n + 1} raised {exc!r}:\n{code}")
+    try:
+        exec(compile(code, f"{page.name}[python block {number}]", "exec"), namespace)
+    except Exception as exc:  # pragma: no cover - the failure message
+        pytest.fail(f"{page.name}, python block {number} raised {exc!r} run on its own:\n{code}")
 
 
 # Short settings per program: a shown command runs with these appended (a later option wins).
