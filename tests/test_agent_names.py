@@ -132,7 +132,7 @@ def test_a_factory_asking_for_the_tachometer_gets_it_in_the_eval_as_in_the_sweep
     try:
         env, _ = runner.prepare(Run(condition, spec, None))
         assert env.unwrapped.velocity_sensor
-        assert runner.sensing(Run(condition, spec, None)) == "encoder+tachometer"
+        assert runner.sensing(Run(condition, spec, None)) == "ideal position+tachometer"
     finally:
         runner.close()
 

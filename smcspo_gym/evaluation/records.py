@@ -206,7 +206,7 @@ class RunRecords(Protocol):
     summaries: dict[Run, Summary]
 
     def sensing(self, run: Run) -> str:
-        """What a run measured: ``encoder``, or ``encoder+tachometer``."""
+        """What a run measured: ``encoder`` or ``ideal position``, ``+tachometer`` if read."""
         ...
 
 

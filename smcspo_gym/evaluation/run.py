@@ -142,6 +142,18 @@ def build_agent(run: Run, env: gym.Env | None = None) -> tuple[gym.Env, Any]:
 
 
 # ---------------------------------------------------------------------------------- runs
+def sensing_label(env: gym.Env) -> str:
+    """What an env's observation measures, as the tables label it.
+
+    ``encoder`` (quantised positions) or ``ideal position`` (``encoder_counts=None``, as on
+    SCARA-v0 and Panda-v0), with ``+tachometer`` if the env has one.
+    """
+    u = env.unwrapped
+    ideal = getattr(getattr(u, "encoder", None), "resolution", None) is None
+    position = "ideal position" if ideal else "encoder"
+    return f"{position}+tachometer" if getattr(u, "velocity_sensor", False) else position
+
+
 class Runner:
     """Runs each :class:`Run` once over the seeds, reusing envs; results are cached by run."""
 
@@ -176,8 +188,7 @@ class Runner:
             levels = getattr(self._predictors[run][1], "levels", None)
             if levels is not None:
                 self.feedforward_levels[run] = np.array(levels)
-            tachometer = getattr(self._predictors[run][0].unwrapped, "velocity_sensor", False)
-            self._sensing[run] = "encoder+tachometer" if tachometer else "encoder"
+            self._sensing[run] = sensing_label(self._predictors[run][0])
         return self._predictors[run]
 
     def execute(self, runs: Iterable[Run], progress: bool = False, pool: Any = None) -> None:
@@ -235,7 +246,7 @@ class Runner:
                 self.summaries[run] = summarise(traces, self.window_start)
 
     def sensing(self, run: Run) -> str:
-        """What a prepared run measured: encoders, plus the tachometer if its env has one."""
+        """What a prepared run measured (:func:`sensing_label`)."""
         return self._sensing[run]
 
     def close(self) -> None:

@@ -87,9 +87,10 @@ def test_json_env_entries(default_run: dict[str, Any]) -> None:
         if env_id == "PUMA560-v0":  # both nominal models are reported for PUMA
             keys |= {f"{k}[paper+motor]" for k in keys}
         assert set(entry["agents"]) == keys
+        position = "encoder" if env_id == "PUMA560-v0" else "ideal position"  # SCARA: none
         for key, agent in entry["agents"].items():
             assert agent["sensing"] == (
-                "encoder+tachometer" if agent["agent"] in ("smc", "ctm") else "encoder"
+                f"{position}+tachometer" if agent["agent"] in ("smc", "ctm") else position
             )
             assert agent["nominal"] == ("paper+motor" if key.endswith("]") else "paper")
             assert agent["episodes"] == [
@@ -502,7 +503,7 @@ def test_trained_spec_records_every_control_step(
     assert code == 0, stderr
     agents = json.loads((out / "results.json").read_text())["envs"]["SCARA-v0"]["agents"]
     base, residual = agents["smcspo"], agents[f"residual:{model}"]
-    assert residual["nominal"] is None and residual["sensing"] == "encoder"
+    assert residual["nominal"] is None and residual["sensing"] == "ideal position"
     # 100 control steps although the policy acted only every 7th step
     assert residual["episodes"][0]["steps"] == base["episodes"][0]["steps"] == 100
     for joint, metrics in base["joints"].items():  # a zero residual is the base controller
