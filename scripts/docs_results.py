@@ -4,6 +4,8 @@
     python scripts/docs_results.py baselines   # smcspo-ff and the oracle -> docs/baselines.md
     python scripts/docs_results.py observers   # --suite observers -> docs/observer-benchmark.md
     python scripts/docs_results.py bench       # smcspo-bench --sweep -> docs/performance.md
+    python scripts/docs_results.py panda       # smcspo-eval --env Panda-v0 and the real-torque
+                                               # residuals -> docs/panda.md
     python scripts/docs_results.py all
 
 Each target runs its command (the installed entry points, in a temporary folder), and writes what
@@ -195,11 +197,83 @@ def target_bench(tmp: Path) -> None:
     replace_block(DOCS / "performance.md", "bench", stamp(shown, wall) + f"```\n{stdout}```\n")
 
 
+def panda_episodes(results: dict) -> str:
+    """The episodes that end early on the Panda, with the time, from ``results.json``."""
+    env = results["envs"]["Panda-v0"]
+    hz, seconds = env["control_hz"], env["episode_seconds"]
+    lines = []
+    for agent in env["agents"].values():
+        for ep in agent["episodes"]:
+            if ep["failure"] is None:
+                continue
+            lines.append(
+                f"- `{agent['agent']}` with the `{agent['nominal']}` model, seed {ep['seed']}: "
+                f"the episode ends at {ep['steps'] / hz:.2f} s of {seconds:g} "
+                f"(step {ep['steps']}): {ep['failure']}."
+            )
+    if not lines:
+        return "Every agent runs the whole episode with both nominal models.\n"
+    return "Episodes that end early:\n\n" + "\n".join(lines) + "\n"
+
+
+def target_panda(tmp: Path) -> None:
+    shown = "smcspo-eval --env Panda-v0 --no-figures"
+    out = tmp / "panda"
+    stdout, wall = run([*shown.split(), "--quiet", "--out", str(out)], tmp)
+    results = json.loads((out / "results.json").read_text())
+    body = _demote(stdout) + "\n" + panda_episodes(results)
+    replace_block(DOCS / "panda.md", "panda-eval", stamp(shown, wall) + body)
+    start = time.perf_counter()
+    table = panda_residuals()
+    shown = "Panda-v0's inverse_dynamics along tests/data/panda/exciting_traj_1.npz"
+    replace_block(
+        DOCS / "panda.md", "panda-residuals", stamp(shown, time.perf_counter() - start) + table
+    )
+
+
+def panda_residuals() -> str:
+    """The RMS residual per joint of Panda-v0's inverse dynamics on the real robot's log."""
+    import gymnasium as gym
+    import numpy as np
+
+    import smcspo_gym  # noqa: F401  (registers Panda-v0)
+
+    data = np.load(ROOT / "tests" / "data" / "panda" / "exciting_traj_1.npz")
+    rows = {"RMS measured torque (N·m)": np.sqrt(np.mean(data["tau"] ** 2, axis=0))}
+    for name, options in (
+        ("**Panda-v0** (N·m)", {}),
+        ("Panda-v0 without friction (N·m)", {"sigmoid_friction": False}),
+    ):
+        env = gym.make("Panda-v0", **options)
+        try:
+            env.reset(seed=0)
+            model = env.unwrapped
+            torque = np.array(
+                [model.inverse_dynamics(*s) for s in zip(data["q"], data["qd"], data["qdd"])]
+            )
+        finally:
+            env.close()
+        rows[name] = np.sqrt(np.mean((data["tau"] - torque) ** 2, axis=0))
+    n = len(rows["RMS measured torque (N·m)"])
+    lines = [
+        "| joint | " + " | ".join(str(j + 1) for j in range(n)) + " |",
+        "|---|" + "---:|" * n,
+    ]
+    for name, values in rows.items():
+        digits = 2 if name.startswith("RMS measured") else 3
+        cells = [f"{v:.{digits}f}" for v in values]
+        if name.startswith("**"):
+            cells = [f"**{c}**" for c in cells]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 TARGETS = {
     "eval": target_eval,
     "baselines": target_baselines,
     "observers": target_observers,
     "bench": target_bench,
+    "panda": target_panda,
 }
 
 
