@@ -217,7 +217,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _run_observer_suite(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
-    from smcspo_gym.envs.options import parse_set_options
+    from smcspo_gym.cli.set_options import parse_set_options
     from smcspo_gym.evaluation.observers import (
         markdown_observer_tables,
         run_suite,
@@ -299,7 +299,7 @@ def frontier_conditions(
 
 
 def _run_frontier_suite(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
-    from smcspo_gym.envs.options import parse_set_options
+    from smcspo_gym.cli.set_options import parse_set_options
     from smcspo_gym.evaluation.frontier import (
         classical_agents,
         markdown_frontier,
@@ -348,7 +348,7 @@ def _run_frontier_suite(args: argparse.Namespace, argv: Sequence[str] | None) ->
 
 
 def _run(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
-    from smcspo_gym.envs.options import parse_set_options  # imports the env, hence pybullet
+    from smcspo_gym.cli.set_options import parse_set_options  # imports the env, hence pybullet
 
     if args.suite == "observers":
         return _run_observer_suite(args, argv)

@@ -133,7 +133,7 @@ def _fail(message: object, status: int = 2) -> int:
 
 def _settings(args: argparse.Namespace) -> dict[str, Any]:
     """The spec file's settings with the command line's on top."""
-    from smcspo_gym.envs.options import parse_set_options
+    from smcspo_gym.cli.set_options import parse_set_options
     from smcspo_gym.sweep.grid import load_toml, parse_axis
 
     data: dict[str, Any] = load_toml(args.spec) if args.spec else {}

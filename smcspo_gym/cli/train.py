@@ -22,7 +22,7 @@ import gymnasium as gym
 from smcspo_gym import __version__
 from smcspo_gym.cli import positive_int as _positive_int
 from smcspo_gym.cli._common import emit, folder_name, guard_streams, non_negative_float
-from smcspo_gym.envs.options import parse_set_options
+from smcspo_gym.cli.set_options import parse_set_options
 
 
 def _numbers(text: str) -> tuple[float, ...]:

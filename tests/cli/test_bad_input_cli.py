@@ -97,7 +97,7 @@ def test_an_env_option_set_twice_is_refused_everywhere(prog: str, tmp_path: Path
 
 
 def test_set_options_given_twice_are_refused_by_the_one_parser() -> None:
-    from smcspo_gym.envs.options import parse_set_options
+    from smcspo_gym.cli.set_options import parse_set_options
 
     with pytest.raises(ValueError, match=r"--set gives 'payload_kg' twice"):
         parse_set_options(["payload_kg=1", "coulomb_friction=false", "payload_kg=2"])

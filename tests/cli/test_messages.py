@@ -9,7 +9,7 @@ import pytest
 
 from smcspo_gym import __version__
 from smcspo_gym.cli.evaluate import main as eval_main
-from smcspo_gym.envs.options import parse_set_options
+from smcspo_gym.cli.set_options import parse_set_options
 
 EVAL = ["--env", "PUMA560-v0", "--agents", "smcspo", "--no-claims", "--no-figures", "--quiet"]
 

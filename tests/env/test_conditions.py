@@ -26,7 +26,8 @@ import numpy as np
 import pytest
 
 import smcspo_gym.sim.simulator as sim_module
-from smcspo_gym.envs.options import OPTIONS, EnvOptions, parse_set_options
+from smcspo_gym.cli.set_options import parse_set_options
+from smcspo_gym.envs.options import OPTIONS, EnvOptions
 from smcspo_gym.envs.robots import ROBOTS
 from smcspo_gym.sim.simulator import Simulator
 

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from agents import SMCSPO
-from smcspo_gym.envs.options import OPTIONS, EnvOptions, parse_set_options
+from smcspo_gym.cli.set_options import parse_set_options
+from smcspo_gym.envs.options import OPTIONS, EnvOptions
 from smcspo_gym.envs.robots import PUMA560, Camera, RobotSpec
 from smcspo_gym.envs.tracking import ArmTrackingEnv
 from smcspo_gym.envs.trajectories import Harmonic
@@ -197,3 +198,21 @@ def test_smcspo_tracks_the_one_joint_arm() -> None:
         assert np.sqrt(np.mean(np.square(errors[250:]))) < 2e-3  # rad, after the first 0.5 s
     finally:
         env.close()
+
+
+# ------------------------------------------------------- one home for each default (issue 25)
+@pytest.mark.parametrize("robot", ["PUMA560", "SCARA", "Panda"])
+def test_each_default_and_its_check_live_in_the_options_table(robot: str) -> None:
+    from smcspo_gym.envs.option_table import ROBOT
+    from smcspo_gym.envs.robots import ROBOTS
+
+    spec = ROBOTS[robot]
+    made = EnvOptions.create(spec).as_kwargs()
+    for name, option in OPTIONS.items():
+        assert made[name] == option.check(name, option.default_for(spec), spec), name
+        if option.value is ROBOT:
+            assert option.default == "robot"
+            if option.spec_attr is not None:
+                assert option.default_for(spec) == getattr(spec, option.spec_attr)
+        else:
+            assert option.default_for(spec) is option.value
