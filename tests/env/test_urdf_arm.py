@@ -302,7 +302,7 @@ def test_register_arm_makes_an_id_that_gym_make_builds(kuka: RobotSpec) -> None:
 @pytest.mark.parametrize("context", ["spawn", "forkserver"])
 def test_a_registered_arm_runs_in_fresh_vector_env_workers(kuka: RobotSpec, context: str) -> None:
     """Workers in fresh processes rebuild the arm from the pickled env spec, the same as serial."""
-    smcspo_gym.register_arm("TestKukaVec-v0", kuka, episode_seconds=0.01)
+    smcspo_gym.register_arm("TestKukaVec-v0", kuka, replace=True, episode_seconds=0.01)
     actions = 5.0 * np.sin(np.arange(30)[:, None, None] / 5.0 + np.arange(7)) * np.ones((1, 2, 1))
     serial = gym.make_vec("TestKukaVec-v0", num_envs=2, vectorization_mode="sync")
     parallel = gym.make_vec(
