@@ -196,6 +196,9 @@ class Arms(Mapping[str, RobotSpec]):
     def __iter__(self) -> Iterator[str]:
         return iter(self._builders)
 
+    def __contains__(self, name: object) -> bool:
+        return name in self._builders  # without building the arm
+
     def __len__(self) -> int:
         return len(self._builders)
 
