@@ -170,7 +170,10 @@ def test_the_derived_nominal_models_include_the_declared_armature() -> None:
 
 
 def test_smcspo_on_the_default_rigid_model_tracks_an_iiwa_with_armature() -> None:
-    """Past step 2165, where the rigid model without the armature left the velocity limit."""
+    """A whole 8 s episode; on ``M(q)`` alone it left the velocity limit at step 2165.
+
+    Measured on ``M(q) + A``: RMS error 2.1e-4 rad, peak 7.1e-4 rad.
+    """
     from agents import SMCSPO
 
     spec = RobotSpec.from_urdf(KUKA, armature=0.05)
@@ -179,13 +182,14 @@ def test_smcspo_on_the_default_rigid_model_tracks_an_iiwa_with_armature() -> Non
         obs, _ = env.reset(seed=0)
         agent = SMCSPO.from_env(env)
         agent.reset()
-        worst = 0.0
-        for step in range(2500):
+        errors = []
+        for step in range(8000):
             action, _ = agent.predict(obs)
             obs, _, terminated, _, info = env.step(action)
             assert not terminated, (step, info.get("failure"))
-            worst = max(worst, float(np.max(np.abs(obs[:7] - obs[7:14]))))
-        assert worst < 0.05
+            errors.append(obs[:7] - obs[7:14])
+        assert len(errors) == 8000
+        assert np.max(np.abs(errors)) < 1e-3
     finally:
         env.close()
 
