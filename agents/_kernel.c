@@ -13,36 +13,6 @@
 
 static const char *label(const char *name) { return name != NULL ? name : "matrix"; }
 
-/* repr(x), as the twin's f"{x!r}" writes it. New string, or NULL with an error set. */
-static PyObject *repr_of(double x) {
-    PyObject *f = PyFloat_FromDouble(x);
-    if (f == NULL) return NULL;
-    PyObject *r = PyObject_Repr(f);
-    Py_DECREF(f);
-    return r;
-}
-
-static void set_refusal(int rc, const sm_where *w, const char *name) {
-    PyObject *a = repr_of(w->value);
-    if (a == NULL) return;
-    if (rc == SM_NONFINITE) {
-        PyErr_Format(PyExc_ValueError, "%s: entry (%d, %d) is not finite (%U)", name, w->i, w->j, a);
-    } else if (rc == SM_ASYMMETRIC) {
-        PyObject *b = repr_of(w->other);
-        if (b != NULL)
-            PyErr_Format(PyExc_ValueError,
-                         "%s is not symmetric positive definite: entries (%d, %d) = %U and "
-                         "(%d, %d) = %U differ",
-                         name, w->i, w->j, a, w->j, w->i, b);
-        Py_XDECREF(b);
-    } else {
-        PyErr_Format(PyExc_ValueError,
-                     "%s is not symmetric positive definite: pivot %d is %U (must be > 0)", name,
-                     w->i, a);
-    }
-    Py_DECREF(a);
-}
-
 /* A sequence of n doubles into out. */
 static int read_vector(PyObject *obj, double *out, Py_ssize_t n, const char *what,
                        const char *name) {
@@ -71,7 +41,7 @@ static int read_rhs(PyObject *obj, double *out, int n, const char *name) {
     if (read_vector(obj, out, n, "right-hand side", name)) return -1;
     for (int i = 0; i < n; i++)
         if (!isfinite(out[i])) {
-            PyObject *a = repr_of(out[i]);
+            PyObject *a = sm_repr(out[i]);
             if (a != NULL) {
                 PyErr_Format(PyExc_ValueError, "%s: right-hand side entry %d is not finite (%U)",
                              name, i, a);
@@ -161,7 +131,7 @@ static int factor_args(PyObject *m, PyObject *diag, const char *name, double *l,
     sm_where w = {0};
     int rc = sm_factor(a, has_diag ? d : NULL, *n, l, &w);
     if (rc != SM_OK) {
-        set_refusal(rc, &w, name);
+        sm_raise(rc, &w, name);
         return -1;
     }
     return 0;
@@ -210,13 +180,13 @@ static PyObject *k_solve_spd(PyObject *self, PyObject *args, PyObject *kwargs) {
     sm_where w = {0};
     int rc = sm_check(a, has_diag ? d : NULL, n, s, &w);
     if (rc != SM_OK) {
-        set_refusal(rc, &w, what);
+        sm_raise(rc, &w, what);
         return NULL;
     }
     if (read_rhs(b, x, n, what)) return NULL;
     rc = sm_cholesky(s, n, l, &w);
     if (rc != SM_OK) {
-        set_refusal(rc, &w, what);
+        sm_raise(rc, &w, what);
         return NULL;
     }
     sm_cho_solve(l, x, n, x);

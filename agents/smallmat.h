@@ -8,7 +8,8 @@
  * -ffp-contract=off (no fused multiply-add) and a correctly rounded sqrt, both give the same bits
  * (tests/controllers/test_kernel.py checks this over a grid).
  *
- * No Python here: the routines return a code, and the caller turns a refusal into its error.
+ * The routines use no Python: they return a code. Included after Python.h, the header also gives
+ * sm_raise, which turns a code into the ValueError of the twin.
  */
 #ifndef SMCSPO_SMALLMAT_H
 #define SMCSPO_SMALLMAT_H
@@ -129,5 +130,41 @@ static inline void sm_matvec(const double *m, const double *v, int n, double *ou
 static inline void sm_axpy(double a, const double *x, const double *y, int n, double *out) {
     for (int i = 0; i < n; i++) out[i] = a * x[i] + y[i];
 }
+
+#ifdef Py_PYTHON_H
+/* For the Python extensions that include this header after Python.h: turn a refusal into the
+ * ValueError of the twin (agents/_kernel_py.py), word for word. */
+
+/* repr(x), as the twin's f"{x!r}" writes it. New string, or NULL with an error set. */
+static inline PyObject *sm_repr(double x) {
+    PyObject *f = PyFloat_FromDouble(x);
+    if (f == NULL) return NULL;
+    PyObject *r = PyObject_Repr(f);
+    Py_DECREF(f);
+    return r;
+}
+
+static inline void sm_raise(int rc, const sm_where *w, const char *name) {
+    PyObject *a = sm_repr(w->value);
+    if (a == NULL) return;
+    if (rc == SM_NONFINITE) {
+        PyErr_Format(PyExc_ValueError, "%s: entry (%d, %d) is not finite (%U)", name, w->i, w->j, a);
+    } else if (rc == SM_ASYMMETRIC) {
+        PyObject *b = sm_repr(w->other);
+        if (b != NULL)
+            PyErr_Format(PyExc_ValueError,
+                         "%s is not symmetric positive definite: entries (%d, %d) = %U and "
+                         "(%d, %d) = %U differ",
+                         name, w->i, w->j, a, w->j, w->i, b);
+        Py_XDECREF(b);
+    } else {
+        PyErr_Format(PyExc_ValueError,
+                     "%s is not symmetric positive definite: pivot %d is %U (must be > 0)", name,
+                     w->i, a);
+    }
+    Py_DECREF(a);
+}
+
+#endif /* Py_PYTHON_H */
 
 #endif /* SMCSPO_SMALLMAT_H */

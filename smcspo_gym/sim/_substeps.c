@@ -9,17 +9,19 @@
  * and the argument building of the PyBullet calls. Build flags: -ffp-contract=off, so that no
  * compiler fuses a multiply and an add into an FMA, which would change the last bit.
  *
- * One function, run(); see its docstring. Arms of 1 to 7 joints; with armature or Coulomb
- * friction 1 to 3 (the closed-form inverse of smcspo_gym.sim.linalg.inv): the Simulator uses
- * the Python path for larger ones.
+ * One function, run(); see its docstring. Arms of 1 to SM_MAX_N (16) joints. The inverse of
+ * M + A for armature and Coulomb friction is smcspo_gym.sim.linalg.inv_spd's: its closed forms
+ * up to 3x3, and above that the Cholesky factor of agents/smallmat.h, the header of the kernel
+ * agents.kernel (one copy of that C code for the kernel and for this loop).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
 #include <string.h>
 
-#define MAX_JOINTS 7
-#define MAX_INVERSE 3
+#include "smallmat.h"
+
+#define MAX_JOINTS SM_MAX_N
 #define PGS_ITERATIONS 100
 
 typedef struct {
@@ -168,9 +170,20 @@ static int mass_matrix(const Calls *c, PyObject *q_list, double *m) {
     return rc;
 }
 
-/* smcspo_gym.sim.linalg.inv(m, diag): the same closed forms, operation for operation. */
-static void inverse(const double *m, const double *diag, int n, double *r) {
-    if (n == 1) {
+/* smcspo_gym.sim.linalg.inv_spd(m, diag): the same closed forms up to 3x3, operation for
+ * operation, and the kernel's Cholesky inverse above (agents.kernel.inv_spd). -1 with the
+ * kernel's ValueError set if M + A is refused. */
+static int inverse(const double *m, const double *diag, int n, double *r) {
+    if (n > 3) {
+        double l[MAX_JOINTS * MAX_JOINTS];
+        sm_where w = {0};
+        int rc = sm_factor(m, diag, n, l, &w);
+        if (rc != SM_OK) {
+            sm_raise(rc, &w, diag ? "the mass matrix M(q) + A" : "the mass matrix M(q)");
+            return -1;
+        }
+        sm_cho_inverse(l, n, r);
+    } else if (n == 1) {
         r[0] = 1.0 / (m[0] + (diag ? diag[0] : 0.0));
     } else if (n == 2) {
         double a = m[0], b = m[1], c = m[2], d = m[3];
@@ -204,18 +217,21 @@ static void inverse(const double *m, const double *diag, int n, double *r) {
         r[7] = (b * g - a * h) * s;
         r[8] = (a * e - b * d) * s;
     }
+    return 0;
 }
 
-/* smcspo_gym.sim.linalg.matvec. */
+/* smcspo_gym.sim.linalg.matvec: its sums for 2 and 3 joints, else the kernel's (from 0.0). */
 static void matvec(const double *m, const double *v, int n, double *out) {
+    if (n != 2 && n != 3) {
+        sm_matvec(m, v, n, out);
+        return;
+    }
     for (int i = 0; i < n; i++) {
         const double *row = m + i * n;
         if (n == 3)
             out[i] = row[0] * v[0] + row[1] * v[1] + row[2] * v[2];
-        else if (n == 2)
-            out[i] = row[0] * v[0] + row[1] * v[1];
         else
-            out[i] = 0.0 + row[0] * v[0];
+            out[i] = row[0] * v[0] + row[1] * v[1];
     }
 }
 
@@ -267,7 +283,7 @@ PyDoc_STRVAR(run_doc,
 "torque is subtracted after the viscous term. Returns the joint state after\n"
 "the last step as two lists. When no torque term depends on the state (no viscous, sigmoid,\n"
 "armature or Coulomb term), the joints are read once, after the last step, not at every step.\n"
-"1 to 7 joints; 1 to 3 with armature or Coulomb friction.");
+"1 to 16 joints (agents.kernel.MAX_N).");
 
 static PyObject *run(PyObject *self, PyObject *args) {
     PyObject *calls, *body, *joints, *cid, *mode, *zeros, *tau_obj, *q_obj, *qd_obj;
@@ -317,11 +333,6 @@ static PyObject *run(PyObject *self, PyObject *args) {
         return NULL;
     if (has_hi != has_lo) {
         PyErr_SetString(PyExc_ValueError, "run: coulomb_hi and coulomb_lo go together");
-        return NULL;
-    }
-    if ((has_arm || has_hi) && n > MAX_INVERSE) {
-        PyErr_Format(PyExc_ValueError, "run: armature or Coulomb friction on %d joints (at most %d)",
-                     n, MAX_INVERSE);
         return NULL;
     }
 
@@ -395,7 +406,7 @@ static PyObject *run(PyObject *self, PyObject *args) {
                 double rhs[MAX_JOINTS], qdd[MAX_JOINTS];
                 if (mass_matrix(&c, q_list, m)) goto done;
                 if (!have_h && bias_torque(&c, q_list, qd_list, h)) goto done;
-                inverse(m, has_arm ? arm : NULL, n, m_inv);
+                if (inverse(m, has_arm ? arm : NULL, n, m_inv)) goto done;
                 for (int j = 0; j < n; j++) rhs[j] = net[j] - h[j];
                 matvec(m_inv, rhs, n, qdd);
                 if (has_hi) {

@@ -366,7 +366,10 @@ def joint_torque(
     m = mass_matrix(q)
     if h is None:
         h = bias_torque(q, qd)
-    m_inv = linalg.inv(m, arm)  # (M + A)^-1, the diagonal added inside the closed form
+    # (M + A)^-1: the diagonal added inside the closed form (n <= 3) or the Cholesky factor.
+    m_inv = linalg.inv_spd(
+        m, arm, name="the mass matrix M(q) + A" if arm is not None else "the mass matrix M(q)"
+    )
     qdd = linalg.matvec(m_inv, [a - b for a, b in zip(net, h)])
     if hi is not None:
         v_free = [v + dt * a for v, a in zip(qd, qdd)]

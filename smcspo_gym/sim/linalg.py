@@ -1,12 +1,15 @@
 """Small dense linear algebra on nested lists, for the per-physics-step hot path.
 
 For the 2x2 and 3x3 matrices of the arms here, plain-float arithmetic is several times faster
-than numpy's per-call overhead. Larger matrices fall back to numpy.
+than numpy's per-call overhead. :func:`inv` falls back to numpy for larger matrices;
+:func:`inv_spd`, the simulator's, to the Cholesky kernel :mod:`agents.kernel`.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from agents import kernel
 
 Matrix = list[list[float]]
 
@@ -45,8 +48,23 @@ def inv(m: Matrix, diag: list[float] | None = None) -> Matrix:
     return np.linalg.inv(np.asarray(m)).tolist()
 
 
+def inv_spd(m: Matrix, diag: list[float] | None = None, *, name: str = "matrix") -> Matrix:
+    """Inverse of a symmetric positive definite ``m`` (plus ``diag(diag)``): the simulator's.
+
+    Up to 3x3 the closed forms of :func:`inv`, kept because the SCARA's and the PUMA's results
+    (bit for bit, the default evaluation's) depend on them; above, :func:`agents.kernel.inv_spd`
+    (Cholesky), whose C twin ``_substeps.c`` runs through the same header, so that the compiled
+    substeps serve every arm. A non-SPD ``m`` above 3x3 is a ``ValueError`` naming ``name``.
+    Beyond the kernel's size (``kernel.MAX_N``, which the compiled loop serves too), numpy's
+    inverse, as before the kernel.
+    """
+    if len(m) <= 3 or len(m) > kernel.MAX_N:
+        return inv(m, diag)
+    return kernel.inv_spd(m, diag, name=name)
+
+
 def matvec(m: Matrix, v: list[float]) -> list[float]:
-    """``m @ v``."""
+    """``m @ v``: sums of 2 and 3 terms written out, else summed from 0.0 (``kernel.matvec``)."""
     n = len(v)
     if n == 3:
         v0, v1, v2 = v

@@ -26,16 +26,18 @@ from typing import Protocol
 
 import numpy as np
 
+from agents import kernel
 from smcspo_gym.sim import drive as drive_model
 from smcspo_gym.sim.drive import Drive, solve_box_friction
 
 GRAVITY = 9.81
 
-#: Largest arm the compiled substep loop serves.
-NATIVE_MAX_JOINTS = 7
-#: Largest arm the compiled loop serves with armature or Coulomb friction (its closed-form
-#: inverse goes up to 3x3; larger arms with those terms run the Python loop).
-NATIVE_MAX_JOINTS_INVERSE = 3
+#: Largest arm the compiled substep loop serves, every drive term included: the kernel's
+#: (``agents.kernel.MAX_N``), whose Cholesky factor inverts ``M + A`` above 3x3.
+NATIVE_MAX_JOINTS = kernel.MAX_N
+#: Largest arm the compiled loop serves with armature or Coulomb friction: the same since the
+#: kernel (3 before, when the loop had only the closed-form inverses).
+NATIVE_MAX_JOINTS_INVERSE = NATIVE_MAX_JOINTS
 
 #: URDF copies with non-actuated joints fixed, per (path, joints), made once per process.
 _FIXED_COPIES: dict[tuple[str, tuple[str, ...]], str] = {}
@@ -198,8 +200,8 @@ class Simulator:
         gui: Connect with PyBullet's GUI instead of headless DIRECT mode.
         native: Run :meth:`step`'s physics loop in the compiled extension (bit-identical, a few
             times faster): ``None`` (default) when it is built and serves the arm (at most
-            seven joints, at most three with armature or Coulomb friction), ``False`` never (the
-            Python reference), ``True`` always (``RuntimeError`` if it cannot).
+            :data:`NATIVE_MAX_JOINTS`, 16, joints, every drive term included), ``False`` never
+            (the Python reference), ``True`` always (``RuntimeError`` if it cannot).
     """
 
     def __init__(
@@ -255,11 +257,7 @@ class Simulator:
                 for x in (d.sigmoid_amplitude, d.sigmoid_slope, d.sigmoid_offset, d.sigmoid_zero)
             )
         )
-        limit = (
-            NATIVE_MAX_JOINTS_INVERSE
-            if d.armature is not None or d.coulomb_hi is not None
-            else NATIVE_MAX_JOINTS
-        )
+        limit = NATIVE_MAX_JOINTS
         if native and _substeps is None:
             raise RuntimeError(
                 "native=True, but the compiled extension smcspo_gym.sim._substeps is not built "
@@ -268,7 +266,6 @@ class Simulator:
         if native and self.n > limit:
             raise RuntimeError(
                 f"native=True, but the compiled extension serves at most {limit} joints "
-                f"{'with armature or Coulomb friction ' if limit < NATIVE_MAX_JOINTS else ''}"
                 f"and this arm has {self.n}; pass native=None"
             )
         if native is None and _substeps is None:

@@ -155,16 +155,25 @@ def test_the_seven_joint_compiled_loop_is_bit_identical_to_the_python_loop(
     assert native == python
 
 
-def test_armature_or_coulomb_on_seven_joints_runs_the_python_loop() -> None:
+@pytest.mark.skipif(sim_module._substeps is None, reason="the compiled extension is not built")
+def test_armature_and_coulomb_on_seven_joints_run_the_compiled_loop_bit_identically() -> None:
+    """Since the kernel (agents.kernel) the C loop inverts ``M + A`` of any size up to 16."""
     kwargs = dict(physics_hz=4000, gravity=True, viscous=None, payload_kg=0.0)
-    sim = Simulator(PANDA, coulomb=np.tile([1.0, -1.0], (7, 1)), armature=None, **kwargs)
+    terms = dict(coulomb=np.tile([1.0, -1.0], (7, 1)), armature=np.full(7, 0.1))
+    sims = [Simulator(PANDA, native=native, **terms, **kwargs) for native in (None, False)]
     try:
-        assert sim.native is False
+        assert [s.native for s in sims] == [True, False]
+        runs = []
+        rng = np.random.default_rng(3)
+        torques = [rng.uniform(-20.0, 20.0, 7).tolist() for _ in range(40)]
+        for sim in sims:
+            sim.reset(np.array(PANDA.home), np.zeros(7))
+            runs.append([sim.step(tau, 4) for tau in torques])
+        assert runs[0] == runs[1]
+        assert runs[0][-1] != runs[0][0]
     finally:
-        sim.close()
-    if sim_module._substeps is not None:
-        with pytest.raises(RuntimeError, match="at most 3 joints with armature"):
-            Simulator(PANDA, coulomb=None, armature=np.full(7, 0.1), native=True, **kwargs)
+        for sim in sims:
+            sim.close()
 
 
 def test_the_sigmoid_friction_option_switches_gaz_friction() -> None:

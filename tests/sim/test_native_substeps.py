@@ -15,12 +15,14 @@ The fallback test spies on both loops to show which one ran.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import inspect
 import itertools
 import os
 import types
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -396,3 +398,186 @@ def test_env_closed_loop_is_bit_identical_without_the_extension(
     python = _closed_loop(env_id, 600, **options)
     assert calls == {"C": 600, "Python": 600}  # the fallback really ran the Python loop
     assert native == python
+
+
+# ------------------------------------------------------------------ serial chains of 1 to 12 joints
+@dataclasses.dataclass(frozen=True)
+class ChainArm:
+    """What :class:`Simulator` reads of an arm (its ``Arm`` protocol), for a generated URDF."""
+
+    urdf: str
+    joint_names: tuple[str, ...]
+    payload_link: str
+    restore_inertia: dict[int, tuple[float, float, float]] = dataclasses.field(default_factory=dict)
+
+
+def chain_urdf(n: int, massless_last: bool = False) -> str:
+    """A serial chain of ``n`` revolute joints about z, y, x in turn, links with offset masses.
+
+    The turning axes and the off-axis centres of mass couple every joint to every other one, so
+    that ``M(q)`` is a full matrix (its Cholesky factor is dense). ``massless_last``: the last
+    link has no mass and no inertia, so its joint moves nothing and ``M(q)`` is singular.
+    """
+    axes = ("0 0 1", "0 1 0", "1 0 0")
+    links = ['<link name="base"/>']
+    joints = []
+    for i in range(1, n + 1):
+        mass = 1.2 - 0.06 * i
+        ixx, iyy, izz = 0.004 + 0.0005 * i, 0.005 + 0.0003 * i, 0.003 + 0.0004 * i
+        if massless_last and i == n:
+            mass = ixx = iyy = izz = 0.0
+        links.append(
+            f'<link name="link{i}"><inertial><origin xyz="0.03 0.01 0.05" rpy="0 0 0"/>'
+            f'<mass value="{mass:.4f}"/><inertia ixx="{ixx:.6f}" ixy="0" ixz="0" '
+            f'iyy="{iyy:.6f}" iyz="0" izz="{izz:.6f}"/></inertial></link>'
+        )
+        parent = "base" if i == 1 else f"link{i - 1}"
+        joints.append(
+            f'<joint name="j{i}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="link{i}"/><origin xyz="0.02 0 {0.1 if i > 1 else 0.0}" rpy="0 0 0"/>'
+            f'<axis xyz="{axes[(i - 1) % 3]}"/>'
+            '<limit lower="-6.28" upper="6.28" effort="200" velocity="50"/></joint>'
+        )
+    return f'<?xml version="1.0"?><robot name="chain{n}">{"".join(links + joints)}</robot>'
+
+
+@pytest.fixture(scope="module")
+def chain_arm(tmp_path_factory: pytest.TempPathFactory) -> Callable[[int], ChainArm]:
+    folder = tmp_path_factory.mktemp("chains")
+
+    def _arm(n: int) -> ChainArm:
+        path = folder / f"chain{n}.urdf"
+        if not path.exists():
+            path.write_text(chain_urdf(n), encoding="utf-8")
+        return ChainArm(str(path), tuple(f"j{i}" for i in range(1, n + 1)), f"link{n}")
+
+    return _arm
+
+
+def chain_terms(n: int) -> dict[str, Any]:
+    """Every drive term of the grid on, at levels of the chain's torques (a few N*m)."""
+    j = np.arange(n)
+    return {
+        "gravity": True,
+        "viscous": 0.05 + 0.01 * j,
+        "coulomb": np.stack([0.4 + 0.05 * j, -(0.3 + 0.04 * j)], axis=1),
+        "armature": 0.002 + 0.001 * j,
+        "payload_kg": 0.3,
+        "actuator_time_constant": 1e-3,
+        "sigmoid_friction": np.stack([0.3 + 0.0 * j, 8.0 + j, 0.01 * (-1.0) ** j], axis=1),
+        "mass_scale": 1.1,
+    }
+
+
+#: The chain cases: every term on, then the two that need the kernel's inverse alone (armature;
+#: Coulomb at rest without gravity, the hold and the stick/slip solve), then without both.
+CHAIN_CASES = {
+    "every-term": set(DRIVE_TERMS),
+    "armature-only": {"armature"},
+    "coulomb-only": {"coulomb"},
+    "all-but-inverse-terms": set(DRIVE_TERMS) - {"armature", "coulomb"},
+}
+
+
+def _chain_torques(n: int, rng: np.random.Generator, steps: int) -> list[list[float]]:
+    """Rest, below breakaway, reversals and slip, as :func:`_torque_sequence`, for the chain."""
+    level = 0.4 + 0.05 * np.arange(n)
+    out = []
+    for k in range(steps):
+        phase = k // (steps // 4)
+        if phase == 0:
+            tau = 0.5 * level * rng.uniform(-1, 1, n)
+        elif phase == 1:
+            tau = 2.0 * level * np.sin(0.3 * k + np.arange(n))
+        elif phase == 2:
+            tau = level * rng.uniform(-1.5, 1.5, n)
+        else:
+            tau = 4.0 * level * rng.uniform(-1, 1, n)
+        out.append([float(x) for x in tau])
+    return out
+
+
+@needs_extension
+@pytest.mark.parametrize("case", list(CHAIN_CASES))
+@pytest.mark.parametrize("n", range(1, 13))
+def test_native_loop_is_bit_identical_on_chains_of_1_to_12_joints(
+    chain_arm: Callable[[int], ChainArm], n: int, case: str
+) -> None:
+    """The C loop serves every arm up to the kernel's size, armature and Coulomb included."""
+    on = CHAIN_CASES[case]
+    terms = {t: v if t in on else DRIVE_OFF[t] for t, v in chain_terms(n).items()}
+    arm = chain_arm(n)
+    native = Simulator(arm, physics_hz=4000, native=None, **terms)
+    python = Simulator(arm, physics_hz=4000, native=False, **terms)
+    try:
+        assert native.native is True and python.native is False
+        torques = _chain_torques(n, np.random.default_rng(n), 60)
+        q0 = np.linspace(0.1, -0.3, n)
+        a, friction_a = _run(native, q0, np.zeros(n), torques, 5)
+        b, friction_b = _run(python, q0, np.zeros(n), torques, 5)
+        assert a == b
+        assert friction_a == friction_b
+        assert _moved(a, q0) > 1e-3  # the arm did move: the comparison is not of a still arm
+        if "coulomb" in on:
+            assert any(friction_a), "the Coulomb term did not act"
+    finally:
+        native.close()
+        python.close()
+
+
+def test_a_mass_matrix_the_kernel_refuses_is_the_same_value_error_in_both_loops(
+    tmp_path: Path,
+) -> None:
+    """A last joint that moves no mass (a massless link): ``M(q)`` is singular, and refused.
+
+    Before the kernel, the C loop refused any arm over 3 joints with Coulomb friction, and the
+    Python loop's numpy inverse raised a bare ``LinAlgError``.
+    """
+    n = 5
+    text = chain_urdf(n, massless_last=True)
+    assert text.count('<mass value="0.0000"/>') == 1
+    path = tmp_path / "massless.urdf"
+    path.write_text(text, encoding="utf-8")
+    arm = ChainArm(str(path), tuple(f"j{i}" for i in range(1, n + 1)), f"link{n}")
+    messages = []
+    for native in (True, False) if sim_module._substeps is not None else (False,):
+        sim = Simulator(
+            arm,
+            physics_hz=4000,
+            gravity=True,
+            viscous=None,
+            coulomb=np.array([[0.5, -0.5]] * n),
+            armature=None,
+            payload_kg=0.0,
+            native=native,
+        )
+        try:
+            sim.reset(np.zeros(n), np.full(n, 0.1))
+            refused = "the mass matrix M\\(q\\) is not symmetric positive definite"
+            with pytest.raises(ValueError, match=refused) as err:
+                sim.step([0.0] * n, 1)
+            messages.append(str(err.value))
+        finally:
+            sim.close()
+    assert "pivot 4" in messages[0]
+    assert len(set(messages)) == 1, messages
+
+
+def test_beyond_the_kernel_size_the_python_loop_serves_and_native_true_says_why(
+    chain_arm: Callable[[int], ChainArm],
+) -> None:
+    n = sim_module.NATIVE_MAX_JOINTS + 1
+    terms = {
+        t: v if t in {"armature", "gravity"} else DRIVE_OFF[t] for t, v in chain_terms(n).items()
+    }
+    sim = Simulator(chain_arm(n), physics_hz=4000, **terms)
+    try:
+        assert sim.native is False
+        sim.reset(np.zeros(n), np.zeros(n))
+        q, _ = sim.step([0.1] * n, 3)
+        assert max(map(abs, q)) > 0.0
+    finally:
+        sim.close()
+    if sim_module._substeps is not None:
+        with pytest.raises(RuntimeError, match=f"at most 16 joints and this arm has {n}"):
+            Simulator(chain_arm(n), physics_hz=4000, native=True, **terms)
