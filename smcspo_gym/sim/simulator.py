@@ -16,161 +16,39 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
-import sys
-import warnings
-from collections.abc import Iterator, Mapping, Sequence
-from importlib import resources
-from pathlib import Path
-from typing import Protocol
+from collections.abc import Sequence
 
 import numpy as np
 
-from agents import kernel
 from smcspo_gym.sim import drive as drive_model
+from smcspo_gym.sim import native as native_diagnostics
+from smcspo_gym.sim import world
 from smcspo_gym.sim.drive import Drive, solve_box_friction
-
-GRAVITY = 9.81
-
-#: Largest arm the compiled substep loop serves, every drive term included: the kernel's
-#: (``agents.kernel.MAX_N``), whose Cholesky factor inverts ``M + A`` above 3x3.
-NATIVE_MAX_JOINTS = kernel.MAX_N
-#: Largest arm the compiled loop serves with armature or Coulomb friction: the same since the
-#: kernel (3 before, when the loop had only the closed-form inverses).
-NATIVE_MAX_JOINTS_INVERSE = NATIVE_MAX_JOINTS
-
-#: URDF copies with non-actuated joints fixed, per (path, joints), made once per process.
-_FIXED_COPIES: dict[tuple[str, tuple[str, ...]], str] = {}
+from smcspo_gym.sim.native import (
+    NATIVE_MAX_JOINTS,
+    NATIVE_MAX_JOINTS_INVERSE,
+    native_available,
+    not_built_message,
+    shadowed_builds,
+)
+from smcspo_gym.sim.world import GRAVITY, Arm, asset_path, bullet_client, pybullet, quiet_stdout
 
 try:
     from smcspo_gym.sim import _substeps
 except ImportError:  # not built (no C compiler at install time): the Python loop is used
     _substeps = None
 
-
-def native_available() -> bool:
-    """Whether the compiled physics loop ``smcspo_gym.sim._substeps`` is built and importable."""
-    return _substeps is not None
-
-
-def shadowed_builds() -> list[Path]:
-    """Other copies of ``smcspo_gym`` on the import path that have the compiled extension built.
-
-    When this copy has no ``_substeps`` but another one has, this copy shadows it: typically a
-    script run from the repository's root (its folder is first on ``sys.path``) after a regular
-    ``pip install .``, which built the extension into site-packages only. Looks at every
-    ``sys.path`` entry and at what the other import finders (an editable install's) would load.
-    """
-    from importlib.machinery import EXTENSION_SUFFIXES, PathFinder
-
-    here = Path(__file__).resolve().parent.parent
-    roots: list[Path] = [Path(entry or os.getcwd()) / "smcspo_gym" for entry in sys.path]
-    for finder in sys.meta_path:
-        if finder is PathFinder or not hasattr(finder, "find_spec"):
-            continue
-        try:
-            spec = finder.find_spec("smcspo_gym", None)
-        except Exception:  # a finder we do not know; it has nothing for us
-            continue
-        if spec is not None and spec.submodule_search_locations:
-            roots += [Path(p) for p in spec.submodule_search_locations]
-    found: list[Path] = []
-    for root in roots:
-        try:
-            if root.resolve() == here or not root.is_dir():
-                continue
-        except OSError:
-            continue
-        for suffix in EXTENSION_SUFFIXES:
-            built = root / "sim" / f"_substeps{suffix}"
-            if built.is_file() and built not in found:
-                found.append(built)
-    return found
-
-
-def not_built_message() -> str:
-    """Why the compiled physics loop is missing here, and what to do about it."""
-    here = Path(__file__).resolve().parent.parent
-    shadowed = shadowed_builds()
-    if shadowed:
-        return (
-            f"smcspo_gym was imported from {here}, where smcspo_gym.sim._substeps (the compiled "
-            f"physics loop) is not built; this copy shadows the one at {shadowed[0].parents[1]}, "
-            "which has it built, so the physics runs in Python, with the same results, about "
-            "twice as slowly. This happens when a script is run from the repository's root after "
-            "pip install . (the folder of the script comes first on sys.path). Run it from "
-            "another folder, or install in editable mode (pip install -e .), which builds the "
-            "extension in the source tree"
-        )
-    return (
-        "smcspo_gym.sim._substeps (the compiled physics loop) is not built: the physics "
-        "runs in Python, with the same results, about twice as slowly; reinstall "
-        "smcspo-gym where a C compiler is available to build it"
-    )
-
-
-def asset_path(name: str) -> str:
-    """Absolute path of a file in ``assets/``.
-
-    In a source tree or an editable install that is ``<repo>/assets``; a wheel installs the same
-    folder as the ``smcspo_gym.assets`` package.
-    """
-    source = Path(__file__).resolve().parents[2] / "assets" / name
-    if source.is_file():
-        return str(source)
-    return str(resources.files("smcspo_gym.assets").joinpath(name))
-
-
-@contextlib.contextmanager
-def _silenced(fd: int) -> Iterator[None]:
-    """Silence C-level prints on file descriptor ``fd`` (PyBullet's banner and load warnings)."""
-    stream = sys.stdout if fd == 1 else sys.stderr
-    try:
-        stream.flush()
-        saved = os.dup(fd)
-    except (AttributeError, OSError, ValueError):
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), fd)
-        yield
-    finally:
-        os.dup2(saved, fd)
-        os.close(saved)
-
-
-def quiet_stdout() -> contextlib.AbstractContextManager[None]:
-    """Silence PyBullet's stdout prints (the known 'Bad inertia tensor' warnings, 'argv[0]=')."""
-    return _silenced(1)
-
-
-# pybullet prints its build banner on stderr when imported; keep it out of every error message.
-with _silenced(2):
-    import pybullet
-    from pybullet_utils import bullet_client
-
-
-class Arm(Protocol):
-    """What the simulator reads of an arm's description (a RobotSpec has it all)."""
-
-    @property
-    def urdf(self) -> str: ...  # noqa: D102 - file name under assets/
-    @property
-    def joint_names(self) -> tuple[str, ...]: ...  # noqa: D102 - actuated joints, in order
-    @property
-    def payload_link(self) -> str: ...  # noqa: D102 - the link that carries the payload
-    @property
-    def restore_inertia(self) -> Mapping[int, tuple[float, float, float]]: ...  # noqa: D102
-
-
 __all__ = [
     "GRAVITY",
+    "NATIVE_MAX_JOINTS",
+    "NATIVE_MAX_JOINTS_INVERSE",
     "Arm",
     "Simulator",
     "asset_path",
     "native_available",
+    "not_built_message",
     "quiet_stdout",
+    "shadowed_builds",
     "solve_box_friction",
 ]
 
@@ -261,7 +139,8 @@ class Simulator:
         if native and _substeps is None:
             raise RuntimeError(
                 "native=True, but the compiled extension smcspo_gym.sim._substeps is not built "
-                f"here; pass native=None ({not_built_message()})"
+                "here; pass native=None ("
+                f"{not_built_message(getattr(spec, 'name', None), substeps_built=False)})"
             )
         if native and self.n > limit:
             raise RuntimeError(
@@ -269,7 +148,7 @@ class Simulator:
                 f"and this arm has {self.n}; pass native=None"
             )
         if native is None and _substeps is None:
-            warnings.warn(not_built_message(), RuntimeWarning, stacklevel=2)
+            native_diagnostics.warn_not_built(getattr(spec, "name", None), substeps_built=False)
         #: Whether :meth:`step` runs in the compiled extension.
         self.native = _substeps is not None and self.n <= limit if native is None else native
         self._calls = (
@@ -364,121 +243,30 @@ class Simulator:
         """Rebuild the world from scratch and place the arm at ``(q, qd)``.
 
         A fresh ``resetSimulation`` + ``loadURDF`` is deterministic, where ``resetJointState``
-        after a run is not reliably so (bullet3 #2442).
+        after a run is not reliably so (bullet3 #2442). :func:`smcspo_gym.sim.world.build`
+        builds the world.
         """
         pb, cid = pybullet, self._cid
-        pb.resetSimulation(physicsClientId=cid)
-        pb.setTimeStep(self.physics_dt, physicsClientId=cid)
-        pb.setPhysicsEngineParameter(
-            numSubSteps=0, deterministicOverlappingPairs=1, physicsClientId=cid
+        loaded = world.build(
+            cid,
+            self.spec,
+            physics_dt=self.physics_dt,
+            gravity=self.gravity,
+            mass_scale=self.mass_scale,
+            payload_kg=self.payload_kg,
         )
-        pb.setGravity(0.0, 0.0, -GRAVITY if self.gravity else 0.0, physicsClientId=cid)
-        path = asset_path(self.spec.urdf)
-        fixed = tuple(getattr(self.spec, "fixed_joints", ()))
-        if fixed:  # movable joints that are not actuated: a copy of the URDF with them fixed
-            path = self._fixed_urdf(path, fixed)
-        with quiet_stdout():
-            body = pb.loadURDF(
-                path,
-                useFixedBase=True,
-                flags=pb.URDF_USE_INERTIA_FROM_FILE,
-                physicsClientId=cid,
-            )
-        self._body = body
-        names = {}
-        for j in range(pb.getNumJoints(body, physicsClientId=cid)):
-            info = pb.getJointInfo(body, j, physicsClientId=cid)
-            names[info[1].decode()] = j
-            names["link:" + info[12].decode()] = j
-        self._joints = [names[name] for name in self.spec.joint_names]
-        limits = getattr(self.spec, "position_limits", None)
-        if limits is None:  # the URDF's, as PyBullet reads them
-            self.lower = np.array(
-                [pb.getJointInfo(body, j, physicsClientId=cid)[8] for j in self._joints]
-            )
-            self.upper = np.array(
-                [pb.getJointInfo(body, j, physicsClientId=cid)[9] for j in self._joints]
-            )
-        else:
-            self.lower = np.array([lo for lo, _ in limits], dtype=float)
-            self.upper = np.array([hi for _, hi in limits], dtype=float)
-        for link in range(-1, pb.getNumJoints(body, physicsClientId=cid)):
-            pb.changeDynamics(
-                body,
-                link,
-                linearDamping=0.0,
-                angularDamping=0.0,
-                jointDamping=0.0,
-                maxJointVelocity=1e4,
-                physicsClientId=cid,
-            )
-        # PyBullet keeps a URDF's <dynamics damping> when jointDamping is passed beside the other
-        # arguments above; friction is the drive model's, so zero it in a call of its own.
-        for j in range(pb.getNumJoints(body, physicsClientId=cid)):
-            if pb.getJointInfo(body, j, physicsClientId=cid)[6] != 0.0:
-                pb.changeDynamics(body, j, jointDamping=0.0, physicsClientId=cid)
-        # In calls of their own: passed beside the damping arguments, they are silently dropped.
-        for link, diagonal in self.spec.restore_inertia.items():
-            pb.changeDynamics(body, link, localInertiaDiagonal=list(diagonal), physicsClientId=cid)
-        # Links without <inertial> are massless (URDF); PyBullet gives them 1 kg and unit inertia.
-        for link in getattr(self.spec, "massless_links", ()):
-            index = names.get("link:" + link)
-            if index is not None:
-                pb.changeDynamics(body, index, mass=0.0, physicsClientId=cid)
-                pb.changeDynamics(
-                    body, index, localInertiaDiagonal=[0.0, 0.0, 0.0], physicsClientId=cid
-                )
-        for link, diagonal in getattr(self.spec, "restore_inertia_links", {}).items():
-            index = names.get("link:" + link)
-            if index is not None:
-                pb.changeDynamics(
-                    body, index, localInertiaDiagonal=list(diagonal), physicsClientId=cid
-                )
-        if self.mass_scale != 1.0:
-            self._scale_masses(body)
-        if self.payload_kg > 0.0:
-            payload = names["link:" + self.spec.payload_link]
-            pb.changeDynamics(body, payload, mass=self.payload_kg, physicsClientId=cid)
-            # A point mass: PyBullet gives a shapeless link a small inertia of its own with the
-            # mass; zero it (in a call of its own, before any mass-matrix query).
-            pb.changeDynamics(
-                body, payload, localInertiaDiagonal=[0.0, 0.0, 0.0], physicsClientId=cid
-            )
+        self._body, self._joints = loaded.body, loaded.joints
+        #: Position limits of the actuated joints, rad (the spec's, or the URDF's).
+        self.lower, self.upper = loaded.lower, loaded.upper
         # Every joint starts with a velocity motor that holds it; switch it off once.
         pb.setJointMotorControlArray(
-            body, self._joints, pb.VELOCITY_CONTROL, forces=self._zeros, physicsClientId=cid
+            self._body, self._joints, pb.VELOCITY_CONTROL, forces=self._zeros, physicsClientId=cid
         )
         for j, qj, qdj in zip(self._joints, q, qd):
-            pb.resetJointState(body, j, float(qj), float(qdj), physicsClientId=cid)
+            pb.resetJointState(self._body, j, float(qj), float(qdj), physicsClientId=cid)
         self._friction = [0.0] * self.n
         self._lag = [0.0] * self.n
         self._q, self._qd = self.joint_state()
-
-    @staticmethod
-    def _fixed_urdf(path: str, fixed: tuple[str, ...]) -> str:
-        """The path of a copy of the URDF with the joints ``fixed`` made fixed (cached)."""
-        key = (path, fixed)
-        if key not in _FIXED_COPIES:
-            from smcspo_gym.sim import urdf
-
-            _FIXED_COPIES[key] = urdf.fixed_copy(path, fixed)
-        return _FIXED_COPIES[key]
-
-    def _scale_masses(self, body: int) -> None:
-        """Multiply every link's mass and inertia diagonal by :attr:`mass_scale` (at reset).
-
-        Read after ``restore_inertia``, so the restored inertias are scaled too. Mass and
-        inertia are set in calls of their own (PyBullet drops arguments it takes together with
-        others, and setting a mass can reset a shapeless link's inertia).
-        """
-        pb, cid, s = pybullet, self._cid, self.mass_scale
-        for link in range(-1, pb.getNumJoints(body, physicsClientId=cid)):
-            info = pb.getDynamicsInfo(body, link, physicsClientId=cid)
-            mass, inertia = info[0], info[2]
-            pb.changeDynamics(body, link, mass=s * mass, physicsClientId=cid)
-            pb.changeDynamics(
-                body, link, localInertiaDiagonal=[s * x for x in inertia], physicsClientId=cid
-            )
 
     # ------------------------------------------------------------------ dynamics
     def state(self) -> tuple[np.ndarray, np.ndarray]:

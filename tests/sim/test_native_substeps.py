@@ -29,8 +29,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+import smcspo_gym.sim.native as native_module
 import smcspo_gym.sim.simulator as sim_module
-from agents import SMCSPO
+from agents import SMCSPO, kernel
 from smcspo_gym.envs.robots import ROBOTS
 from smcspo_gym.sim.simulator import Simulator
 
@@ -67,7 +68,7 @@ def test_native_true_without_the_extension_names_the_problem(
     with pytest.raises(RuntimeError, match="smcspo_gym.sim._substeps is not built"):
         make(native=True)
     # native=None falls back to the Python loop, and says so.
-    with pytest.warns(RuntimeWarning, match="_substeps .* is not built"):
+    with pytest.warns(RuntimeWarning, match="_substeps is not built: the physics substeps run"):
         sim = make()
     try:
         assert sim.native is False
@@ -76,19 +77,25 @@ def test_native_true_without_the_extension_names_the_problem(
 
 
 _SHADOW_PROBE = """
+import sys
 import warnings
+# A regular (not editable) install: no editable-install finder to map agents._kernel elsewhere.
+sys.meta_path = [f for f in sys.meta_path if "editable" not in str(getattr(f, "__module__", ""))]
 import smcspo_gym.sim.simulator as s
 from smcspo_gym.envs.robots import ROBOTS
 print("FROM", s.__file__)
 print("NATIVE", s.native_available())
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
-    sim = s.Simulator(
-        ROBOTS["SCARA"], physics_hz=1000, gravity=False, viscous=None, coulomb=None,
-        armature=None, payload_kg=0.0,
-    )
-    sim.close()
-print("WARN", " ".join(str(w.message) for w in caught if w.category is RuntimeWarning))
+    for _ in range(2):
+        sim = s.Simulator(
+            ROBOTS["SCARA"], physics_hz=1000, gravity=False, viscous=None, coulomb=None,
+            armature=None, payload_kg=0.0,
+        )
+        sim.close()
+found = [str(w.message) for w in caught if w.category is RuntimeWarning]
+print("COUNT", len(found))
+print("WARN", " || ".join(found))
 """
 
 
@@ -115,9 +122,13 @@ def test_a_source_tree_that_shadows_a_built_copy_says_so_and_how_to_avoid_it(tmp
     # (an editable install: the checkout's; a wheel: the smcspo_gym.assets package).
     assets = Path(sim_module.asset_path("scara.urdf")).parent
     shutil.copytree(assets, src / "assets", ignore=skip)
-    built = Path(sim_module._substeps.__file__)
     (site / "smcspo_gym" / "sim").mkdir(parents=True)
-    shutil.copy2(built, site / "smcspo_gym" / "sim" / built.name)
+    (site / "agents").mkdir()
+    for module in (sim_module._substeps, native_module._rigid, kernel.IMPLEMENTATIONS.get("c")):
+        if module is not None:  # the real built extensions, copied as an install puts them
+            built = Path(module.__file__)
+            folder = site / Path(*module.__name__.split(".")[:-1])
+            shutil.copy2(built, folder / built.name)
 
     def probe(*path: Path) -> str:
         env = {"PYTHONPATH": os.pathsep.join(map(str, path)), "PATH": os.environ["PATH"]}
@@ -134,17 +145,47 @@ def test_a_source_tree_that_shadows_a_built_copy_says_so_and_how_to_avoid_it(tmp
 
     out = probe(src, site)
     assert f"FROM {src / 'smcspo_gym'}" in out and "NATIVE False" in out
+    assert "COUNT 1" in out  # two simulators, one warning
     warning = out.split("WARN ", 1)[1]
     assert f"imported from {src / 'smcspo_gym'}" in warning
     assert f"shadows the one at {site / 'smcspo_gym'}" in warning
     assert "pip install -e ." in warning and "another folder" in warning
     assert "reinstall" not in warning  # it is built: reinstalling would change nothing
+    # Every extension the source tree lacks is named, with the slowdown measured on this arm.
+    for name in ("smcspo_gym.sim._substeps", "smcspo_gym.sim._rigid", "agents._kernel"):
+        assert name in warning
+    assert f"about {native_module.SLOWDOWN['SCARA']:g} times as slowly on SCARA" in warning
+    assert "which has 3 of them built" in warning
 
 
 def test_without_a_built_copy_anywhere_the_message_says_reinstall(monkeypatch) -> None:
-    monkeypatch.setattr(sim_module, "shadowed_builds", lambda: [])
-    message = sim_module.not_built_message()
-    assert "is not built" in message and "reinstall" in message and "shadows" not in message
+    monkeypatch.setattr(native_module, "shadowed_builds", lambda: [])
+    message = sim_module.not_built_message(substeps_built=False)
+    assert "not built" in message and "reinstall" in message and "shadows" not in message
+
+
+def test_the_warning_names_every_missing_extension_and_the_arms_slowdown_once(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr(native_module, "shadowed_builds", lambda: [])
+    monkeypatch.setattr(native_module, "_rigid", None)
+    monkeypatch.setattr(native_module.kernel, "native_available", lambda: False)
+    monkeypatch.setattr(native_module, "_warned", set())
+    monkeypatch.setattr(sim_module, "_substeps", None)
+    kwargs = dict(physics_hz=4000, gravity=False, viscous=None, coulomb=None, armature=None)
+    with pytest.warns(RuntimeWarning) as caught:
+        for _ in range(3):
+            Simulator(ROBOTS["Panda"], payload_kg=0.0, **kwargs).close()
+    messages = [str(w.message) for w in caught if w.category is RuntimeWarning]
+    assert len(messages) == 1, messages
+    message = messages[0]
+    assert "smcspo_gym.sim._substeps, smcspo_gym.sim._rigid, agents._kernel are not built" in (
+        message
+    )
+    assert f"about {native_module.SLOWDOWN['Panda']:g} times as slowly on Panda" in message
+    # an arm without a measurement gets the measured range
+    other = native_module.not_built_message("my-arm", substeps_built=False)
+    assert "times as slowly, depending on the arm" in other
 
 
 def test_a_torque_of_the_wrong_length_is_refused(make_sim: MakeSim) -> None:
