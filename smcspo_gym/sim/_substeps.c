@@ -24,17 +24,66 @@
 #define MAX_JOINTS SM_MAX_N
 #define PGS_ITERATIONS 100
 
+/* Keyword names, interned once at import. */
+static PyObject *key_forces, *key_client;
+
 typedef struct {
     PyObject *get_states, *set_motors, *step_sim, *mass_matrix, *inverse_dynamics;
     PyObject *states_args;   /* (body, joints) */
     PyObject *motor_args;    /* (body, joints, TORQUE_CONTROL) */
     PyObject *cid_kwargs;    /* {"physicsClientId": cid} */
     PyObject *body, *zeros;
+    PyObject *motor_kwargs;  /* {"forces": forces, "physicsClientId": cid} */
+    PyObject *empty, *forces; /* (), and the list of torques handed to PyBullet */
     int n;
 } Calls;
 
-/* Keyword names, interned once at import. */
-static PyObject *key_forces, *key_client;
+/* Fill c for run(): the PyBullet functions and their arguments, built once per call. */
+static int calls_open(Calls *c, PyObject *calls, PyObject *body, PyObject *joints, PyObject *mode,
+                      PyObject *cid, PyObject *zeros, PyObject *forces) {
+    c->n = (int)PyList_GET_SIZE(joints);
+    c->get_states = PyTuple_GET_ITEM(calls, 0);
+    c->set_motors = PyTuple_GET_ITEM(calls, 1);
+    c->step_sim = PyTuple_GET_ITEM(calls, 2);
+    c->mass_matrix = PyTuple_GET_ITEM(calls, 3);
+    c->inverse_dynamics = PyTuple_GET_ITEM(calls, 4);
+    c->body = body;
+    c->zeros = zeros;
+    c->forces = forces;
+    c->states_args = PyTuple_Pack(2, body, joints);
+    c->motor_args = PyTuple_Pack(3, body, joints, mode);
+    c->cid_kwargs = PyDict_New();
+    c->motor_kwargs = PyDict_New();
+    c->empty = PyTuple_New(0);
+    if (c->forces == NULL || c->states_args == NULL || c->motor_args == NULL ||
+        c->cid_kwargs == NULL || c->motor_kwargs == NULL || c->empty == NULL ||
+        PyDict_SetItem(c->cid_kwargs, key_client, cid) < 0 ||
+        PyDict_SetItem(c->motor_kwargs, key_client, cid) < 0 ||
+        PyDict_SetItem(c->motor_kwargs, key_forces, forces) < 0)
+        return -1;
+    return 0;
+}
+
+static void calls_close(Calls *c) {
+    Py_XDECREF(c->states_args);
+    Py_XDECREF(c->motor_args);
+    Py_XDECREF(c->cid_kwargs);
+    Py_XDECREF(c->motor_kwargs);
+    Py_XDECREF(c->empty);
+    Py_XDECREF(c->forces);
+}
+
+/* One physics step with the torque in c->forces: setJointMotorControlArray, stepSimulation. */
+static int physics_step(const Calls *c) {
+    PyObject *out = PyObject_Call(c->set_motors, c->motor_args, c->motor_kwargs);
+    if (out == NULL) return -1;
+    Py_DECREF(out);
+    out = PyObject_Call(c->step_sim, c->empty, c->cid_kwargs);
+    if (out == NULL) return -1;
+    Py_DECREF(out);
+    return 0;
+}
+
 
 /* Python's min(max(x, lo), hi), with its tie and NaN behaviour (keep the first argument). */
 static inline double clamp(double x, double lo, double hi) {
@@ -266,6 +315,119 @@ static void solve_box(const double *w, const double *v_free, const double *lo, c
     }
 }
 
+/* The drive terms of one run() call: per-joint data, with a flag for each term that is on. */
+typedef struct {
+    int n, has_visc, has_arm, has_hi, has_lo, has_sig, has_lag;
+    double dt, lag_gain, lag_mean;
+    double visc[MAX_JOINTS], arm[MAX_JOINTS], hi[MAX_JOINTS], lo[MAX_JOINTS];
+    double sig_a[MAX_JOINTS], sig_b[MAX_JOINTS], sig_c[MAX_JOINTS], sig_z[MAX_JOINTS];
+    double fr[MAX_JOINTS]; /* the Coulomb torques of the last physics step (warm start) */
+} DriveC;
+
+/* Read the drive arguments of run() into d (n, dt and the lag gains already set). */
+static int read_drive(DriveC *d, PyObject *friction, PyObject *visc_obj, PyObject *arm_obj,
+                      PyObject *hi_obj, PyObject *lo_obj, PyObject *sig_obj) {
+    const int n = d->n;
+    d->has_sig = sig_obj != Py_None;
+    if (d->has_sig && (!PyTuple_Check(sig_obj) || PyTuple_GET_SIZE(sig_obj) != 4)) {
+        PyErr_SetString(PyExc_ValueError, "run: sigmoid must be None or a tuple of 4 lists");
+        return -1;
+    }
+    /* The actuator lag: off at a gain of exactly 0 (no arithmetic, so no change in any bit). */
+    d->has_lag = d->lag_gain != 0.0;
+    if (read_doubles(friction, d->fr, n, "friction") ||
+        read_optional(visc_obj, d->visc, n, "viscous", &d->has_visc) ||
+        read_optional(arm_obj, d->arm, n, "armature", &d->has_arm) ||
+        read_optional(hi_obj, d->hi, n, "coulomb_hi", &d->has_hi) ||
+        read_optional(lo_obj, d->lo, n, "coulomb_lo", &d->has_lo))
+        return -1;
+    if (d->has_sig && (read_doubles(PyTuple_GET_ITEM(sig_obj, 0), d->sig_a, n, "sigmoid p1") ||
+                       read_doubles(PyTuple_GET_ITEM(sig_obj, 1), d->sig_b, n, "sigmoid p2") ||
+                       read_doubles(PyTuple_GET_ITEM(sig_obj, 2), d->sig_c, n, "sigmoid p3") ||
+                       read_doubles(PyTuple_GET_ITEM(sig_obj, 3), d->sig_z, n, "sigmoid zero")))
+        return -1;
+    if (d->has_hi != d->has_lo) {
+        PyErr_SetString(PyExc_ValueError, "run: coulomb_hi and coulomb_lo go together");
+        return -1;
+    }
+    return 0;
+}
+
+/* The Coulomb solve of joint_torque after the free acceleration qdd: f and dv, fr updated. */
+static void coulomb_step(DriveC *d, const double *m_inv, const double *qd, const double *qdd,
+                         double *f, double *dv) {
+    const int n = d->n;
+    const double dt = d->dt;
+    double v_free[MAX_JOINTS];
+    for (int j = 0; j < n; j++) {
+        v_free[j] = qd[j] + dt * qdd[j];
+        f[j] = v_free[j] > 0.0 ? d->hi[j] : d->lo[j];
+    }
+    matvec(m_inv, f, n, dv);
+    for (int j = 0; j < n; j++) {
+        if ((v_free[j] - dt * dv[j]) * v_free[j] <= 0.0) {
+            double w[MAX_JOINTS * MAX_JOINTS];
+            for (int k = 0; k < n * n; k++) w[k] = dt * m_inv[k];
+            memcpy(f, d->fr, sizeof(double) * MAX_JOINTS);
+            solve_box(w, v_free, d->lo, d->hi, f, n);
+            matvec(m_inv, f, n, dv);
+            break;
+        }
+    }
+    memcpy(d->fr, f, sizeof(double) * MAX_JOINTS);
+}
+
+/* smcspo_gym.sim.drive.joint_torque for one physics step: the torque to apply, from the motor
+ * torque and the state (q_list, qd_list the same floats as qd, for the PyBullet queries). */
+static int substep_torque(const Calls *c, DriveC *d, const double *motor, const double *qd,
+                          PyObject *q_list, PyObject *qd_list, double *applied) {
+    const int n = d->n;
+    double net[MAX_JOINTS], h[MAX_JOINTS];
+    for (int j = 0; j < n; j++) net[j] = d->has_visc ? motor[j] - d->visc[j] * qd[j] : motor[j];
+    if (d->has_sig)
+        for (int j = 0; j < n; j++)
+            net[j] = net[j] - sigmoid(d->sig_a[j], d->sig_b[j], d->sig_c[j], d->sig_z[j], qd[j]);
+    if (!d->has_arm && !d->has_hi) {
+        memcpy(applied, net, sizeof(net));
+        return 0;
+    }
+    int have_h = 0, moving = 0;
+    for (int j = 0; j < n; j++) moving |= qd[j] != 0.0;
+    if (d->has_hi && !moving) {
+        /* At rest: friction holds every joint if it can (see joint_torque). */
+        if (bias_torque(c, q_list, qd_list, h)) return -1;
+        have_h = 1;
+        double stat[MAX_JOINTS];
+        int holds = 1;
+        for (int j = 0; j < n; j++) {
+            stat[j] = net[j] - h[j];
+            holds &= d->lo[j] <= stat[j] && stat[j] <= d->hi[j];
+        }
+        if (holds) {
+            memcpy(d->fr, stat, sizeof(stat));
+            memcpy(applied, h, sizeof(h));
+            return 0;
+        }
+    }
+    double m[MAX_JOINTS * MAX_JOINTS], m_inv[MAX_JOINTS * MAX_JOINTS];
+    double rhs[MAX_JOINTS], qdd[MAX_JOINTS];
+    if (mass_matrix(c, q_list, m)) return -1;
+    if (!have_h && bias_torque(c, q_list, qd_list, h)) return -1;
+    if (inverse(m, d->has_arm ? d->arm : NULL, n, m_inv)) return -1;
+    for (int j = 0; j < n; j++) rhs[j] = net[j] - h[j];
+    matvec(m_inv, rhs, n, qdd);
+    if (d->has_hi) {
+        double f[MAX_JOINTS], dv[MAX_JOINTS];
+        coulomb_step(d, m_inv, qd, qdd, f, dv);
+        for (int j = 0; j < n; j++) {
+            net[j] = net[j] - f[j];
+            qdd[j] = qdd[j] - dv[j];
+        }
+    }
+    for (int j = 0; j < n; j++) applied[j] = d->has_arm ? net[j] - d->arm[j] * qdd[j] : net[j];
+    return 0;
+}
+
 PyDoc_STRVAR(run_doc,
 "run(calls, body, joints, cid, torque_mode, zeros, tau, n_substeps, q, qd, viscous, armature,\n"
 "    coulomb_hi, coulomb_lo, dt, friction, lag_gain, lag_mean, lag, sigmoid) -> (q, qd)\n"
@@ -289,14 +451,14 @@ static PyObject *run(PyObject *self, PyObject *args) {
     PyObject *calls, *body, *joints, *cid, *mode, *zeros, *tau_obj, *q_obj, *qd_obj;
     PyObject *visc_obj, *arm_obj, *hi_obj, *lo_obj, *friction, *lag_obj, *sig_obj;
     int n_substeps;
-    double dt, lag_gain, lag_mean;
+    DriveC d = {0};
     if (!PyArg_ParseTuple(args, "O!OO!OOO!OiOOOOOOdO!ddO!O:run", &PyTuple_Type, &calls, &body,
                           &PyList_Type, &joints, &cid, &mode, &PyList_Type, &zeros, &tau_obj,
                           &n_substeps, &q_obj, &qd_obj, &visc_obj, &arm_obj, &hi_obj, &lo_obj,
-                          &dt, &PyList_Type, &friction, &lag_gain, &lag_mean, &PyList_Type,
+                          &d.dt, &PyList_Type, &friction, &d.lag_gain, &d.lag_mean, &PyList_Type,
                           &lag_obj, &sig_obj))
         return NULL;
-    int n = (int)PyList_GET_SIZE(joints);
+    const int n = d.n = (int)PyList_GET_SIZE(joints);
     if (n < 1 || n > MAX_JOINTS) {
         PyErr_Format(PyExc_ValueError, "run: 1 to %d joints, got %d", MAX_JOINTS, n);
         return NULL;
@@ -307,142 +469,33 @@ static PyObject *run(PyObject *self, PyObject *args) {
                                           "zeros one value per joint");
         return NULL;
     }
-    double tau[MAX_JOINTS], q[MAX_JOINTS], qd[MAX_JOINTS], visc[MAX_JOINTS], arm[MAX_JOINTS];
-    double hi[MAX_JOINTS], lo[MAX_JOINTS], fr[MAX_JOINTS], lag[MAX_JOINTS];
-    double sig_a[MAX_JOINTS], sig_b[MAX_JOINTS], sig_c[MAX_JOINTS], sig_z[MAX_JOINTS];
-    int has_visc, has_arm, has_hi, has_lo;
-    const int has_sig = sig_obj != Py_None;
-    if (has_sig && (!PyTuple_Check(sig_obj) || PyTuple_GET_SIZE(sig_obj) != 4)) {
-        PyErr_SetString(PyExc_ValueError, "run: sigmoid must be None or a tuple of 4 lists");
-        return NULL;
-    }
-    /* The actuator lag: off at a gain of exactly 0 (no arithmetic, so no change in any bit). */
-    const int has_lag = lag_gain != 0.0;
+    double tau[MAX_JOINTS], q[MAX_JOINTS], qd[MAX_JOINTS], lag[MAX_JOINTS];
     if (read_doubles(tau_obj, tau, n, "tau") || read_doubles(q_obj, q, n, "q") ||
-        read_doubles(qd_obj, qd, n, "qd") || read_doubles(friction, fr, n, "friction") ||
-        read_doubles(lag_obj, lag, n, "lag") ||
-        read_optional(visc_obj, visc, n, "viscous", &has_visc) ||
-        read_optional(arm_obj, arm, n, "armature", &has_arm) ||
-        read_optional(hi_obj, hi, n, "coulomb_hi", &has_hi) ||
-        read_optional(lo_obj, lo, n, "coulomb_lo", &has_lo))
+        read_doubles(qd_obj, qd, n, "qd") || read_doubles(lag_obj, lag, n, "lag") ||
+        read_drive(&d, friction, visc_obj, arm_obj, hi_obj, lo_obj, sig_obj))
         return NULL;
-    if (has_sig && (read_doubles(PyTuple_GET_ITEM(sig_obj, 0), sig_a, n, "sigmoid p1") ||
-                    read_doubles(PyTuple_GET_ITEM(sig_obj, 1), sig_b, n, "sigmoid p2") ||
-                    read_doubles(PyTuple_GET_ITEM(sig_obj, 2), sig_c, n, "sigmoid p3") ||
-                    read_doubles(PyTuple_GET_ITEM(sig_obj, 3), sig_z, n, "sigmoid zero")))
-        return NULL;
-    if (has_hi != has_lo) {
-        PyErr_SetString(PyExc_ValueError, "run: coulomb_hi and coulomb_lo go together");
-        return NULL;
-    }
-
     Calls c = {0};
-    c.n = n;
-    c.get_states = PyTuple_GET_ITEM(calls, 0);
-    c.set_motors = PyTuple_GET_ITEM(calls, 1);
-    c.step_sim = PyTuple_GET_ITEM(calls, 2);
-    c.mass_matrix = PyTuple_GET_ITEM(calls, 3);
-    c.inverse_dynamics = PyTuple_GET_ITEM(calls, 4);
-    c.body = body;
-    c.zeros = zeros;
-    PyObject *result = NULL, *empty = NULL, *q_list = NULL, *qd_list = NULL, *forces = NULL;
-    c.states_args = PyTuple_Pack(2, body, joints);
-    c.motor_args = PyTuple_Pack(3, body, joints, mode);
-    c.cid_kwargs = PyDict_New();
-    PyObject *motor_kwargs = PyDict_New();
-    empty = PyTuple_New(0);
-    forces = list_of_doubles(tau, n);
-    if (c.states_args == NULL || c.motor_args == NULL || c.cid_kwargs == NULL ||
-        motor_kwargs == NULL || empty == NULL || forces == NULL ||
-        PyDict_SetItem(c.cid_kwargs, key_client, cid) < 0 ||
-        PyDict_SetItem(motor_kwargs, key_client, cid) < 0 ||
-        PyDict_SetItem(motor_kwargs, key_forces, forces) < 0)
-        goto done;
+    PyObject *result = NULL, *q_list = NULL, *qd_list = NULL;
+    if (calls_open(&c, calls, body, joints, mode, cid, zeros, list_of_doubles(tau, n))) goto done;
     q_list = list_of_doubles(q, n);
     qd_list = list_of_doubles(qd, n);
     if (q_list == NULL || qd_list == NULL) goto done;
     /* Without viscous, sigmoid, armature and Coulomb terms the torque is the motor torque
      * whatever the state (the lag does not read the state either). */
-    const int state_free = !has_visc && !has_arm && !has_hi && !has_sig;
+    const int state_free = !d.has_visc && !d.has_arm && !d.has_hi && !d.has_sig;
 
     for (int step = 0; step < n_substeps; step++) {
-        double net[MAX_JOINTS], applied[MAX_JOINTS], h[MAX_JOINTS];
-        double lagged[MAX_JOINTS];
+        double applied[MAX_JOINTS], lagged[MAX_JOINTS];
         const double *motor = tau;
-        if (has_lag) {
+        if (d.has_lag) {
             /* drive.lag_step: the step's mean motor torque, then the lag's exact update. */
-            for (int j = 0; j < n; j++) lagged[j] = lag[j] + lag_mean * (tau[j] - lag[j]);
-            for (int j = 0; j < n; j++) lag[j] = lag[j] + lag_gain * (tau[j] - lag[j]);
+            for (int j = 0; j < n; j++) lagged[j] = lag[j] + d.lag_mean * (tau[j] - lag[j]);
+            for (int j = 0; j < n; j++) lag[j] = lag[j] + d.lag_gain * (tau[j] - lag[j]);
             motor = lagged;
         }
-        for (int j = 0; j < n; j++) net[j] = has_visc ? motor[j] - visc[j] * qd[j] : motor[j];
-        if (has_sig)
-            for (int j = 0; j < n; j++)
-                net[j] = net[j] - sigmoid(sig_a[j], sig_b[j], sig_c[j], sig_z[j], qd[j]);
-        if (!has_arm && !has_hi) {
-            memcpy(applied, net, sizeof(net));
-        } else {
-            int have_h = 0, settled = 0;
-            int moving = 0;
-            for (int j = 0; j < n; j++) moving |= qd[j] != 0.0;
-            if (has_hi && !moving) {
-                /* At rest: friction holds every joint if it can (see joint_torque). */
-                if (bias_torque(&c, q_list, qd_list, h)) goto done;
-                have_h = 1;
-                double stat[MAX_JOINTS];
-                int holds = 1;
-                for (int j = 0; j < n; j++) {
-                    stat[j] = net[j] - h[j];
-                    holds &= lo[j] <= stat[j] && stat[j] <= hi[j];
-                }
-                if (holds) {
-                    memcpy(fr, stat, sizeof(stat));
-                    memcpy(applied, h, sizeof(h));
-                    settled = 1;
-                }
-            }
-            if (!settled) {
-                double m[MAX_JOINTS * MAX_JOINTS], m_inv[MAX_JOINTS * MAX_JOINTS];
-                double rhs[MAX_JOINTS], qdd[MAX_JOINTS];
-                if (mass_matrix(&c, q_list, m)) goto done;
-                if (!have_h && bias_torque(&c, q_list, qd_list, h)) goto done;
-                if (inverse(m, has_arm ? arm : NULL, n, m_inv)) goto done;
-                for (int j = 0; j < n; j++) rhs[j] = net[j] - h[j];
-                matvec(m_inv, rhs, n, qdd);
-                if (has_hi) {
-                    double v_free[MAX_JOINTS], f[MAX_JOINTS], dv[MAX_JOINTS];
-                    for (int j = 0; j < n; j++) {
-                        v_free[j] = qd[j] + dt * qdd[j];
-                        f[j] = v_free[j] > 0.0 ? hi[j] : lo[j];
-                    }
-                    matvec(m_inv, f, n, dv);
-                    for (int j = 0; j < n; j++) {
-                        if ((v_free[j] - dt * dv[j]) * v_free[j] <= 0.0) {
-                            double w[MAX_JOINTS * MAX_JOINTS];
-                            for (int k = 0; k < n * n; k++) w[k] = dt * m_inv[k];
-                            memcpy(f, fr, sizeof(f));
-                            solve_box(w, v_free, lo, hi, f, n);
-                            matvec(m_inv, f, n, dv);
-                            break;
-                        }
-                    }
-                    memcpy(fr, f, sizeof(f));
-                    for (int j = 0; j < n; j++) {
-                        net[j] = net[j] - f[j];
-                        qdd[j] = qdd[j] - dv[j];
-                    }
-                }
-                for (int j = 0; j < n; j++)
-                    applied[j] = has_arm ? net[j] - arm[j] * qdd[j] : net[j];
-            }
-        }
-        if ((!state_free || has_lag) && set_doubles(forces, applied, n)) goto done;
-        PyObject *out = PyObject_Call(c.set_motors, c.motor_args, motor_kwargs);
-        if (out == NULL) goto done;
-        Py_DECREF(out);
-        out = PyObject_Call(c.step_sim, empty, c.cid_kwargs);
-        if (out == NULL) goto done;
-        Py_DECREF(out);
+        if (substep_torque(&c, &d, motor, qd, q_list, qd_list, applied)) goto done;
+        if ((!state_free || d.has_lag) && set_doubles(c.forces, applied, n)) goto done;
+        if (physics_step(&c)) goto done;
         if (!state_free || step == n_substeps - 1) {
             Py_CLEAR(q_list);
             Py_CLEAR(qd_list);
@@ -450,19 +503,14 @@ static PyObject *run(PyObject *self, PyObject *args) {
         }
     }
     for (int j = 0; j < n; j++) {
-        PyObject *f = PyFloat_FromDouble(fr[j]);
+        PyObject *f = PyFloat_FromDouble(d.fr[j]);
         if (f == NULL) goto done;
         PyList_SetItem(friction, j, f); /* steals f */
     }
-    if (has_lag && set_doubles(lag_obj, lag, n)) goto done;
+    if (d.has_lag && set_doubles(lag_obj, lag, n)) goto done;
     result = PyTuple_Pack(2, q_list, qd_list);
 done:
-    Py_XDECREF(c.states_args);
-    Py_XDECREF(c.motor_args);
-    Py_XDECREF(c.cid_kwargs);
-    Py_XDECREF(motor_kwargs);
-    Py_XDECREF(empty);
-    Py_XDECREF(forces);
+    calls_close(&c);
     Py_XDECREF(q_list);
     Py_XDECREF(qd_list);
     return result;

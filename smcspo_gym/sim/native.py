@@ -169,9 +169,14 @@ def not_built_message(arm: str | None = None, *, substeps_built: bool | None = N
     )
 
 
-def warn_not_built(arm: str | None = None, *, substeps_built: bool | None = None) -> None:
-    """Warn (``RuntimeWarning``) with :func:`not_built_message`, once per message and process."""
+def warn_not_built(
+    arm: str | None = None, *, substeps_built: bool | None = None, stacklevel: int = 2
+) -> None:
+    """Warn (``RuntimeWarning``) with :func:`not_built_message`, once per message and process.
+
+    ``stacklevel`` counts as :func:`warnings.warn`'s does from the caller of this function.
+    """
     message = not_built_message(arm, substeps_built=substeps_built)
     if message not in _warned:
         _warned.add(message)
-        warnings.warn(message, RuntimeWarning, stacklevel=3)
+        warnings.warn(message, RuntimeWarning, stacklevel=stacklevel + 1)

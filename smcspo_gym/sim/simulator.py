@@ -53,6 +53,25 @@ __all__ = [
 ]
 
 
+def _native_choice(native: bool | None, n: int, arm: str | None) -> bool:
+    """Whether an arm of ``n`` joints runs the compiled loop, for ``Simulator``'s ``native``."""
+    limit = NATIVE_MAX_JOINTS
+    if native and _substeps is None:
+        raise RuntimeError(
+            "native=True, but the compiled extension smcspo_gym.sim._substeps is not built "
+            f"here; pass native=None ({not_built_message(arm, substeps_built=False)})"
+        )
+    if native and n > limit:
+        raise RuntimeError(
+            f"native=True, but the compiled extension serves at most {limit} joints "
+            f"and this arm has {n}; pass native=None"
+        )
+    if native is None and _substeps is None:
+        # stacklevel 3: the line that made the Simulator (through __init__ and this function)
+        native_diagnostics.warn_not_built(arm, substeps_built=False, stacklevel=3)
+    return _substeps is not None and n <= limit if native is None else bool(native)
+
+
 class Simulator:
     """One arm in its own PyBullet world, stepped by joint torques.
 
@@ -135,22 +154,8 @@ class Simulator:
                 for x in (d.sigmoid_amplitude, d.sigmoid_slope, d.sigmoid_offset, d.sigmoid_zero)
             )
         )
-        limit = NATIVE_MAX_JOINTS
-        if native and _substeps is None:
-            raise RuntimeError(
-                "native=True, but the compiled extension smcspo_gym.sim._substeps is not built "
-                "here; pass native=None ("
-                f"{not_built_message(getattr(spec, 'name', None), substeps_built=False)})"
-            )
-        if native and self.n > limit:
-            raise RuntimeError(
-                f"native=True, but the compiled extension serves at most {limit} joints "
-                f"and this arm has {self.n}; pass native=None"
-            )
-        if native is None and _substeps is None:
-            native_diagnostics.warn_not_built(getattr(spec, "name", None), substeps_built=False)
         #: Whether :meth:`step` runs in the compiled extension.
-        self.native = _substeps is not None and self.n <= limit if native is None else native
+        self.native = _native_choice(native, self.n, getattr(spec, "name", None))
         self._calls = (
             pybullet.getJointStates,
             pybullet.setJointMotorControlArray,
