@@ -1,15 +1,20 @@
-"""The PyBullet adapter of one arm: its own client, the URDF, state I/O and the substep loop.
+"""The PyBullet adapter of one arm: its own client, state I/O and the substep loop.
 
 This module knows nothing of Gymnasium. It owns one PyBullet connection (``BulletClient``) and
 the body loaded in it; no global client id is used anywhere. What PyBullet lacks (friction,
 rotor inertia) is the drive model of :mod:`smcspo_gym.sim.drive`, applied at every physics step.
+The world is built at each reset by :mod:`smcspo_gym.sim.world`; which compiled extensions are
+built, and the warning when they are not, is :mod:`smcspo_gym.sim.native` (both re-exported here).
 
 The physics steps of :meth:`Simulator.step` run in C when the optional extension
 ``smcspo_gym.sim._substeps`` (``_substeps.c``) was built at install. It makes the same PyBullet
 calls and the same floating-point operations in the same order as :meth:`Simulator._step_python`
 and :func:`smcspo_gym.sim.drive.joint_torque`, the reference implementation, so both give
 bit-identical states (``tests/sim/test_native_substeps.py``). A change to the physics must be
-made in both.
+made in both. It serves any arm up to :data:`NATIVE_MAX_JOINTS` (16) joints: above 3x3 it
+inverts ``M + A`` with the Cholesky routines of ``agents/smallmat.h``, the header of the kernel
+:mod:`agents.kernel`, whose Python twin the Python loop uses
+(:func:`~smcspo_gym.sim.linalg.inv_spd`).
 """
 
 from __future__ import annotations
