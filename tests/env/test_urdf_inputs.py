@@ -345,6 +345,7 @@ def test_register_arm_refuses_a_built_in_id_unless_told_to_replace_it(env_id: st
 
     spec = RobotSpec.from_urdf(KUKA)
     before = gym.spec(env_id)
+    registered = dict(gym.registry)  # in its order (the docs' envs table follows it)
     with pytest.raises(ValueError, match=rf"{env_id} is a built-in id .* replace=True"):
         smcspo_gym.register_arm(env_id, spec)
     assert gym.spec(env_id) is before
@@ -354,4 +355,5 @@ def test_register_arm_refuses_a_built_in_id_unless_told_to_replace_it(env_id: st
             smcspo_gym.register_arm(env_id, spec, replace=True)
         assert gym.spec(env_id).kwargs["robot"] == spec
     finally:
-        gym.registry[env_id] = before
+        gym.registry.clear()
+        gym.registry.update(registered)
