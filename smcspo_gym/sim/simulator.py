@@ -323,8 +323,11 @@ class Simulator:
         n = self.n
         parts = []
         for name, x in (("q", q), ("qd", qd), ("qdd", qdd)):
-            a = np.asarray(x, dtype=float)
-            if a.shape != (n,) or not np.all(np.isfinite(a)):
+            try:
+                a = np.asarray(x, dtype=float)
+            except (TypeError, ValueError):  # "abc", None, a mapping: name the argument
+                a = None
+            if a is None or a.shape != (n,) or not np.all(np.isfinite(a)):
                 raise ValueError(f"{name} must be {n} finite numbers, got {x!r}")
             parts.append(a.tolist())
         rigid = pybullet.calculateInverseDynamics(

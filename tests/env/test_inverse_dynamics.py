@@ -100,5 +100,10 @@ def test_inverse_dynamics_refuses_bad_arguments() -> None:
             env.inverse_dynamics([0.0], [0.0, 0.0], [0.0, 0.0])
         with pytest.raises(ValueError, match="qdd must be 2 finite numbers"):
             env.inverse_dynamics([0.0, 0.0], [0.0, 0.0], [np.nan, 0.0])
+        # Not numbers at all: the argument is named, not numpy's "could not convert".
+        with pytest.raises(ValueError, match="q must be 2 finite numbers, got 'abc'"):
+            env.inverse_dynamics("abc", [0.0, 0.0], [0.0, 0.0])
+        with pytest.raises(ValueError, match="qd must be 2 finite numbers, got None"):
+            env.inverse_dynamics([0.0, 0.0], None, [0.0, 0.0])
     finally:
         env.close()
