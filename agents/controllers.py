@@ -105,15 +105,13 @@ def _law_observer(
     """The observer a law runs on: built by :func:`agents.observers.make`, or the one given.
 
     ``observer_kwargs`` go to ``make`` (``lambda_d`` there overrides the law's); a robust gain of
-    the law is handed on as the SO/SPO's ``robust_gain``, the HGO's ``psi_max`` and Levant's
-    ``psi_bound`` unless ``observer_kwargs`` sets them.
+    the law is handed on as the observer's ``bound_option`` (the SO/SPO's ``robust_gain``, the
+    HGO's ``psi_max``, Levant's ``psi_bound``) unless ``observer_kwargs`` sets it.
     """
     if isinstance(observer, str):
         kwargs = dict(observer_kwargs or {})
         obs_lambda = kwargs.pop("lambda_d", lambda_d)
-        bound_key = {"so": "robust_gain", "spo": "robust_gain", "hgo": "psi_max"}.get(
-            observer, "psi_bound" if observer == "levant" else None
-        )
+        bound_key = _observers.observer_class(observer).bound_option
         if robust_gain is not None and bound_key is not None and bound_key not in kwargs:
             kwargs[bound_key] = robust_gain
         return _observers.make(observer, nominal_model, dt, obs_lambda, **kwargs)
@@ -347,9 +345,10 @@ class SMCSPO(_Agent):
             ob.update(q, self._v)
         v = []
         s_hat = []
+        z_rows, y_meas = ob.plain_state()
         for zj, y, psi, q_ref, qd_ref, qdd_ref, gains in zip(
-            ob._z,
-            ob._y,
+            z_rows,
+            y_meas,
             ob.psi_list(),
             values[n : 2 * n],
             values[2 * n : 3 * n],

@@ -29,6 +29,7 @@ at ``lambda_d``). Their transfer functions, bandwidths and noise gains are in
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 from agents.observers.base import ArrayLike, Estimate, LinearObserver, Observer
@@ -36,12 +37,25 @@ from agents.observers.linear import (
     TUNINGS,
     DisturbanceObserver,
     ExtendedStateObserver,
-    KalmanObserver,
     SlidingProtocolObserver,
+    SOProtocolObserver,
+    SPOProtocolObserver,
     TimeDelayEstimator,
     TuningWarning,
 )
 from agents.observers.nonlinear import HighGainObserver, LevantDifferentiator
+
+# isort: split
+# The Kalman filter registers after the nonlinear ones, keeping the order of NAMES.
+from agents.observers.kalman import KalmanObserver
+from agents.observers.registry import (
+    LINEAR_NAMES,
+    NAMES,
+    RegistryNames,
+    observer_class,
+    register_observer,
+    unregister_observer,
+)
 from agents.observers.sliding import (
     DISCRETISATIONS,
     SlidingObserver,
@@ -49,21 +63,12 @@ from agents.observers.sliding import (
     expm,
 )
 
-#: Every observer name :func:`make` knows.
-NAMES = ("so", "spo", "eso", "dob", "tde", "hgo", "levant", "kalman")
+# The built-in observers register themselves at the end of their modules, in the order above
+# (linear, nonlinear, kalman): a new observer is one module with its class and one
+# register_observer call, here or anywhere.
 
-#: The linear ones (an analytic transfer function exists; the SO/SPO inside their boundary
-#: layer). The TDE is linear but not rational (a delay and a sinc^2).
-LINEAR_NAMES = ("so", "spo", "eso", "dob", "kalman")
-
-_CLASSES: dict[str, Any] = {
-    "eso": ExtendedStateObserver,
-    "dob": DisturbanceObserver,
-    "tde": TimeDelayEstimator,
-    "hgo": HighGainObserver,
-    "levant": LevantDifferentiator,
-    "kalman": KalmanObserver,
-}
+#: The options :func:`make` passes to the class itself, not to ``**kwargs``.
+_PROTOCOL_ARGS = frozenset({"self", "nominal_model", "dt", "lambda_d", "tuning"})
 
 
 def make(
@@ -93,33 +98,15 @@ def make(
             ``inertia``, or an option the observer does not take.
         ValueError: For an unknown name or tuning, or a bad ``dt`` or ``lambda_d``.
     """
-    if not isinstance(name, str):
-        raise TypeError(f"observer name must be a string, one of {NAMES}, got {name!r}")
-    if name not in NAMES:
-        raise ValueError(f"unknown observer {name!r}: choose one of {NAMES}")
+    cls = observer_class(name)
     if tuning not in TUNINGS:
         raise ValueError(f"tuning must be one of {TUNINGS}, got {tuning!r}")
-    if name in ("so", "spo"):
-        allowed = {"robust_gain", "discretisation"}
-        cls: Any = SlidingProtocolObserver
-        kwargs = {**kwargs, "perturbation": name == "spo"}
-        allowed.add("perturbation")
-    else:
-        cls = _CLASSES[name]
-        import inspect
-
-        allowed = set(inspect.signature(cls.__init__).parameters) - {
-            "self",
-            "nominal_model",
-            "dt",
-            "lambda_d",
-            "tuning",
-        }
+    allowed = set(inspect.signature(cls.__init__).parameters) - _PROTOCOL_ARGS
     unknown = sorted(set(kwargs) - allowed)
     if unknown:
         raise TypeError(
             f"observer {name!r} takes no option {', '.join(map(repr, unknown))}; its options: "
-            f"{sorted(allowed - {'perturbation'}) or 'none'}"
+            f"{sorted(allowed) or 'none'}"
         )
     return cls(nominal_model, dt, lambda_d, tuning, **kwargs)
 
@@ -139,9 +126,15 @@ __all__ = [
     "Observer",
     "SlidingObserver",
     "SlidingPerturbationObserver",
+    "RegistryNames",
+    "SOProtocolObserver",
+    "SPOProtocolObserver",
     "SlidingProtocolObserver",
     "TimeDelayEstimator",
     "TuningWarning",
     "expm",
     "make",
+    "observer_class",
+    "register_observer",
+    "unregister_observer",
 ]

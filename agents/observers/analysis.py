@@ -38,10 +38,11 @@ from typing import Any
 import numpy as np
 
 from agents.observers.base import Observer
-from agents.observers.kalman_gains import kalman_unit_gains
+from agents.observers.registry import RegistryNames, observer_class
 
-#: Observers with a rational analytic transfer function.
-RATIONAL = ("so", "spo", "eso", "hgo", "dob", "kalman")
+#: Observers with a rational analytic transfer function (``cls.response == "rational"``): a live
+#: view of the registry, as :data:`agents.observers.NAMES`.
+RATIONAL = RegistryNames(lambda cls: getattr(cls, "response", None) == "rational")
 OUTPUTS = ("psi_hat", "psi_tilde", "x2_tilde")
 _HALF_POWER = 1.0 / math.sqrt(2.0)
 
@@ -72,26 +73,13 @@ def transfer_function(
     """
     if name not in RATIONAL:
         raise ValueError(
-            f"no rational transfer function for {name!r}: defined for {RATIONAL} (the TDE has "
-            "frequency_response(), Levant's differentiator is nonlinear)"
+            f"no rational transfer function for {name!r}: defined for {RATIONAL} (an observer "
+            "with a discrete response has frequency_response(); a nonlinear one has none)"
         )
     if output not in OUTPUTS:
         raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
     w = _check_omega(omega)
-    if name == "so":
-        den = np.array([1.0, 3.0 * w, 3.0 * w * w])
-        hat, x2 = np.array([0.0]), np.array([-1.0, -3.0 * w])
-    elif name == "dob":
-        den = np.array([1.0, 2.0 * w, w * w])
-        hat, x2 = np.array([w * w]), np.array([-1.0, 0.0])
-    else:
-        l1, l2, l3 = (
-            (3.0 * w, 3.0 * w * w, w**3)
-            if name != "kalman"
-            else tuple(g * w**i for i, g in enumerate(kalman_unit_gains().tolist(), 1))
-        )
-        den = np.array([1.0, l1, l2, l3])
-        hat, x2 = np.array([l3]), np.array([-1.0, -l1, 0.0])
+    den, hat, x2 = observer_class(name).error_polynomials(w)
     if output == "psi_hat":
         return hat, den
     if output == "x2_tilde":
@@ -114,16 +102,12 @@ def frequency_response(
     ``a = e^{-omega h}`` (``lowpass=False``: without it); its ``x2_tilde`` is not offered.
     """
     freq = np.asarray(w, dtype=float)
-    if name == "tde":
+    if _response(name) == "discrete":
         if output not in ("psi_hat", "psi_tilde"):
-            raise ValueError(f"the TDE's response is for psi_hat or psi_tilde, not {output!r}")
+            raise ValueError(f"the {name}'s response is for psi_hat or psi_tilde, not {output!r}")
         if dt is None or not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"the TDE's response needs its sampling period dt, got {dt!r}")
-        x = 0.5 * freq * dt
-        sinc = np.where(x == 0.0, 1.0, np.sin(x) / np.where(x == 0.0, 1.0, x))
-        z_inv = np.exp(-1j * freq * dt)
-        a = math.exp(-_check_omega(omega) * dt) if lowpass else 0.0
-        hat = z_inv * sinc**2 * (1.0 - a) / (1.0 - a * z_inv)
+            raise ValueError(f"the {name}'s response needs its sampling period dt, got {dt!r}")
+        hat = observer_class(name).discrete_response(_check_omega(omega), freq, dt, lowpass)
         return hat if output == "psi_hat" else hat - 1.0
     num, den = transfer_function(name, omega, output)
     s = 1j * freq
@@ -136,10 +120,10 @@ def bandwidth_3db(name: str, omega: float, dt: float | None = None) -> float:
     Zero for the SO (no ``Psi^``). For the TDE, ``dt`` is required and the search stops at the
     Nyquist frequency.
     """
-    if name == "so":
+    if not _estimates_perturbation(name):
         return 0.0
     w0 = _check_omega(omega)
-    top = math.pi / dt if name == "tde" and dt else 1e3 * w0
+    top = math.pi / dt if _response(name) == "discrete" and dt else 1e3 * w0
     grid = np.geomspace(1e-4 * w0, top, 2000)
     mag = np.abs(frequency_response(name, w0, grid, dt=dt))
     below = np.nonzero(mag < _HALF_POWER)[0]
@@ -167,23 +151,36 @@ def bandwidth_omega(name: str, lambda_d: float, dt: float | None = None) -> floa
         ValueError: For ``levant`` (nonlinear: no amplitude-free bandwidth) or an unknown name.
     """
     lam = _check_omega(lambda_d)
-    if name in ("so", "spo", "eso", "hgo"):
+    rule = getattr(observer_class(name), "bandwidth_rule", None)
+    if rule == "same":
         return lam
-    target = bandwidth_3db("eso", lam)
-    if name in ("dob", "kalman"):
+    target = _reference_bandwidth(lam)
+    if rule == "scale":
         return target / bandwidth_3db(name, 1.0)
-    if name == "tde":
+    if rule == "bisect":
         lo, hi = 0.05 * target, 20.0 * target
         for _ in range(80):
             mid = math.sqrt(lo * hi)
-            if bandwidth_3db("tde", mid, dt) < target:
+            if bandwidth_3db(name, mid, dt) < target:
                 lo = mid
             else:
                 hi = mid
         return math.sqrt(lo * hi)
-    raise ValueError(
-        f"tuning='bandwidth' is defined for so, spo, eso, hgo, dob, kalman, tde, not {name!r}"
-    )
+    defined = RegistryNames(lambda cls: getattr(cls, "bandwidth_rule", None) is not None)
+    raise ValueError(f"tuning='bandwidth' is defined for {', '.join(defined)}, not {name!r}")
+
+
+def _response(name: str) -> str | None:
+    return getattr(observer_class(name), "response", None)
+
+
+def _estimates_perturbation(name: str) -> bool:
+    return bool(getattr(observer_class(name), "estimates_perturbation", True))
+
+
+def _reference_bandwidth(lambda_d: float) -> float:
+    """The -3 dB bandwidth of the ESO (and of the SPO) at ``lambda_d``: ``0.510 lambda_d``."""
+    return bandwidth_3db("eso", lambda_d)
 
 
 def noise_gain(
@@ -223,7 +220,7 @@ def noise_gain(
         raise ValueError(f"count must be a positive encoder resolution in rad, got {count!r}")
     zero = np.zeros(n)
     ob.reset(zero)
-    if ob.name == "levant":
+    if type(ob).noise_gain_method == "simulate":
         total = 20000 if steps is None else int(steps)
         rng = np.random.default_rng(seed)
         noise = rng.standard_normal((total, n)) * sigma

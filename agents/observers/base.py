@@ -152,10 +152,26 @@ def solve_small(a: list[list[float]], b: list[float]) -> list[float]:
 class Observer:
     """Base of the protocol: the nominal inverse, the sample bookkeeping and the estimate.
 
-    Subclasses implement :meth:`_reset` and :meth:`_advance` and the three estimate arrays.
+    Subclasses implement :meth:`_reset` and :meth:`_advance` and the three estimate arrays, and
+    declare as class attributes what the laws, the analysis and the evaluation need to know of
+    them (:mod:`agents.observers.registry`: nothing dispatches on an observer's name):
+
+    - ``tunings``: the tuning rules it accepts (``("poles", "bandwidth")``, or ``("poles",)``);
+    - ``bound_option``: the option a law's robust gain goes to (the SPO's ``robust_gain``, the
+      HGO's ``psi_max``, ...), or ``None``;
+    - ``resolution_option``: the option that takes the encoder's resolution, or ``None``;
+    - ``estimates_perturbation``: ``False`` for an observer whose ``Psi^`` is always zero;
+    - ``linear``: linear with a rational transfer function (:data:`LINEAR_NAMES`);
+    - ``response``: ``"rational"`` (:meth:`error_polynomials`), ``"discrete"``
+      (:meth:`discrete_response`) or ``None`` (nonlinear: no transfer function);
+    - ``bandwidth_rule``: how ``tuning="bandwidth"`` sets its parameter: ``"same"``
+      (``lambda_d``), ``"scale"`` (by its -3 dB bandwidth at 1 rad/s), ``"bisect"`` (solved
+      on its discrete response), or ``None`` (not defined);
+    - ``noise_gain_method``: ``"impulse"`` (exact, linear) or ``"simulate"`` (seeded noise).
 
     Attributes:
-        name: The observer's name in :data:`agents.observers.NAMES`.
+        name: The observer's name in :data:`agents.observers.NAMES` (set by
+            :func:`~agents.observers.registry.register_observer`).
         n: Number of joints.
         dt: Sampling period, s.
         lambda_d: The pole location (or equivalent bandwidth) it was tuned from, rad/s.
@@ -163,6 +179,29 @@ class Observer:
     """
 
     name = ""
+    tunings: tuple[str, ...] = ("poles", "bandwidth")
+    bound_option: str | None = None
+    resolution_option: str | None = None
+    estimates_perturbation = True
+    linear = False
+    response: str | None = None
+    bandwidth_rule: str | None = "scale"
+    noise_gain_method = "impulse"
+
+    @classmethod
+    def error_polynomials(cls, w: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(D, N_psi, N_x2)``: ``Psi^/Psi = N_psi/D`` and ``x2~/Psi = N_x2/D`` at parameter ``w``.
+
+        Coefficients in decreasing powers of ``s``. Only for ``response == "rational"``.
+        """
+        raise ValueError(f"the {cls.name!r} observer has no rational transfer function")
+
+    @classmethod
+    def discrete_response(
+        cls, omega: float, freq: np.ndarray, dt: float, lowpass: bool = True
+    ) -> np.ndarray:
+        """``Psi^/Psi`` at the angular frequencies ``freq``; only for ``response == "discrete"``."""
+        raise ValueError(f"the {cls.name!r} observer has no discrete frequency response")
 
     def __init__(self, nominal_model: Any, dt: float, lambda_d: ArrayLike) -> None:
         self.n = check_model(nominal_model)

@@ -1,4 +1,4 @@
-"""The linear observers behind the protocol: SO, SPO, ESO, DOB, Kalman, TDE.
+"""The linear observers behind the protocol: SO, SPO, ESO, DOB, TDE (the Kalman filter: ``kalman``).
 
 Each is tuned from ``lambda_d`` (rad/s, one per joint): with ``tuning="poles"`` (the paper's
 Section 9 rule) every pole of its error dynamics sits at ``-lambda_d`` (the Kalman filter: on the
@@ -12,6 +12,7 @@ LinearObserver`), as the SPO's default ``"foh"``.
 
 from __future__ import annotations
 
+import math
 import warnings
 from typing import Any
 
@@ -20,7 +21,8 @@ import numpy as np
 from agents.design import design, model_gains
 from agents.observers.analysis import bandwidth_omega
 from agents.observers.base import ArrayLike, LinearObserver, Observer, per_joint
-from agents.observers.kalman_gains import kalman_unit_gains
+from agents.observers.kalman_gains import kalman_unit_gains  # noqa: F401  (documented here)
+from agents.observers.registry import register_observer
 from agents.observers.sliding import SlidingObserver, SlidingPerturbationObserver
 
 TUNINGS = ("poles", "bandwidth")
@@ -123,6 +125,16 @@ class SlidingProtocolObserver(Observer):
         cls = SlidingPerturbationObserver if perturbation else SlidingObserver
         self.core: SlidingObserver = cls(self.gains, self.dt, discretisation)
 
+    bound_option = "robust_gain"
+    linear = True
+    response = "rational"
+    bandwidth_rule = "same"
+
+    @classmethod
+    def error_polynomials(cls, w: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Inside the boundary layer the SPO is the ESO at ``w``: eq. (45)."""
+        return ExtendedStateObserver.error_polynomials(w)
+
     def _reset(self, y: np.ndarray) -> None:
         self.core.reset(y)
 
@@ -143,6 +155,47 @@ class SlidingProtocolObserver(Observer):
     def perturbation_hat(self) -> np.ndarray:
         """``Psi^`` of eq. (22) (zero for the SO), rad/s^2."""
         return self.core.perturbation_hat
+
+
+class SPOProtocolObserver(SlidingProtocolObserver):
+    """The SPO of eqs. (21)-(22) behind the protocol (``make("spo", ...)``)."""
+
+    def __init__(
+        self,
+        nominal_model: Any,
+        dt: float,
+        lambda_d: ArrayLike,
+        tuning: str = "poles",
+        robust_gain: ArrayLike | None = None,
+        discretisation: str = "foh",
+    ) -> None:
+        super().__init__(
+            nominal_model, dt, lambda_d, tuning, robust_gain, discretisation, perturbation=True
+        )
+
+
+class SOProtocolObserver(SlidingProtocolObserver):
+    """The SO of eq. (15) behind the protocol (``make("so", ...)``): no ``Psi^``."""
+
+    estimates_perturbation = False
+
+    def __init__(
+        self,
+        nominal_model: Any,
+        dt: float,
+        lambda_d: ArrayLike,
+        tuning: str = "poles",
+        robust_gain: ArrayLike | None = None,
+        discretisation: str = "foh",
+    ) -> None:
+        super().__init__(
+            nominal_model, dt, lambda_d, tuning, robust_gain, discretisation, perturbation=False
+        )
+
+    @classmethod
+    def error_polynomials(cls, w: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``D = s^2 + 3w s + 3w^2``, no ``Psi^``, ``x2~/Psi = -(s + 3w)/D``: eq. (46)."""
+        return np.array([1.0, 3.0 * w, 3.0 * w * w]), np.array([0.0]), np.array([-1.0, -3.0 * w])
 
 
 # ---------------------------------------------------------------------------- ESO
@@ -169,8 +222,24 @@ class ExtendedStateObserver(LinearObserver):
             the reference bandwidth).
     """
 
-    name = "eso"
     n_states = 3
+    linear = True
+    response = "rational"
+    bandwidth_rule = "same"
+
+    @classmethod
+    def error_gains(cls, w: float) -> tuple[float, float, float]:
+        """``(l1, l2, l3)`` of the error polynomial at parameter ``w``: ``(3w, 3w^2, w^3)``."""
+        return 3.0 * w, 3.0 * w * w, w**3
+
+    @classmethod
+    def error_polynomials(cls, w: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``D = s^3 + l1 s^2 + l2 s + l3``, ``Psi^/Psi = l3/D``, ``x2~/Psi = -s (s + l1)/D``.
+
+        With the ESO's gains, ``D = (s + w)^3`` and ``x2~/Psi`` is eq. (45).
+        """
+        l1, l2, l3 = cls.error_gains(w)
+        return np.array([1.0, l1, l2, l3]), np.array([l3]), np.array([-1.0, -l1, 0.0])
 
     def __init__(
         self, nominal_model: Any, dt: float, lambda_d: ArrayLike, tuning: str = "poles"
@@ -222,8 +291,14 @@ class DisturbanceObserver(LinearObserver):
             ``|Q|`` is -3 dB at the ESO's bandwidth: ``w = 0.792 lambda_d``).
     """
 
-    name = "dob"
     n_states = 2
+    linear = True
+    response = "rational"
+
+    @classmethod
+    def error_polynomials(cls, w: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``D = (s + w)^2``, ``Psi^/Psi = w^2/D``, ``x2~/Psi = -s/D``."""
+        return np.array([1.0, 2.0 * w, w * w]), np.array([w * w]), np.array([-1.0, 0.0])
 
     def __init__(
         self, nominal_model: Any, dt: float, lambda_d: ArrayLike, tuning: str = "poles"
@@ -249,67 +324,6 @@ class DisturbanceObserver(LinearObserver):
     def qd_hat(self) -> np.ndarray:
         """``z1' = z2 + 2w (y - z1)``, rad/s."""
         return self._z[:, 1] + 2.0 * self.omega * (self._y - self._z[:, 0])
-
-
-# ---------------------------------------------------------------------------- Kalman
-
-
-class KalmanObserver(ExtendedStateObserver):
-    """Steady-state Kalman filter on the double integrator with a random-walk perturbation state.
-
-    The model is the ESO's plant, ``q'' = v + Psi``, ``Psi' = w_psi`` (white, intensity
-    ``q_psi``), with the encoder read as ``y = q + n``. The measurement noise is the encoder's
-    quantisation: variance ``R = Delta^2/12`` per sample for a resolution ``Delta`` (rad per
-    count), i.e. the white-noise intensity ``r = R dt`` of the sampled sensor. The steady-state
-    gain depends on ``q_psi/r`` only; the fair tuning rule sets ``q_psi = r lambda_d^6``. Then the
-    continuous filter Riccati equation (Kalman-Bucy; solved in :func:`kalman_unit_gains`) gives
-    ``L = (2 w, 2 w^2, w^3)`` with ``w = (q_psi/r)^(1/6) = lambda_d``: the error poles are the
-    third-order Butterworth pattern on the circle of radius ``lambda_d`` (``-w`` and
-    ``w (-1/2 +- j sqrt(3)/2)``), which is this filter's equivalent of "all poles at
-    ``-lambda_d``" (a random walk on ``Psi`` alone cannot place a triple real pole; that needs
-    process noise ``3 w^2 r``, ``3 w^4 r`` on position and velocity too, and gives back the
-    ESO). ``Psi^/Psi = w^3/(s^3 + 2 w s^2 + 2 w^2 s + w^3)``: -3 dB exactly at ``w``.
-
-    The continuous steady-state filter is discretised exactly with the measurement interpolated
-    linearly (as the ESO), rather than run as a discrete Kalman filter, so that its analytic
-    transfer function is the one the measurements follow.
-
-    Args:
-        nominal_model: ``I(q)``, for ``v = I^-1 u``.
-        dt: Sampling period, s.
-        lambda_d: ``w``, rad/s.
-        tuning: ``"poles"`` (``w = lambda_d``) or ``"bandwidth"`` (``w = 0.510 lambda_d``, the
-            ESO's -3 dB bandwidth).
-        resolution: Encoder resolution ``Delta`` per joint, rad (one count). It sets ``R`` and
-            ``q_psi`` (reported in :attr:`covariances`), not the gain. Default: 1 rad (only
-            the ratio matters).
-    """
-
-    name = "kalman"
-
-    def __init__(
-        self,
-        nominal_model: Any,
-        dt: float,
-        lambda_d: ArrayLike,
-        tuning: str = "poles",
-        resolution: ArrayLike | None = None,
-    ) -> None:
-        self._unit = kalman_unit_gains()
-        super().__init__(nominal_model, dt, lambda_d, tuning)
-        delta = (
-            np.ones(self.n) if resolution is None else per_joint("resolution", resolution, self.n)
-        )
-        big_r = delta**2 / 12.0
-        r = big_r * self.dt
-        #: ``R`` (rad^2 per sample), ``r = R dt`` (rad^2 s) and ``q_psi = r w^6`` ((rad/s^3)^2 s).
-        self.covariances = {"R": big_r, "r": r, "q_psi": r * self.omega**6}
-
-    def gains(self, j: int) -> tuple[float, float, float]:
-        """``(L1, L2, L3) = (2 w, 2 w^2, w^3)`` (from the Riccati solution, scaled by ``w``)."""
-        w = float(self.omega[j])
-        l1, l2, l3 = self._unit
-        return float(l1) * w, float(l2) * w * w, float(l3) * w**3
 
 
 # ---------------------------------------------------------------------------- TDE
@@ -348,7 +362,19 @@ class TimeDelayEstimator(Observer):
         lowpass: Apply the low-pass (default True).
     """
 
-    name = "tde"
+    response = "discrete"
+    bandwidth_rule = "bisect"
+
+    @classmethod
+    def discrete_response(
+        cls, omega: float, freq: np.ndarray, dt: float, lowpass: bool = True
+    ) -> np.ndarray:
+        """``e^{-j w h} sinc^2(w h/2) (1 - a)/(1 - a e^{-j w h})``, ``a = e^{-omega h}``."""
+        x = 0.5 * freq * dt
+        sinc = np.where(x == 0.0, 1.0, np.sin(x) / np.where(x == 0.0, 1.0, x))
+        z_inv = np.exp(-1j * freq * dt)
+        a = math.exp(-omega * dt) if lowpass else 0.0
+        return z_inv * sinc**2 * (1.0 - a) / (1.0 - a * z_inv)
 
     def __init__(
         self,
@@ -400,3 +426,10 @@ class TimeDelayEstimator(Observer):
     def perturbation_hat(self) -> np.ndarray:
         """The (low-passed) one-sample-old perturbation, rad/s^2."""
         return self._psi.copy()
+
+
+register_observer("so", SOProtocolObserver)
+register_observer("spo", SPOProtocolObserver)
+register_observer("eso", ExtendedStateObserver)
+register_observer("dob", DisturbanceObserver)
+register_observer("tde", TimeDelayEstimator)

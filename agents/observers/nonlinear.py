@@ -14,6 +14,7 @@ from agents.observers.linear import (
     paper_robust_gain,
     warn_same_tuning,
 )
+from agents.observers.registry import register_observer
 
 #: A joint-speed bound for the HGO's saturation: the PUMA 560's velocity limit, rad/s.
 DEFAULT_QD_MAX = 20.0
@@ -52,7 +53,8 @@ class HighGainObserver(ExtendedStateObserver):
         qd_max: ``M_v`` per joint, rad/s. Default :data:`DEFAULT_QD_MAX`.
     """
 
-    name = "hgo"
+    bound_option = "psi_max"
+    linear = False  # its saturation: rational only inside the bounds, where it is the ESO
 
     def __init__(
         self,
@@ -66,7 +68,7 @@ class HighGainObserver(ExtendedStateObserver):
         super().__init__(nominal_model, dt, lambda_d, tuning)
         if tuning == "bandwidth":
             warn_same_tuning(
-                "hgo",
+                self.name,
                 "inside its saturation bounds it is the ESO at w = lambda_d, the reference "
                 "bandwidth itself",
             )
@@ -142,7 +144,10 @@ class LevantDifferentiator(Observer):
         substeps: Euler substeps per period.
     """
 
-    name = "levant"
+    tunings = ("poles",)
+    bound_option = "psi_bound"
+    bandwidth_rule = None
+    noise_gain_method = "simulate"
 
     def __init__(
         self,
@@ -157,7 +162,7 @@ class LevantDifferentiator(Observer):
         super().__init__(nominal_model, dt, lambda_d)
         if check_tuning(tuning) == "bandwidth":
             raise ValueError(
-                "tuning='bandwidth' is not defined for 'levant': it is nonlinear and has no "
+                f"tuning='bandwidth' is not defined for {self.name!r}: it is nonlinear and has no "
                 "-3 dB bandwidth independent of the amplitude; use tuning='poles' (L = Gamma "
                 "lambda_d) or pass lipschitz= explicitly"
             )
@@ -217,3 +222,7 @@ class LevantDifferentiator(Observer):
     def perturbation_hat(self) -> np.ndarray:
         """``z2``, rad/s^2."""
         return np.array([z[2] for z in self._z])
+
+
+register_observer("hgo", HighGainObserver)
+register_observer("levant", LevantDifferentiator)

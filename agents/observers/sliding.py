@@ -247,6 +247,14 @@ class SlidingObserver:
         """Perturbation estimate as plain floats (the controllers' hot path)."""
         return [0.0] * self.n
 
+    def plain_state(self) -> tuple[list[list[float]], list[float]]:
+        """The state ``[x1^, x2^(, x3^)]`` per joint and the last measurement, plain floats.
+
+        The observer's own lists, not copies (the controllers' hot path reads them every
+        sample): read them, do not modify them. :attr:`z` gives a copy as an array.
+        """
+        return self._z, self._y
+
     @property
     def sat_error(self) -> np.ndarray:
         """``sat(x1~)`` of eq. (27)."""

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from agents import observers
 from agents.observers import analysis
 from smcspo_gym.evaluation.figures import _save
 from smcspo_gym.evaluation.observers import (
@@ -36,7 +37,12 @@ from smcspo_gym.evaluation.observers import (
 SINE_GRID = np.logspace(-1, 1, 13)
 
 #: The observers whose ``Psi~/Psi`` has an analytic form (the TDE's is not rational but exact).
-LINEAR = ("spo", "eso", "dob", "tde", "kalman")
+LINEAR = tuple(
+    name
+    for name in observers.NAMES
+    if (cls := observers.observer_class(name)).estimates_perturbation
+    and (cls.linear or cls.response == "discrete")
+)
 
 
 def _slug(label: str) -> str:

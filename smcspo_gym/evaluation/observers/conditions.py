@@ -7,6 +7,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from agents import observers
+
 #: The benchmark's conditions: (label, env id, env options).
 CONDITIONS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("SCARA", "SCARA-v0", {}),
@@ -37,8 +39,12 @@ def law_label(law: str, observer: str) -> str:
 
 
 def observer_kwargs(name: str, env: gym.Env) -> dict[str, Any]:
-    """The options an observer takes from the env: the Kalman filter's encoder resolution."""
-    if name != "kalman":
+    """The options an observer takes from the env: the encoder's resolution, if it has one.
+
+    It goes to the observer's ``resolution_option`` (the Kalman filter's ``resolution``).
+    """
+    option = observers.observer_class(name).resolution_option
+    if option is None:
         return {}
     resolution = getattr(getattr(env.unwrapped, "encoder", None), "resolution", None)
-    return {} if resolution is None else {"resolution": np.asarray(resolution, float).copy()}
+    return {} if resolution is None else {option: np.asarray(resolution, float).copy()}

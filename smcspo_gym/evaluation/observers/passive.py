@@ -19,8 +19,9 @@ from smcspo_gym.evaluation.observers.recording import Stream
 def make_observer(name: str, stream: Stream, tuning: str) -> observers.Observer:
     """``name`` tuned from the stream's ``lambda_d`` under ``tuning``, as the laws build it."""
     kwargs: dict[str, Any] = {}
-    if name == "kalman" and stream.resolution is not None:
-        kwargs["resolution"] = stream.resolution
+    option = observers.observer_class(name).resolution_option
+    if option is not None and stream.resolution is not None:
+        kwargs[option] = stream.resolution
     with warnings.catch_warnings():  # the suite tabulates every observer under both rules
         warnings.simplefilter("ignore", observers.TuningWarning)
         return observers.make(name, stream.model, stream.dt, stream.lambda_d, tuning, **kwargs)
@@ -109,14 +110,18 @@ def properties(
     )
     if cache is not None and key in cache:
         return cache[key]
+    cls = type(ob)
     bandwidth: list[float | None] = []
     for w in ob.omega.tolist():
-        if ob.name == "levant":
+        if cls.response is None:
             bandwidth.append(None)  # nonlinear: no amplitude-free bandwidth
         else:
             bandwidth.append(analysis.bandwidth_3db(ob.name, w, stream.dt))
-    steps = noise_steps if ob.name == "levant" else None
-    gain = analysis.noise_gain(ob, count, steps=steps).tolist() if ob.name != "so" else [0.0] * ob.n
+    steps = noise_steps if cls.noise_gain_method == "simulate" else None
+    if cls.estimates_perturbation:
+        gain = analysis.noise_gain(ob, count, steps=steps).tolist()
+    else:
+        gain = [0.0] * ob.n
     out = {
         "omega": ob.omega.tolist(),
         "bandwidth_3db": bandwidth,
@@ -151,8 +156,8 @@ def passive_scores(
             try:
                 ob = make_observer(name, stream, tuning)
             except ValueError as exc:
-                if tuning == "bandwidth" and name == "levant":
-                    rows[name] = None
+                if tuning not in observers.observer_class(name).tunings:
+                    rows[name] = None  # the rule is not defined for it (Levant's "bandwidth")
                     continue
                 raise ValueError(f"observer {name!r}, tuning {tuning!r}: {exc}") from exc
             props = dict(properties(ob, stream, noise_steps, cache))
