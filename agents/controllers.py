@@ -21,6 +21,7 @@ import numpy as np
 
 from agents import observers as _observers
 from agents.design import Gains, design, model_gains, per_joint_gain
+from agents.inertia import solver_for
 from agents.observers import Estimate, Observer, SlidingObserver, SlidingPerturbationObserver
 from agents.observers.base import check_sampling
 
@@ -41,6 +42,13 @@ _FLOAT64 = np.dtype(np.float64)
 def _sat(x: float) -> float:
     """The saturation of eq. (27): ``x`` clipped to ``[-1, 1]``, as ``min(max(x, -1.0), 1.0)``."""
     return -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
+
+
+def _starts(episode_start: Any) -> bool:
+    """``episode_start[0]`` as a bool (an array of one bool, as SB3 and ``run_episode`` pass)."""
+    if type(episode_start) is np.ndarray and episode_start.shape == (1,):
+        return bool(episode_start[0])
+    return bool(np.asarray(episode_start).ravel()[0])
 
 
 def _paper_defaults(model: Any, lambda_d: Any, robust_gain: Any) -> tuple[Any, Any]:
@@ -139,6 +147,8 @@ class _Agent:
         self.nominal_model = nominal_model
         self.dt = float(dt)
         self.n = int(nominal_model.n_joints)
+        # I(q) once per q, shared with the env and the observers (agents.inertia).
+        self._solver = solver_for(nominal_model)
         self._needs_reset = True
         n = self.n
         self._sizes = (5 * n,) if self.needs_velocity else (4 * n, 5 * n)
@@ -222,14 +232,15 @@ class _Agent:
                 more than one (an agent holds one observer: use one agent per env).
         """
         if (
-            episode_start is None
-            and type(observation) is np.ndarray
+            type(observation) is np.ndarray
             and observation.shape in self._shapes
             and observation.dtype is _FLOAT64  # (another equal dtype object: the general path)
         ):
             values = observation.tolist()
-            if math.isfinite(sum(values)):
-                return self._act(observation, values), state  # fast path: one valid observation
+            if math.isfinite(sum(values)):  # fast path: one valid observation, as run_episode's
+                if episode_start is not None and _starts(episode_start):
+                    self._needs_reset = True
+                return self._act(observation, values), state
         obs = np.asarray(observation, dtype=float)
         batched = obs.ndim == 2
         if batched:
@@ -244,7 +255,7 @@ class _Agent:
         self._check_obs_size(obs.size)
         if not np.all(np.isfinite(obs)):
             raise ValueError(f"observation has non-finite entries: {obs}")
-        if episode_start is not None and bool(np.asarray(episode_start).ravel()[0]):
+        if episode_start is not None and _starts(episode_start):
             self._needs_reset = True
         action = self._act(obs, obs.tolist())
         return (action[None, :] if batched else action), state
@@ -371,8 +382,11 @@ class SMCSPO(_Agent):
             s_hat.append(s)
         self._s_hat = s_hat
         self._v = v
-        # eq. (12) with B = I^-1: u = I(q) (alpha3 u_bar). ``dot`` is the same BLAS product as @.
-        return self.nominal_model.inertia(q).dot(v)
+        return self._torque_of(q, v, values)
+
+    def _torque_of(self, q: np.ndarray, v: list[float], values: list[float]) -> np.ndarray:
+        """Eq. (12) with ``B = I^-1``: ``u = I(q) (alpha3 u_bar)``, on the cached ``I(q)``."""
+        return self._solver.product(q, v)
 
 
 class _ObserverLaw(_Agent):
@@ -450,7 +464,7 @@ class _ObserverLaw(_Agent):
 
     def _finish(self, q: np.ndarray, a: list[float]) -> np.ndarray:
         self._accel = a
-        self._torque = self.nominal_model.inertia(q).dot(a)
+        self._torque = self._solver.product(q, a)
         return self._torque
 
 
@@ -543,7 +557,7 @@ class SMC(_ObserverLaw):
             e, edot = q - q_ref, qd - qd_ref
             s = edot + c * e
             a.append(-big_k * _sat(s / eps) - c * edot + qdd_ref)
-        return self.nominal_model.inertia(obs[:n]).dot(a)
+        return self._solver.product(obs[:n], a)
 
 
 class CTM(_ObserverLaw):
@@ -614,4 +628,4 @@ class CTM(_ObserverLaw):
             g["Kv"].tolist(),
         ):
             a.append(qdd_ref - kp * (q - q_ref) - kv * (qd - qd_ref))
-        return self.nominal_model.inertia(obs[:n]).dot(a)
+        return self._solver.product(obs[:n], a)

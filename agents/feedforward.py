@@ -89,9 +89,14 @@ class FeedforwardSMCSPO(SMCSPO):
             [hi if v > 0.0 else lo if v < 0.0 else 0.0 for v, (hi, lo) in zip(qd_ref, self._levels)]
         )
 
-    def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
+    def _torque_of(self, q: np.ndarray, v: list[float], values: list[float]) -> np.ndarray:
         # SMCSPO's torque I(q) (alpha3 u_bar). Its observer integrates alpha3 u_bar (self._v),
         # i.e. I^-1 (u - u_ff): the feedforward is predicted friction (module docstring).
-        torque = super()._act(obs, values)
         n = self.n
-        return torque + self.feedforward(values[2 * n : 3 * n])
+        torque = super()._torque_of(q, v, values).tolist()
+        return np.array(
+            [
+                u + (hi if r > 0.0 else lo if r < 0.0 else 0.0)
+                for u, r, (hi, lo) in zip(torque, values[2 * n : 3 * n], self._levels)
+            ]
+        )

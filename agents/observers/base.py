@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.inertia import solver_for
 from agents.observers.sliding import expm
 
 ArrayLike = float | Sequence[float] | np.ndarray
@@ -206,6 +207,7 @@ class Observer:
     def __init__(self, nominal_model: Any, dt: float, lambda_d: ArrayLike) -> None:
         self.n = check_model(nominal_model)
         self.nominal_model = nominal_model
+        self._solver = solver_for(nominal_model)  # I(q) and its factor, once per q
         self.dt = check_dt(dt)
         self.lambda_d = per_joint("lambda_d", lambda_d, self.n)
         check_sampling(self.name, self.lambda_d, self.dt)
@@ -233,7 +235,7 @@ class Observer:
         if self._y_prev is None:
             raise RuntimeError(f"{self.name} observer: call reset(q0) before update()")
         u_arr = self._check_vector(u, "u")
-        v = solve_small(self.nominal_model.inertia(self._y_prev).tolist(), u_arr.tolist())
+        v = self._solver.solve(self._y_prev, u_arr.tolist())
         return self.update_accel(q_meas, np.array(v))
 
     def update_accel(self, q_meas: ArrayLike, v: ArrayLike) -> Estimate:

@@ -21,6 +21,10 @@ For an arm built from any URDF (:meth:`~smcspo_gym.envs.robots.RobotSpec.from_ur
   the home pose, the crude decoupled model in the spirit of the paper's;
 - :class:`FunctionInertia`: a user's own ``q -> I(q)`` callable.
 
+Every model here has ``solve(q, b) = I(q)^-1 b`` and ``solver()``, its
+:class:`~agents.inertia.InertiaSolver`: ``I(q)`` and its Cholesky factor computed once per ``q``
+and shared by the env (``info["perturbation"]``), the laws and the observers.
+
 Each of these may carry ``default_gains`` (``{"lambda_d": ..., "robust_gain": ...}``), the
 controllers' defaults designed for it (see ``RobotSpec.from_urdf``).
 """
@@ -34,11 +38,41 @@ from typing import Any
 
 import numpy as np
 
+from agents.inertia import InertiaSolver
 from smcspo_gym.sim.urdf import RigidTree
 
 
+class _Solving:
+    """``solve(q, b)`` and ``solver()`` through one :class:`~agents.inertia.InertiaSolver`.
+
+    The solver (a cache) is not part of the model's value: it is left out of pickles and
+    copies, and a copy builds its own.
+    """
+
+    def solver(self) -> InertiaSolver:
+        """This model's :class:`~agents.inertia.InertiaSolver` (made on first use)."""
+        solver = self.__dict__.get("_solver")
+        if solver is None:
+            solver = InertiaSolver(self)
+            object.__setattr__(self, "_solver", solver)
+        return solver
+
+    def solve(self, q: Sequence[float] | np.ndarray, b: Sequence[float]) -> list[float]:
+        """``I(q)^-1 b`` as plain floats, by the cached Cholesky factor of ``I(q)``.
+
+        Raises:
+            ValueError: If ``I(q)`` is not symmetric positive definite, naming the model.
+        """
+        return self.solver().solve(q, b)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state.pop("_solver", None)
+        return state
+
+
 @dataclass(frozen=True)
-class ScaraInertia:
+class ScaraInertia(_Solving):
     """Inertia matrix of the two-link SCARA arm, eq. (51) with the errata's reading.
 
     ``I11 = I1 + I2 + m1 lg1^2 + m2 (l1^2 + lg2^2 + 2 l1 lg2 cos q2)``,
@@ -77,7 +111,7 @@ class ScaraInertia:
 
 
 @dataclass(frozen=True)
-class PumaSlenderRod:
+class PumaSlenderRod(_Solving):
     """The paper's simplified PUMA 560 inertia model, Section 9 after eq. (52).
 
     Three slender rods with mass ``mi``, length ``li``, centre of mass at ``li/2``; the arm plane
@@ -225,7 +259,7 @@ class PumaSlenderRod:
 
 
 @dataclass(frozen=True)
-class AddedInertia:
+class AddedInertia(_Solving):
     """A nominal model plus a constant diagonal inertia, e.g. reflected rotor inertia ``Jm G^2``.
 
     Args:
@@ -262,7 +296,7 @@ class AddedInertia:
 
 
 @dataclass(frozen=True)
-class RigidBodyInertia:
+class RigidBodyInertia(_Solving):
     """The rigid-body mass matrix ``M(q)`` of a URDF's actuated chain, no drive terms.
 
     What a user with a CAD model has: the links' masses and inertias, no rotor inertia, no
@@ -296,7 +330,7 @@ class RigidBodyInertia:
 
 
 @dataclass(frozen=True)
-class ConstantInertia:
+class ConstantInertia(_Solving):
     """A constant inertia matrix, e.g. the diagonal of ``M`` at the home pose (``"diagonal"``).
 
     Attributes:
@@ -335,7 +369,7 @@ class ConstantInertia:
 
 
 @dataclass(frozen=True)
-class FunctionInertia:
+class FunctionInertia(_Solving):
     """A user's own nominal model: any callable ``q -> I(q)``.
 
     The callable gets ``q`` as a float array of shape (n,) and returns an (n, n) array-like; a

@@ -17,11 +17,11 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from agents.inertia import solver_for
 from smcspo_gym.envs import trajectories
 from smcspo_gym.envs.options import EnvOptions, reset_options
 from smcspo_gym.envs.robots import ROBOTS, RobotSpec
 from smcspo_gym.envs.sensors import Encoder, Tachometer
-from smcspo_gym.sim import linalg
 from smcspo_gym.sim.simulator import Simulator
 
 #: The package's own trajectory types, checked once at reset: finite arrays of shape (n,) by
@@ -351,9 +351,6 @@ class ArmTrackingEnv(gym.Env):
                 )
         return q0, qd_ref
 
-    def _nominal_inverse(self, q: list[float]) -> list[list[float]]:
-        return linalg.inv(self.nominal_model.inertia_rows(q))
-
     def _reference(self, t: float) -> list[float]:
         """``q_ref, qd_ref, qdd_ref`` at ``t`` as one flat list of ``3n`` plain floats.
 
@@ -394,18 +391,19 @@ class ArmTrackingEnv(gym.Env):
             position, velocity = self._readings[0]
         return position + ref + velocity
 
-    def _perturbation(
-        self, qd: list[float], torque: list[float], inv: list[list[float]]
-    ) -> list[float]:
-        """The true ``Psi`` of eq. (2) over the step that ended at ``qd``, nominal ``I^-1 = inv``.
+    def _perturbation(self, q: list[float], qd: list[float], torque: list[float]) -> list[float]:
+        """The true ``Psi`` of eq. (2) over the step that ended at ``(q, qd)``.
 
         ``(qd[k+1] - qd[k]) / dt`` minus the trapezoid of the nominal accelerations ``I(q)^-1 u``
-        at both ends of the step.
+        at both ends of the step, each solved by the nominal model's cached factor (the one at
+        ``q[k]`` was made the step before; no inverse is formed).
         """
-        inv_sum = [[a + b for a, b in zip(r0, r1)] for r0, r1 in zip(self._inv_nominal, inv)]
-        nominal = linalg.matvec(inv_sum, [0.5 * u for u in torque])
+        solver = self._nominal_solver
+        half = [0.5 * u for u in torque]
+        start = solver.solve(self._q, half)
+        end = solver.solve(q, half)
         hz = self.control_hz
-        return [(v1 - v0) * hz - a for v1, v0, a in zip(qd, self._qd, nominal)]
+        return [(v1 - v0) * hz - (a + b) for v1, v0, a, b in zip(qd, self._qd, start, end)]
 
     def _info(self, values: list[float], keys: tuple[str, ...]) -> dict[str, Any]:
         """``time``, and ``keys`` as arrays of ``n`` taken in turn from ``values``.
@@ -548,7 +546,8 @@ class ArmTrackingEnv(gym.Env):
         if failure is not None:
             raise ValueError(f"the initial state is invalid: {failure}")
         self._q, self._qd = q, qd
-        self._inv_nominal = self._nominal_inverse(q)
+        self._nominal_solver = solver_for(self.nominal_model)
+        self._nominal_solver.factor(q)  # a model that is not SPD at the start fails here, named
         if self.measurement_delay:
             self._readings = collections.deque(maxlen=self.measurement_delay + 1)
         self._obs = self._observe(ref, q, qd)
@@ -568,9 +567,8 @@ class ArmTrackingEnv(gym.Env):
         failure = self._failure(q, qd)
         self._t = t
         if failure is None:
-            inv = self._nominal_inverse(q)
-            perturbation = self._perturbation(qd, torque, inv)
-            self._q, self._qd, self._inv_nominal = q, qd, inv
+            perturbation = self._perturbation(q, qd, torque)
+            self._q, self._qd = q, qd
             self._obs = self._observe(ref, q, qd)
         else:
             # Info and reward keep the last valid state; the perturbation is meaningless.
