@@ -97,6 +97,56 @@ def _sgn_pow(x: float, p: float) -> float:
     return math.copysign(abs(x) ** p, x) if x != 0.0 else 0.0
 
 
+def levant_advance_py(
+    z: list[list[float]],
+    y0: list[float],
+    y1: list[float],
+    v: list[float],
+    gains: list[tuple[float, float, float]],
+    tau: float,
+    substeps: int,
+) -> list[list[float]]:
+    """One period of :class:`LevantDifferentiator`, per joint: ``substeps`` steps of ``tau``.
+
+    The Python twin of the compiled ``agents.observers._levant.levant_advance`` (the same
+    operations in the same order, bit for bit; the compiled one serves when it is built).
+
+    Args:
+        z: ``[z0, z1, z2]`` per joint.
+        y0: Measured positions at the start of the period, rad.
+        y1: Measured positions at its end, rad (interpolated linearly in between).
+        v: Nominal acceleration held over the period, rad/s^2.
+        gains: ``(lambda_2 L^(1/3), lambda_1 L^(1/2), lambda_0 L)`` per joint.
+        tau: The substep, s.
+        substeps: Substeps per period.
+
+    Returns:
+        The new ``[z0, z1, z2]`` per joint.
+    """
+    m = substeps
+    out = []
+    for (z0, z1, z2), a, b, vj, (k0, k1, k2) in zip(z, y0, y1, v, gains):
+        slope = (b - a) / m
+        for i in range(m):
+            y = a + i * slope
+            n0 = -k0 * _sgn_pow(z0 - y, 2.0 / 3.0) + z1
+            n1 = -k1 * _sgn_pow(z1 - n0, 0.5) + z2
+            # z2' = -k2 sign(z2 - n1), stepped implicitly (the set-valued sign): z2 lands on
+            # n1 when a step of k2 tau reaches it, instead of chattering across it.
+            gap = z2 - n1
+            reach = k2 * tau
+            z2_new = n1 if abs(gap) <= reach else z2 - math.copysign(reach, gap)
+            z0, z1, z2 = z0 + tau * n0, z1 + tau * (n1 + vj), z2_new
+        out.append([z0, z1, z2])
+    return out
+
+
+try:  # the compiled twin, when built (pyproject.toml's agents.observers._levant)
+    from agents.observers._levant import levant_advance
+except ImportError:
+    levant_advance = levant_advance_py
+
+
 class LevantDifferentiator(Observer):
     """Levant's robust exact differentiator, second order (Levant 1998, Automatica 34(3); 2003).
 
@@ -131,8 +181,8 @@ class LevantDifferentiator(Observer):
     positions 23-27 % at 20, 7-8 % at 100, 5-7 % at 400. On a constant ``Psi`` the linear
     interpolation leaves a bias of about 2 % (29.4 for 30 rad/s^2 at 600 Hz; 100 and 1000
     substeps agree to 0.2 %): the chord has no curvature inside the period, and the
-    differentiator settles on it. The update costs about 100-150 us (three joints), several
-    times an SMCSPO step.
+    differentiator settles on it. The period's substeps run in C (``agents.observers._levant``,
+    with :func:`levant_advance_py` its bit-identical Python twin).
 
     Args:
         nominal_model: ``I(q)``, for ``v = I^-1 u``.
@@ -188,25 +238,15 @@ class LevantDifferentiator(Observer):
         self._z = [[float(yj), 0.0, 0.0] for yj in y]
 
     def _advance(self, y0: np.ndarray, y1: np.ndarray, v: np.ndarray) -> None:
-        m = self.substeps
-        tau = self.dt / m
-        out = []
-        for (z0, z1, z2), a, b, vj, (k0, k1, k2) in zip(
-            self._z, y0.tolist(), y1.tolist(), v.tolist(), self._k
-        ):
-            slope = (b - a) / m
-            for i in range(m):
-                y = a + i * slope
-                n0 = -k0 * _sgn_pow(z0 - y, 2.0 / 3.0) + z1
-                n1 = -k1 * _sgn_pow(z1 - n0, 0.5) + z2
-                # z2' = -k2 sign(z2 - n1), stepped implicitly (the set-valued sign): z2 lands on
-                # n1 when a step of k2 tau reaches it, instead of chattering across it.
-                gap = z2 - n1
-                reach = k2 * tau
-                z2_new = n1 if abs(gap) <= reach else z2 - math.copysign(reach, gap)
-                z0, z1, z2 = z0 + tau * n0, z1 + tau * (n1 + vj), z2_new
-            out.append([z0, z1, z2])
-        self._z = out
+        self._z = levant_advance(
+            self._z,
+            y0.tolist(),
+            y1.tolist(),
+            v.tolist(),
+            self._k,
+            self.dt / self.substeps,
+            self.substeps,
+        )
 
     @property
     def q_hat(self) -> np.ndarray:
