@@ -449,18 +449,25 @@ class _ObserverLaw(_Agent):
                 "estimate"
             )
         est = self.observer.estimate
-        return Estimate(est.q_hat, est.qd_hat, est.perturbation_hat, getattr(self, "_s_hat", None))
+        s_hat = getattr(self, "_s_hat", None)
+        s_hat = None if s_hat is None else np.array(s_hat)
+        return Estimate(est.q_hat, est.qd_hat, est.perturbation_hat, s_hat)
 
-    def _observe(self, q: np.ndarray) -> Estimate:
+    def _observe(self, q: np.ndarray) -> tuple[list[float], list[float], list[float]]:
+        """Advance the observer to ``q``; its ``q_hat``, ``qd_hat``, ``Psi^`` as plain floats."""
         ob = self.observer
         assert ob is not None
         if self._needs_reset:
             self._needs_reset = False
-            return ob.reset(q)
-        update_accel = getattr(ob, "update_accel", None)
-        if callable(update_accel):
-            return update_accel(q, self._accel)
-        return ob.update(q, self._torque)
+            est = ob.reset(q)
+        elif callable(getattr(ob, "advance_accel", None)):
+            ob.advance_accel(q, self._accel)  # v itself: no solve, no Estimate built
+            return ob.estimate_lists()
+        elif callable(getattr(ob, "update_accel", None)):
+            est = ob.update_accel(q, self._accel)
+        else:
+            est = ob.update(q, self._torque)
+        return est.q_hat.tolist(), est.qd_hat.tolist(), est.perturbation_hat.tolist()
 
     def _finish(self, q: np.ndarray, a: list[float]) -> np.ndarray:
         self._accel = a
@@ -520,39 +527,35 @@ class SMC(_ObserverLaw):
             raise ValueError("lambda_d and robust_gain must be positive")
         self.lambda_d = lam.copy()
         self.gains = {"K": k.copy(), "eps": k / lam, "c": lam.copy()}
+        self._gain_lists = tuple(self.gains[key].tolist() for key in ("K", "eps", "c"))
         self._setup_observer(observer, k.copy(), observer_kwargs, tuning)
 
     def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
         n = self.n
-        g = self.gains
         if self.observer is not None:
             q = obs[:n]
-            est = self._observe(q)
+            q_hat, qd_hat, psi_hat = self._observe(q)
             a, s_hat = [], []
             for qh, qdh, psi, q_ref, qd_ref, qdd_ref, big_k, eps, c in zip(
-                est.q_hat.tolist(),
-                est.qd_hat.tolist(),
-                est.perturbation_hat.tolist(),
+                q_hat,
+                qd_hat,
+                psi_hat,
                 values[n : 2 * n],
                 values[2 * n : 3 * n],
                 values[3 * n : 4 * n],
-                g["K"].tolist(),
-                g["eps"].tolist(),
-                g["c"].tolist(),
+                *self._gain_lists,
             ):
                 e, edot = qh - q_ref, qdh - qd_ref
                 s = edot + c * e
                 s_hat.append(s)
                 a.append(-big_k * _sat(s / eps) - c * edot + qdd_ref - psi)
-            self._s_hat = np.array(s_hat)
+            self._s_hat = s_hat
             return self._finish(q, a)
         self._needs_reset = False
         a = []
         for q, q_ref, qd_ref, qdd_ref, qd, big_k, eps, c in zip(
             *(values[i * n : (i + 1) * n] for i in range(5)),
-            g["K"].tolist(),
-            g["eps"].tolist(),
-            g["c"].tolist(),
+            *self._gain_lists,
         ):
             e, edot = q - q_ref, qd - qd_ref
             s = edot + c * e
@@ -598,25 +601,24 @@ class CTM(_ObserverLaw):
             raise ValueError("lambda_d must be positive")
         self.lambda_d = lam
         self.gains = {"Kp": lam * lam, "Kv": 2.0 * lam}
+        self._gain_lists = (self.gains["Kp"].tolist(), self.gains["Kv"].tolist())
         self._setup_observer(observer, None, observer_kwargs, tuning)
 
     def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
         n = self.n
-        g = self.gains
         if self.observer is not None:
             q = obs[:n]
-            est = self._observe(q)
+            q_hat, qd_hat, psi_hat = self._observe(q)
             a = [
                 qdd_ref - kp * (qh - q_ref) - kv * (qdh - qd_ref) - psi
                 for qh, qdh, psi, q_ref, qd_ref, qdd_ref, kp, kv in zip(
-                    est.q_hat.tolist(),
-                    est.qd_hat.tolist(),
-                    est.perturbation_hat.tolist(),
+                    q_hat,
+                    qd_hat,
+                    psi_hat,
                     values[n : 2 * n],
                     values[2 * n : 3 * n],
                     values[3 * n : 4 * n],
-                    g["Kp"].tolist(),
-                    g["Kv"].tolist(),
+                    *self._gain_lists,
                 )
             ]
             return self._finish(q, a)
@@ -624,8 +626,7 @@ class CTM(_ObserverLaw):
         a = []
         for q, q_ref, qd_ref, qdd_ref, qd, kp, kv in zip(
             *(values[i * n : (i + 1) * n] for i in range(5)),
-            g["Kp"].tolist(),
-            g["Kv"].tolist(),
+            *self._gain_lists,
         ):
             a.append(qdd_ref - kp * (q - q_ref) - kv * (qd - qd_ref))
         return self._solver.product(obs[:n], a)

@@ -240,13 +240,24 @@ class Observer:
 
     def update_accel(self, q_meas: ArrayLike, v: ArrayLike) -> Estimate:
         """As :meth:`update`, given the nominal acceleration ``v = I_nom^-1 u`` (rad/s^2)."""
+        self.advance_accel(q_meas, v)
+        return self.estimate
+
+    def advance_accel(self, q_meas: ArrayLike, v: ArrayLike) -> None:
+        """:meth:`update_accel` without building the :class:`Estimate` (the laws' hot path).
+
+        Read the estimate after it with :meth:`estimate_lists` (or :attr:`estimate`).
+        """
         if self._y_prev is None:
             raise RuntimeError(f"{self.name} observer: call reset(q0) before update()")
         y = self._check_q(q_meas, "q_meas")
         v_arr = self._check_vector(v, "v")
         self._advance(self._y_prev, y, v_arr)
         self._y_prev = y
-        return self.estimate
+
+    def estimate_lists(self) -> tuple[list[float], list[float], list[float]]:
+        """``q_hat``, ``qd_hat`` and ``perturbation_hat`` as plain floats (the laws' hot path)."""
+        return self.q_hat.tolist(), self.qd_hat.tolist(), self.perturbation_hat.tolist()
 
     @property
     def estimate(self) -> Estimate:
@@ -347,13 +358,24 @@ class LinearObserver(Observer):
         return r[:, :m].copy(), r[:, m : m + 2].copy(), r[:, m + 2].copy()
 
     def _reset(self, y: np.ndarray) -> None:
-        self._z = np.zeros((self.n, self.n_states))
+        m = self.n_states
+        self._z = np.zeros((self.n, m))
         self._z[:, 0] = y
         self._y = y
+        # Preallocated: the stacked [z, y0, v, y1 - y0] and the next state (swapped each step).
+        self._stacked = np.empty((self.n, m + 3))
+        self._z_next = np.empty((self.n, m))
 
     def _advance(self, y0: np.ndarray, y1: np.ndarray, v: np.ndarray) -> None:
-        stacked = np.concatenate([self._z, y0[:, None], v[:, None], (y1 - y0)[:, None]], axis=1)
-        self._z = np.einsum("jab,jb->ja", self._rows, stacked)
+        m = self.n_states
+        stacked = self._stacked
+        stacked[:, :m] = self._z
+        stacked[:, m] = y0
+        stacked[:, m + 1] = v
+        np.subtract(y1, y0, out=stacked[:, m + 2])
+        # The same einsum as on a fresh array (its bits), written into the spare state.
+        z_next = np.einsum("jab,jb->ja", self._rows, stacked, out=self._z_next)
+        self._z_next, self._z = self._z, z_next
         self._y = y1
 
     @property
