@@ -108,7 +108,7 @@ def levant_advance_py(
 ) -> list[list[float]]:
     """One period of :class:`LevantDifferentiator`, per joint: ``substeps`` steps of ``tau``.
 
-    The Python twin of the compiled ``agents.observers._levant.levant_advance`` (the same
+    The Python twin of the compiled ``agents.observers._steps.levant_advance`` (the same
     operations in the same order, bit for bit; the compiled one serves when it is built).
 
     Args:
@@ -141,8 +141,8 @@ def levant_advance_py(
     return out
 
 
-try:  # the compiled twin, when built (pyproject.toml's agents.observers._levant)
-    from agents.observers._levant import levant_advance
+try:  # the compiled twin, when built (pyproject.toml's agents.observers._steps)
+    from agents.observers._steps import levant_advance
 except ImportError:
     levant_advance = levant_advance_py
 
@@ -181,7 +181,7 @@ class LevantDifferentiator(Observer):
     positions 23-27 % at 20, 7-8 % at 100, 5-7 % at 400. On a constant ``Psi`` the linear
     interpolation leaves a bias of about 2 % (29.4 for 30 rad/s^2 at 600 Hz; 100 and 1000
     substeps agree to 0.2 %): the chord has no curvature inside the period, and the
-    differentiator settles on it. The period's substeps run in C (``agents.observers._levant``,
+    differentiator settles on it. The period's substeps run in C (``agents.observers._steps``,
     with :func:`levant_advance_py` its bit-identical Python twin).
 
     Args:

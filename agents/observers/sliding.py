@@ -36,6 +36,56 @@ from agents.design import Gains
 DISCRETISATIONS = ("foh", "zoh", "euler")
 
 
+def sliding_linear_step_py(
+    z: list[list[float]],
+    y0: list[float],
+    y1: list[float],
+    v: list[float],
+    rows: list[list[list[float]]],
+    eps: list[float],
+) -> list[list[float]] | None:
+    """The SO's or SPO's exact (or Euler) step inside the boundary layer, as plain floats.
+
+    ``z <- Phi z + Gamma0 [y0, v] + Gamma1 [y1 - y0, 0]`` per joint: row ``i`` of ``rows[j]``
+    holds state ``i``'s coefficients of ``[z..., y0, v, y1 - y0]``, and each sum runs left to
+    right from ``0.0``. The Python twin of the compiled ``agents.observers._steps`` one (the same
+    operations in the same order, bit for bit), which serves when it is built.
+
+    Args:
+        z: The state per joint, 2 (SO) or 3 (SPO) floats.
+        y0: Measured positions at the start of the period, rad.
+        y1: Measured positions at its end, rad.
+        v: Nominal acceleration held over the period, rad/s^2.
+        rows: Per joint, one row per state.
+        eps: The boundary layer ``eps_o`` per joint, rad.
+
+    Returns:
+        The new state, one list per joint, or ``None`` if ``|x1~|`` is outside the boundary
+        layer at either end of the period, where the linear step does not hold.
+    """
+    z_new = []
+    for zj, y0j, vj, y1j, e, block in zip(z, y0, v, y1, eps, rows):
+        if abs(zj[0] - y0j) > e:
+            return None
+        inputs = [*zj, y0j, vj, y1j - y0j]
+        new = []
+        for i, row in enumerate(block):
+            acc = 0.0
+            for coefficient, x in zip(row, inputs):
+                acc = acc + coefficient * x
+            if i == 0 and abs(acc - y1j) > e:
+                return None
+            new.append(acc)
+        z_new.append(new)
+    return z_new
+
+
+try:  # the compiled twin, when built (pyproject.toml's agents.observers._steps)
+    from agents.observers._steps import sliding_linear_step
+except ImportError:
+    sliding_linear_step = sliding_linear_step_py
+
+
 def expm(a: np.ndarray) -> np.ndarray:
     """Matrix exponential by scaling and squaring of a Taylor series (small dense matrices)."""
     norm = float(np.max(np.sum(np.abs(a), axis=1)))
@@ -175,32 +225,10 @@ class SlidingObserver:
     ) -> list[list[float]] | None:
         """The exact (or Euler) step of the linear boundary-layer dynamics, as plain floats.
 
-        ``z <- Phi z + Gamma0 [y0, v] + Gamma1 [y1 - y0, 0]`` per joint: row ``i`` of
-        ``_update_rows[j]`` holds state ``i``'s coefficients of ``[x1^, x2^, y0, v, y1 - y0]``,
-        and each sum runs left to right from ``0.0``, as ``sum()`` does.
-
-        Args:
-            y0: Measured positions at the start of the period, rad.
-            y1: Measured positions at its end, rad.
-            v: Nominal acceleration held over the period, rad/s^2.
-
-        Returns:
-            The new state, one list per joint, or ``None`` if ``|x1~|`` is outside the boundary
-            layer ``eps_o`` at either end of the period, where the linear step does not hold.
+        :func:`sliding_linear_step` (compiled, or its twin :func:`sliding_linear_step_py`) on
+        this observer's state, rows and boundary layer: ``None`` outside the layer.
         """
-        z_new = []
-        for (x1, x2), y0j, vj, y1j, eps, (a, b) in zip(
-            self._z, y0, v, y1, self._eps_list, self._update_rows
-        ):
-            if abs(x1 - y0j) > eps:
-                return None
-            dy = y1j - y0j
-            x1_new = 0.0 + a[0] * x1 + a[1] * x2 + a[2] * y0j + a[3] * vj + a[4] * dy
-            if abs(x1_new - y1j) > eps:
-                return None
-            x2_new = 0.0 + b[0] * x1 + b[1] * x2 + b[2] * y0j + b[3] * vj + b[4] * dy
-            z_new.append([x1_new, x2_new])
-        return z_new
+        return sliding_linear_step(self._z, y0, y1, v, self._update_rows, self._eps_list)
 
     def _integrate_nonlinear(self, y0: np.ndarray, y1: np.ndarray, v: np.ndarray) -> np.ndarray:
         """RK4 over the period with the measurement interpolated as the discretisation says."""
@@ -331,22 +359,3 @@ class SlidingPerturbationObserver(SlidingObserver):
         for a, zj in zip(self._alpha_list, self._z):
             psi.append(a * (-zj[2] + a * zj[1]))
         return psi
-
-    def _linear_step(
-        self, y0: list[float], y1: list[float], v: list[float]
-    ) -> list[list[float]] | None:
-        """As :meth:`SlidingObserver._linear_step`, with the third state ``x3^``."""
-        z_new = []
-        for (x1, x2, x3), y0j, vj, y1j, eps, (a, b, c) in zip(
-            self._z, y0, v, y1, self._eps_list, self._update_rows
-        ):
-            if abs(x1 - y0j) > eps:
-                return None
-            dy = y1j - y0j
-            x1_new = 0.0 + a[0] * x1 + a[1] * x2 + a[2] * x3 + a[3] * y0j + a[4] * vj + a[5] * dy
-            if abs(x1_new - y1j) > eps:
-                return None
-            x2_new = 0.0 + b[0] * x1 + b[1] * x2 + b[2] * x3 + b[3] * y0j + b[4] * vj + b[5] * dy
-            x3_new = 0.0 + c[0] * x1 + c[1] * x2 + c[2] * x3 + c[3] * y0j + c[4] * vj + c[5] * dy
-            z_new.append([x1_new, x2_new, x3_new])
-        return z_new
