@@ -26,6 +26,58 @@ from agents.observers.base import check_sampling
 from agents.policy import AgentBase, NominalModel, paper_defaults
 
 
+def smcspo_law_py(
+    z: list[list[float]],
+    y: list[float],
+    psi: list[float],
+    values: list[float],
+    n: int,
+    gains: list[tuple[float, ...]],
+) -> tuple[list[float], list[float]]:
+    """SMCSPO's law per joint on the SPO state: eq. (37)'s ``alpha3 u_bar``, eq. (31)'s ``s^``.
+
+    The Python twin of the compiled ``agents._laws.smcspo_law`` (the same operations in the same
+    order, bit for bit), which serves when it is built.
+
+    Args:
+        z: The observer state per joint (``x1^``, ``x2^``, ...).
+        y: The last measured positions, rad.
+        psi: ``Psi^`` per joint, rad/s^2.
+        values: The observation, ``[q, q_ref, qd_ref, qdd_ref, ...]``.
+        n: Number of joints.
+        gains: Per joint ``(k1, eps_o, K, eps_c, c, x1_gain, k2 + c k1)`` (see :class:`SMCSPO`).
+
+    Returns:
+        ``v`` (rad/s^2) and ``s^`` (rad/s), one float per joint.
+    """
+    v = []
+    s_hat = []
+    for zj, yj, ps, q_ref, qd_ref, qdd_ref, g in zip(
+        z, y, psi, values[n : 2 * n], values[2 * n : 3 * n], values[3 * n : 4 * n], gains
+    ):
+        k1, eps_o, big_k, eps_c, c, x1_gain, sat_gain = g
+        x1, x2 = zj[0], zj[1]
+        x1_err = x1 - yj
+        # sat() of eq. (27), written out as _sat() is (this is the hot path).
+        r = x1_err / eps_o
+        sat_o = -1.0 if r < -1.0 else 1.0 if r > 1.0 else r
+        correction = x1_gain * x1_err if abs(x1_err) <= eps_o else sat_gain * sat_o
+        # eq. (31) with the observer-consistent derivative (see the SMCSPO class docstring).
+        s = x2 - k1 * sat_o - qd_ref + c * (x1 - q_ref)
+        r = s / eps_c
+        sat_s = -1.0 if r < -1.0 else 1.0 if r > 1.0 else r
+        # eq. (37), times alpha3.
+        v.append(-big_k * sat_s + correction + qdd_ref - c * (x2 - qd_ref) - ps)
+        s_hat.append(s)
+    return v, s_hat
+
+
+try:  # the compiled twin, when built (pyproject.toml's agents._laws)
+    from agents._laws import smcspo_law
+except ImportError:
+    smcspo_law = smcspo_law_py
+
+
 def _sat(x: float) -> float:
     """The saturation of eq. (27): ``x`` clipped to ``[-1, 1]``, as ``min(max(x, -1.0), 1.0)``."""
     return -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
@@ -156,32 +208,8 @@ class SMCSPO(AgentBase):
             self._needs_reset = False
         else:
             ob.update(q, self._v)
-        v = []
-        s_hat = []
         z_rows, y_meas = ob.plain_state()
-        for zj, y, psi, q_ref, qd_ref, qdd_ref, gains in zip(
-            z_rows,
-            y_meas,
-            ob.psi_list(),
-            values[n : 2 * n],
-            values[2 * n : 3 * n],
-            values[3 * n : 4 * n],
-            self._joint_gains,
-        ):
-            k1, eps_o, big_k, eps_c, c, x1_gain, sat_gain = gains
-            x1, x2 = zj[0], zj[1]
-            x1_err = x1 - y
-            # sat() of eq. (27), written out as _sat() is (this is the hot path).
-            r = x1_err / eps_o
-            sat_o = -1.0 if r < -1.0 else 1.0 if r > 1.0 else r
-            correction = x1_gain * x1_err if abs(x1_err) <= eps_o else sat_gain * sat_o
-            # eq. (31) with the observer-consistent derivative (see the class docstring).
-            s = x2 - k1 * sat_o - qd_ref + c * (x1 - q_ref)
-            r = s / eps_c
-            sat_s = -1.0 if r < -1.0 else 1.0 if r > 1.0 else r
-            # eq. (37), times alpha3.
-            v.append(-big_k * sat_s + correction + qdd_ref - c * (x2 - qd_ref) - psi)
-            s_hat.append(s)
+        v, s_hat = smcspo_law(z_rows, y_meas, ob.psi_list(), values, n, self._joint_gains)
         self._s_hat = s_hat
         self._v = v
         return self._torque_of(q, v, values)

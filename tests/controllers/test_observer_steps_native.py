@@ -66,3 +66,33 @@ def test_the_compiled_sliding_step_equals_the_python_twin_bit_for_bit(states: in
 
 def test_the_sliding_observers_use_the_compiled_step() -> None:
     assert sliding.sliding_linear_step is native.sliding_linear_step
+
+
+def test_the_compiled_smcspo_law_equals_the_python_twin_bit_for_bit() -> None:
+    laws = pytest.importorskip("agents._laws")
+    from agents import controllers
+
+    assert controllers.smcspo_law is laws.smcspo_law
+    rng = np.random.default_rng(7)
+    branches = set()
+    for trial in range(2000):
+        n = 1 + trial % 12
+        eps_o = rng.uniform(1e-4, 1e-2, n)
+        y = rng.standard_normal(n)
+        z = np.column_stack([y + rng.standard_normal(n) * eps_o * 2.0, rng.standard_normal((n, 2))])
+        psi = rng.standard_normal(n).tolist()
+        values = rng.standard_normal(5 * n).tolist()
+        gains = [
+            (k1, e, big_k, ec, c, xg, sg)
+            for k1, e, big_k, ec, c, xg, sg in zip(
+                *(rng.uniform(0.1, 50.0, n).tolist() for _ in range(2)),
+                eps_o.tolist(),
+                *(rng.uniform(0.01, 50.0, n).tolist() for _ in range(4)),
+            )
+        ]
+        gains = [(g[0], g[2], g[1], g[3], g[4], g[5], g[6]) for g in gains]  # eps_o second
+        args = (z.tolist(), y.tolist(), psi, values, n, gains)
+        expected = controllers.smcspo_law_py(*args)
+        assert laws.smcspo_law(*args) == expected
+        branches.update(abs(zj[0] - yj) <= g[1] for zj, yj, g in zip(args[0], y.tolist(), gains))
+    assert branches == {True, False}  # inside and outside the observer's boundary layer
