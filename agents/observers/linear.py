@@ -391,41 +391,53 @@ class TimeDelayEstimator(Observer):
         self.lowpass = bool(lowpass)
         self.omega = _omega(self, tuning)
         self._a = np.exp(-self.omega * self.dt) if self.lowpass else np.zeros(self.n)
+        # Plain floats on the hot path: the same elementwise operations as on arrays, bit for bit.
+        self._a_list = self._a.tolist()
         self._reset(np.zeros(self.n))
 
     def _reset(self, y: np.ndarray) -> None:
-        self._y1 = y.copy()  # y_k
-        self._y2: np.ndarray | None = None  # y_k-1
-        self._v1: np.ndarray | None = None  # v_k-1
-        self._psi = np.zeros(self.n)
-        self._raw = np.zeros(self.n)
-        self._qd = np.zeros(self.n)
+        zeros = [0.0] * self.n
+        self._y1 = y.tolist()  # y_k
+        self._y2: list[float] | None = None  # y_k-1
+        self._v1: list[float] | None = None  # v_k-1
+        self._psi = zeros
+        self._raw = zeros
+        self._qd = zeros
 
     def _advance(self, y0: np.ndarray, y1: np.ndarray, v: np.ndarray) -> None:
         h = self.dt
+        h2 = h * h
+        y0l, y1l, vl = y0.tolist(), y1.tolist(), v.tolist()
         if self._y2 is None or self._v1 is None:
-            raw = np.zeros(self.n)
+            raw = [0.0] * self.n
         else:
-            raw = (y1 - 2.0 * y0 + self._y2) / (h * h) - 0.5 * (v + self._v1)
+            raw = [
+                (b - 2.0 * a + c) / h2 - 0.5 * (vj + v1)
+                for a, b, c, vj, v1 in zip(y0l, y1l, self._y2, vl, self._v1)
+            ]
         self._raw = raw
-        self._psi = self._a * self._psi + (1.0 - self._a) * raw
-        self._qd = (y1 - y0) / h + 0.5 * h * (v + raw)
-        self._y2, self._y1, self._v1 = y0, y1, v
+        self._psi = [a * p + (1.0 - a) * r for a, p, r in zip(self._a_list, self._psi, raw)]
+        self._qd = [(b - a) / h + 0.5 * h * (vj + r) for a, b, vj, r in zip(y0l, y1l, vl, raw)]
+        self._y2, self._y1, self._v1 = y0l, y1l, vl
 
     @property
     def q_hat(self) -> np.ndarray:
         """The measured position, rad."""
-        return self._y1.copy()
+        return np.array(self._y1)
 
     @property
     def qd_hat(self) -> np.ndarray:
         """End-of-period velocity from the last difference and acceleration, rad/s."""
-        return self._qd.copy()
+        return np.array(self._qd)
 
     @property
     def perturbation_hat(self) -> np.ndarray:
         """The (low-passed) one-sample-old perturbation, rad/s^2."""
-        return self._psi.copy()
+        return np.array(self._psi)
+
+    def estimate_lists(self) -> tuple[list[float], list[float], list[float]]:
+        """``q_hat``, ``qd_hat`` and ``perturbation_hat`` as plain floats (the laws' hot path)."""
+        return list(self._y1), list(self._qd), list(self._psi)
 
 
 register_observer("so", SOProtocolObserver)
