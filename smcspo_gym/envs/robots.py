@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from smcspo_gym.envs import nominal, trajectories
+from smcspo_gym.envs.residual_scale import default_residual_scale
 from smcspo_gym.sim import drive as drive_model
 from smcspo_gym.sim import urdf as urdf_model
 
@@ -506,8 +507,8 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
               ``robust_gain_factor`` (3) times the peak ``|Psi|`` along the default reference
               tracked exactly (:func:`peak_perturbation`, over one period of the default
               reference, or the first 8 s of one given), at least :data:`MIN_ROBUST_GAIN`).
-            - ``residual_scale``: residual-RL torque per unit action (default 0.1 x
-              ``torque_limit``).
+            - ``residual_scale``: residual-RL torque per unit action (default: what the joints
+              take, :func:`~smcspo_gym.envs.residual_scale.default_residual_scale`).
             - ``tachometer_ripple`` (0.05), ``tachometer_segments`` (7).
 
     Raises:
@@ -737,7 +738,7 @@ def urdf_spec(path: str | os.PathLike[str], **fields: Any) -> RobotSpec:
     else:
         raise ValueError(f"camera must be a Camera, got {f['camera']!r}")
     residual = (
-        0.1 * torque
+        default_residual_scale(m_home, velocity, control_hz, torque, armature)
         if f["residual_scale"] is None
         else _per_joint_array("residual_scale", f["residual_scale"], n, positive=True)
     )
@@ -862,8 +863,6 @@ def _panda() -> RobotSpec:
         camera=Camera(target=(0.0, 0.0, 0.5), distance=2.0, yaw=50.0, pitch=-20.0),
         lambda_d=PANDA_GAINS["lambda_d"],
         robust_gain=PANDA_GAINS["robust_gain"],
-        # About the peak of Gaz et al.'s friction plus a tenth of the torque limits.
-        residual_scale=(8.7, 8.7, 8.7, 8.7, 1.2, 1.2, 1.2),
     )
 
 

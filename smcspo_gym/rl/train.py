@@ -211,6 +211,19 @@ def make_training_env(config: TrainConfig, start: np.ndarray) -> gym.Env:
     return Monitor(wrap_env(env, residual_settings(config)))
 
 
+def training_episode_steps(config: TrainConfig) -> int:
+    """The agent steps of one whole training episode.
+
+    A residual agent's step holds ``hold_steps`` control steps; a pure-RL agent's is one.
+    """
+    env = gym.make(config.env_id, **(config.env_kwargs | config.train_env_kwargs))
+    try:
+        steps = int(env.unwrapped.max_episode_steps)
+    finally:
+        env.close()
+    return math.ceil(steps / config.hold_steps) if config.residual else steps
+
+
 def _vec_env(config: TrainConfig, start: np.ndarray) -> Any:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -287,6 +300,34 @@ def learning_starts_warning(config: TrainConfig, hyper: dict[str, Any]) -> str |
         f"{config.algo.upper()} takes its first gradient step after learning_starts = "
         f"{int(starts)} agent steps, so --timesteps {config.timesteps} trains nothing: the "
         f"policy saved and evaluated is {what}; pass --timesteps above {int(starts)}"
+    )
+
+
+def short_episodes_warning(
+    config: TrainConfig, lengths: list[int], episode_steps: int
+) -> str | None:
+    """The warning for training episodes that end early on average, or None.
+
+    Training episodes that average under a tenth of a whole episode (``episode_steps`` agent
+    steps) show the policy little of the task: the exploration itself ends them, as a residual
+    scale too large for a light joint does (issue 25: the Panda's earlier default, two agent
+    steps per episode).
+
+    Args:
+        config: The run.
+        lengths: The agent steps of each training episode of this session.
+        episode_steps: The agent steps of a whole training episode.
+    """
+    if not lengths or sum(lengths) / len(lengths) >= episode_steps / 10:
+        return None
+    mean = sum(lengths) / len(lengths)
+    scale = ", ".join(f"{s:g}" for s in config.scale or ())
+    what = f"the residual scale ({scale} N*m per unit action)" if config.residual else "the policy"
+    return (
+        f"training episodes averaged {mean:.0f} agent steps of the {episode_steps} of a whole "
+        f"episode ({len(lengths)} episodes): they end early (see each episode's length in "
+        f"{EPISODES_NAME}), so the policy sees little of the task; {what} may drive a joint past "
+        "its velocity limit: pass a smaller --scale"
     )
 
 
@@ -420,6 +461,7 @@ def _train(config: TrainConfig) -> dict[str, Any]:
         if config.progress_bar and not progress_bar and config.verbose:
             print('no progress bar: it needs tqdm and rich (pip install ".[rl]")', flush=True)
         status = "done"
+        first = int(model.num_timesteps)
         try:
             if remaining > 0:
                 model.learn(
@@ -437,6 +479,11 @@ def _train(config: TrainConfig) -> dict[str, Any]:
     finally:
         env.close()
     wall = time.perf_counter() - t0
+    rows = read_csv(os.path.join(config.out, EPISODES_NAME))
+    lengths = [int(float(r["length"])) for r in rows if int(r["timesteps"]) > first]
+    message = short_episodes_warning(config, lengths, training_episode_steps(config))
+    if message is not None:
+        warnings.warn(message, UserWarning, stacklevel=2)
     result: dict[str, Any] = {
         "status": status,
         "timesteps": int(model.num_timesteps),
