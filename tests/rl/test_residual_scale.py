@@ -118,3 +118,27 @@ def test_short_training_episodes_warn_with_the_mean_and_the_scale() -> None:
     assert "2 agent steps" in message and "800" in message and "--scale" in message
     assert short_episodes_warning(config, [80, 80], 800) is None  # a tenth: no warning
     assert short_episodes_warning(config, [], 800) is None  # no episode ended
+
+
+@pytest.mark.slow
+def test_a_run_whose_training_episodes_end_early_warns(tmp_path) -> None:
+    """The Panda with its earlier default scale (a tenth of the torque limits): the episodes end
+    after a few agent steps, and the run says so."""
+    from smcspo_gym.rl.train import train
+
+    config = TrainConfig(
+        env_id="Panda-v0",
+        base="smcspo",
+        scale=(8.7, 8.7, 8.7, 8.7, 1.2, 1.2, 1.2),
+        out=str(tmp_path / "run"),
+        timesteps=200,
+        env_kwargs={"episode_seconds": 0.5},  # 50 agent steps a whole episode
+        checkpoint_freq=1_000,
+        eval_freq=0,
+        progress_bar=False,
+        verbose=False,
+        hyperparameters={"learning_starts": 100, "batch_size": 32},
+    )
+    with pytest.warns(UserWarning, match=r"training episodes averaged \d+ agent steps of the 50"):
+        result = train(config)
+    assert result["status"] == "done" and result["timesteps"] == 200
