@@ -34,7 +34,7 @@ from smcspo_gym.rl.train import TrainConfig
 
 
 def _time_env(config: TrainConfig, start: np.ndarray, steps: int) -> float:
-    vec = training._vec_env(config, start)
+    vec = training.vec_env(config, start)
     vec.seed(0)
     vec.reset()
     zero = np.zeros((1, vec.action_space.shape[0]), dtype=np.float32)
@@ -51,14 +51,14 @@ def _time_sac(config: TrainConfig, start: np.ndarray, warmup: int, steps: int) -
     hyper = training.default_hyperparameters(config.algo, timesteps=config.timesteps) | {
         "learning_starts": warmup
     }
-    vec = training._vec_env(config, start)
+    vec = training.vec_env(config, start)
     n_actions = vec.action_space.shape[0]
     model = cls(
         "MlpPolicy",
         vec,
         seed=0,
         device="cpu",
-        **training._sb3_kwargs(config.algo, hyper, n_actions),
+        **training.sb3_kwargs(config.algo, hyper, n_actions),
     )
     model.learn(warmup + 10)
     t0 = time.perf_counter()

@@ -3,7 +3,8 @@
 Every ``checkpoint_freq`` agent steps a checkpoint (:mod:`smcspo_gym.rl.checkpoints`); every
 training episode's return and length to ``episodes.csv``; every ``eval_freq`` steps (and once
 before training) the deterministic policy's RMS tracking error and torque on the robot's own
-reference to ``curve.csv`` (:func:`smcspo_gym.rl.evaluate.policy_metrics`).
+reference to ``curve.csv`` (:func:`smcspo_gym.rl.evaluate.policy_metrics`). It reads the run's
+:class:`~smcspo_gym.rl.plan.TrainPlan` and nothing else.
 """
 
 from __future__ import annotations
@@ -12,17 +13,17 @@ import os
 import time
 from typing import Any
 
-import numpy as np
-
 from smcspo_gym.rl.checkpoints import save_checkpoint
-from smcspo_gym.rl.config import TrainConfig, residual_settings
-from smcspo_gym.rl.evaluate import policy_metrics, robot_reference
+from smcspo_gym.rl.evaluate import policy_metrics
+from smcspo_gym.rl.plan import TrainPlan
 from smcspo_gym.rl.run_dir import CURVE_NAME, EPISODES_NAME, append_row, read_csv
 
 
-def progress_callback(config: TrainConfig, start: np.ndarray) -> Any:
+def progress_callback(plan: TrainPlan) -> Any:
     """The SB3 callback of a run (an instance of a ``BaseCallback`` subclass)."""
     from stable_baselines3.common.callbacks import BaseCallback
+
+    config, start = plan.config, plan.start_pose
 
     class Progress(BaseCallback):
         """Checkpoints, the episode log and the learning curve."""
@@ -32,7 +33,7 @@ def progress_callback(config: TrainConfig, start: np.ndarray) -> Any:
             # wall_s in curve.csv counts on from the last row of an earlier (resumed) session
             rows = read_csv(os.path.join(config.out, CURVE_NAME))
             self.t0 = time.perf_counter() - (float(rows[-1]["wall_s"]) if rows else 0.0)
-            self.paper = robot_reference(config.env_id, len(start))
+            self.paper = plan.references[0]  # the robot's own reference
             self.next_ckpt = 0
             self.next_eval = 0
 
@@ -53,7 +54,7 @@ def progress_callback(config: TrainConfig, start: np.ndarray) -> Any:
                 start,
                 config.seed,
                 self.model,
-                residual_settings(config),
+                None if plan.residual is None else dict(plan.residual),
             )
             append_row(
                 os.path.join(config.out, CURVE_NAME),
@@ -66,13 +67,7 @@ def progress_callback(config: TrainConfig, start: np.ndarray) -> Any:
                 },
             )
             if config.verbose:
-                error, torque = policy["rms_error"], policy["rms_torque"]
-                shown = (
-                    f"RMS error {error:.3e} rad, RMS torque {torque:.2f} N*m"
-                    if error is not None and torque is not None
-                    else "metrics not finite"
-                )
-                print(f"[{self.model.num_timesteps} steps] robot's reference: {shown}", flush=True)
+                print(_curve_line(self.model.num_timesteps, policy), flush=True)
 
         def _on_step(self) -> bool:
             for info in self.locals.get("infos", []):
@@ -99,3 +94,14 @@ def progress_callback(config: TrainConfig, start: np.ndarray) -> Any:
                 self.next_eval = (n // config.eval_freq + 1) * config.eval_freq
 
     return Progress()
+
+
+def _curve_line(steps: int, policy: dict[str, Any]) -> str:
+    """The progress line of one learning-curve point."""
+    error, torque = policy["rms_error"], policy["rms_torque"]
+    shown = (
+        f"RMS error {error:.3e} rad, RMS torque {torque:.2f} N*m"
+        if error is not None and torque is not None
+        else "metrics not finite"
+    )
+    return f"[{steps} steps] robot's reference: {shown}"

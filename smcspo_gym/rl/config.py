@@ -34,7 +34,7 @@ import numpy as np
 
 from smcspo_gym.envs import trajectories
 from smcspo_gym.envs.robots import ROBOTS, RobotSpec
-from smcspo_gym.rl.policies import ALGOS
+from smcspo_gym.rl.algos import ALGOS
 from smcspo_gym.rl.run_dir import CONFIG_NAME, read_config
 
 #: The reference the default training ranges were chosen for: eq. (57), A = 0.34 rad, T = 4 s.

@@ -13,8 +13,9 @@ A run folder ``OUT`` holds::
     OUT/pure-rl/               a pure-RL comparison run trained in the same call (PURE_RL_DIR)
     OUT/tensorboard/           TensorBoard logs, when tensorboard is installed
 
-Every file is written through :mod:`smcspo_gym.io` (atomic, the usual mode). This module
-imports neither Stable-Baselines3 nor torch.
+Every file is written through :mod:`smcspo_gym.io` (atomic, the usual mode). A saved run is
+read once, into a :class:`SavedRun` (the model's path and its ``config.json``), which loading,
+checking and evaluating it then share. This module imports neither Stable-Baselines3 nor torch.
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ import csv
 import json
 import os
 from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 from smcspo_gym import io
@@ -115,3 +118,46 @@ def resolve_model_path(path: str | os.PathLike[str]) -> tuple[str, str]:
             "policy needs (smcspo-train writes it)"
         )
     return model_path, config_path
+
+
+@dataclass(frozen=True)
+class SavedRun:
+    """A trained model and the ``config.json`` beside it, read once (:meth:`open`).
+
+    Attributes:
+        model_path: The ``model.zip``.
+        config_path: Its ``config.json``.
+        config: What ``config.json`` holds (read-only at the top level).
+    """
+
+    model_path: str
+    config_path: str
+    config: Mapping[str, Any]
+
+    @classmethod
+    def open(cls, path: str | os.PathLike[str]) -> SavedRun:
+        """Read the run of a model file or its run directory (nothing in it is executed).
+
+        Raises:
+            FileNotFoundError: If the model or its ``config.json`` does not exist.
+            ValueError: If ``config.json`` is not a valid run config.
+        """
+        model_path, config_path = resolve_model_path(path)
+        return cls(model_path, config_path, MappingProxyType(read_config(config_path)))
+
+    @property
+    def algo(self) -> str:
+        """The algorithm (``"sac"``, ``"td3"``, ``"ppo"``)."""
+        return str(self.config["algo"])
+
+    @property
+    def residual(self) -> dict[str, Any] | None:
+        """The ``ResidualAction`` settings of a residual policy; ``None`` for pure RL."""
+        residual = self.config["residual"]
+        return None if residual is None else dict(residual)
+
+    @property
+    def env_id(self) -> str | None:
+        """The env id the run trained on (``None``: a config not written by smcspo-train)."""
+        env_id = self.config.get("env_id")
+        return str(env_id) if env_id else None

@@ -180,7 +180,7 @@ def test_ctrl_c_saves_a_checkpoint_that_resume_continues(tmp_path, monkeypatch) 
             return True
 
     out = str(tmp_path / "run")
-    monkeypatch.setattr(training, "progress_callback", lambda config, start: Interrupt())
+    monkeypatch.setattr(training, "progress_callback", lambda plan: Interrupt())
     result = train(_config(out, timesteps=600))
     assert result["status"] == "interrupted" and result["timesteps"] == 300
     assert latest_checkpoint(out)[2] == 300
@@ -197,7 +197,7 @@ def test_replay_buffer_stores_the_residual_action(tmp_path) -> None:
 
     config = _config(str(tmp_path / "run"))
     start = rl_evaluation.start_pose(config.env_id, config.env_kwargs)
-    vec = training._vec_env(config, start)
+    vec = training.vec_env(config, start)
     residuals: list[np.ndarray] = []
 
     class Record(BaseCallback):
@@ -222,7 +222,7 @@ def test_untrained_residual_policy_is_its_base_exactly(tmp_path) -> None:
 
     config = _config(str(tmp_path / "run"))
     start = rl_evaluation.start_pose(config.env_id, config.env_kwargs)
-    model = SAC("MlpPolicy", training._vec_env(config, start), seed=0, device="cpu")
+    model = SAC("MlpPolicy", training.vec_env(config, start), seed=0, device="cpu")
     training.zero_initial_action(model)
     obs = np.random.default_rng(0).normal(size=(5, 21))
     action, _ = model.predict(obs, deterministic=True)
