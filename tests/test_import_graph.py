@@ -210,11 +210,16 @@ def test_each_rl_module_imports_only_those_before_it_in_the_documented_order() -
     order = [
         "run_dir",
         "bases",
+        "algos",
+        "wrapping",
+        "model_files",
         "policies",
         "config",
         "plots",
         "evaluate",
         "checkpoints",
+        "envs",
+        "plan",
         "callbacks",
     ]
     order = [f"smcspo_gym.rl.{m}" for m in [*order, "train"]]
@@ -256,3 +261,111 @@ def test_no_module_imports_a_higher_layer() -> None:
     )
     assert upward == []
     assert "smcspo_gym.rl.policies" not in graph["smcspo_gym.evaluation.run"]
+
+
+#: Where no module may take a private name of another: the two packages and the scripts.
+#: Tests may (a test of a module's own helper reads it where it lives).
+PRIVATE_NAME_ROOTS = (*ROOTS, ROOT.parent / "scripts")
+
+
+def _private(name: str) -> bool:
+    return name.startswith("_") and not (name.startswith("__") and name.endswith("__"))
+
+
+def _module_bindings(tree: ast.AST, modules: dict[str, Path]) -> dict[str, str]:
+    """``local name -> project module`` for every import that binds a module of the project."""
+    bound: dict[str, str] = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name.split(".")[0] in TOPS:
+                    name = alias.name if alias.asname else alias.name.split(".")[0]
+                    bound[alias.asname or name] = name
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            for alias in node.names:
+                if f"{node.module}.{alias.name}" in modules:
+                    bound[alias.asname or alias.name] = f"{node.module}.{alias.name}"
+    return bound
+
+
+def private_imports(path: Path, modules: dict[str, Path]) -> list[tuple[int, str, str]]:
+    """``(line, module, name)`` for every private ``name`` that ``path`` takes from another
+    project ``module``: ``from module import _name``, or ``module._name`` on an imported module.
+
+    A private *module* (``_substeps``, ``_deprecated``, ``cli._common``) is the business of its
+    own package: importing it from inside that package is no crossing.
+    """
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    here = _script_or_module(path)
+    found: list[tuple[int, str, str]] = []
+
+    def crossing(module: str, name: str) -> bool:
+        full = f"{module}.{name}"
+        if full in modules:  # a submodule: allowed from inside its package
+            return not (here == module or here.startswith(module + "."))
+        return module != here
+
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            if node.module.split(".")[0] not in TOPS:
+                continue
+            for alias in node.names:
+                if _private(alias.name) and crossing(node.module, alias.name):
+                    found.append((node.lineno, node.module, alias.name))
+    bound = _module_bindings(tree, modules)
+    for node in ast.walk(tree):
+        if not (isinstance(node, ast.Attribute) and _private(node.attr)):
+            continue
+        chain, value = [], node.value
+        while isinstance(value, ast.Attribute):
+            chain.append(value.attr)
+            value = value.value
+        if isinstance(value, ast.Name) and value.id in bound:
+            module = ".".join([bound[value.id], *reversed(chain)])
+            if module in modules and crossing(module, node.attr):
+                found.append((node.lineno, module, node.attr))
+    return found
+
+
+def _script_or_module(path: Path) -> str:
+    """The dotted name of a package module, or ``scripts.<name>`` for a script."""
+    for root in ROOTS:
+        if root in path.parents:
+            parts = path.relative_to(root.parent).with_suffix("").parts
+            return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+    return f"scripts.{path.stem}"
+
+
+def test_the_private_name_check_sees_both_forms_and_spares_private_modules(tmp_path) -> None:
+    modules = _modules()
+    script = tmp_path / "scripts" / "probe.py"
+    script.parent.mkdir()
+    script.write_text(
+        "import smcspo_gym.rl.train as training\n"
+        "from smcspo_gym.evaluation import report\n"
+        "from smcspo_gym.io import _x, write_json\n"
+        "training._vec_env(1)\n"
+        "report._clean(2)\n"
+        "report.__doc__\n",
+        encoding="utf-8",
+    )
+    assert sorted(private_imports(script, modules)) == [
+        (3, "smcspo_gym.io", "_x"),
+        (4, "smcspo_gym.rl.train", "_vec_env"),
+        (5, "smcspo_gym.evaluation.report", "_clean"),
+    ]
+    # the package imports its own private module: no crossing
+    assert private_imports(ROOT / "__init__.py", modules) == []
+
+
+def test_no_module_takes_a_private_name_of_another() -> None:
+    """smcspo_gym/, agents/ and scripts/ share only public names: a helper that another module
+    needs is public (or lives where it is used)."""
+    modules = _modules()
+    wrong = [
+        f"{_script_or_module(path)} (line {line}) imports {name} from {module}"
+        for root in PRIVATE_NAME_ROOTS
+        for path in sorted(root.rglob("*.py"))
+        for line, module, name in private_imports(path, modules)
+    ]
+    assert wrong == [], "private names used across modules:\n" + "\n".join(wrong)

@@ -16,8 +16,7 @@ import pytest
 OLD_NAMES = {
     "smcspo_gym.bench": (
         "BenchConfig BenchResult ENV_ROBOTS EXTRAS_OFF Recording Row SCHEMA SWEEP_ENV WORKERS "
-        "_env_rows _format_value _package_version _qualified _reference_start _replay_in_process "
-        "_substeps _time_backend closed_loop cpu_model format_table machine_info predict_timing "
+        "_env_rows closed_loop cpu_model format_table machine_info predict_timing "
         "process_rate raw_pybullet_rate replay_rate run sweep_cells sweep_rows to_json "
         "update_timing vector_rate"
     ).split(),
@@ -28,6 +27,15 @@ OLD_NAMES = {
         "markdown_observer_tables measured_magnitude observer_kwargs passive_scores properties "
         "record reversal_times run_suite score sine_response to_json write_observer_results"
     ).split(),
+}
+#: Private helpers the package re-exported until issue 25 (item 18: no module takes another's
+#: private name): each stays where it is defined, and the one the package itself calls is public.
+MOVED_PRIVATE = {
+    "smcspo_gym.bench.machine": ["_package_version"],
+    "smcspo_gym.bench.raw_loop": ["_reference_start", "substeps_per_control_step"],
+    "smcspo_gym.bench.report": ["_format_value"],
+    "smcspo_gym.bench.scaling": ["_qualified", "_replay_in_process"],
+    "smcspo_gym.bench.sweeps": ["_time_backend"],
 }
 SUBMODULES = {
     "smcspo_gym.bench": "config machine raw_loop timing scaling sweeps report".split(),
@@ -59,3 +67,11 @@ def test_each_function_and_class_is_defined_once_in_a_submodule_named_after_its_
             assert obj.__module__ in homes, (name, obj.__module__)
             home = importlib.import_module(obj.__module__)
             assert getattr(home, name) is obj, name
+
+
+@pytest.mark.parametrize("module", sorted(MOVED_PRIVATE))
+def test_the_private_helpers_the_package_no_longer_re_exports_live_in_their_submodule(
+    module: str,
+) -> None:
+    home = importlib.import_module(module)
+    assert all(callable(getattr(home, name, None)) for name in MOVED_PRIVATE[module])

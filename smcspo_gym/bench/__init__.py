@@ -59,17 +59,11 @@ from smcspo_gym.bench.config import (
     Row,
 )
 from smcspo_gym.bench.evaluation import eval_rows
-from smcspo_gym.bench.machine import _package_version as _package_version
 from smcspo_gym.bench.machine import cpu_model, machine_info
-from smcspo_gym.bench.raw_loop import _reference_start as _reference_start
-from smcspo_gym.bench.raw_loop import _substeps, raw_pybullet_rate
-from smcspo_gym.bench.report import _format_value as _format_value
+from smcspo_gym.bench.raw_loop import raw_pybullet_rate, substeps_per_control_step
 from smcspo_gym.bench.report import format_table, to_json
-from smcspo_gym.bench.scaling import _qualified as _qualified
-from smcspo_gym.bench.scaling import _replay_in_process as _replay_in_process
 from smcspo_gym.bench.scaling import process_rate, vector_rate
 from smcspo_gym.bench.sweeps import SWEEP_ENV, sweep_cells, sweep_rows
-from smcspo_gym.bench.sweeps import _time_backend as _time_backend
 from smcspo_gym.bench.timing import (
     Recording,
     closed_loop,
@@ -136,7 +130,7 @@ def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> l
     add(
         1,
         "raw_pybullet",
-        f"raw PyBullet loop, {_substeps(spec)} substeps",
+        f"raw PyBullet loop, {substeps_per_control_step(spec)} substeps",
         raw,
         "steps/s",
         raw,

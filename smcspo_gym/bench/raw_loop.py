@@ -12,7 +12,8 @@ from smcspo_gym.envs.robots import RobotSpec
 from smcspo_gym.sim.simulator import Simulator, pybullet  # quiet import
 
 
-def _substeps(spec: RobotSpec) -> int:
+def substeps_per_control_step(spec: RobotSpec) -> int:
+    """The physics steps of one control step of ``spec``."""
     return round(spec.physics_hz / spec.control_hz)
 
 
@@ -59,7 +60,7 @@ def raw_pybullet_rate(
     try:
         q0, qd0 = _reference_start(spec)
         forces = [[float(x) for x in a] for a in actions]
-        substeps = range(_substeps(spec))
+        substeps = range(substeps_per_control_step(spec))
         torque = pb.TORQUE_CONTROL
         read, command, step = pb.getJointStates, pb.setJointMotorControlArray, pb.stepSimulation
         best = math.inf

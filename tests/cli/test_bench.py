@@ -22,6 +22,7 @@ import pytest
 
 from agents import SMCSPO, observers
 from smcspo_gym import bench
+from smcspo_gym.bench import report as bench_report
 from smcspo_gym.cli import bench as cli
 from smcspo_gym.envs.robots import ROBOTS
 from smcspo_gym.sim.simulator import native_available
@@ -218,7 +219,7 @@ def test_machine_lines_come_above_one_table_of_the_same_figures(quick_run: Any) 
             str(row["section"]),
             row["label"],
             row["env"],
-            bench._format_value(row["value"]),
+            bench_report._format_value(row["value"]),
             row["unit"],
         ]
 
