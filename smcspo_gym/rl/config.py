@@ -5,7 +5,9 @@ Defaults that depend on the arm come from the arm's :class:`~smcspo_gym.envs.rob
 ``--env PUMA560-v0`` does:
 
 - ``scale``: the robot's ``residual_scale`` (PUMA 560: 30, 15, 8 N*m, comparable to its Corke
-  Coulomb levels 24.7/-27.2, 13.6/-7.7, 7.1/-5.6 N*m; SCARA: 10, 10 N*m);
+  Coulomb levels 24.7/-27.2, 13.6/-7.7, 7.1/-5.6 N*m; SCARA: 10, 10 N*m; the Panda and any arm
+  of ``RobotSpec.from_urdf``: derived from its joints by
+  :func:`smcspo_gym.envs.residual_scale.default_residual_scale`);
 - ``amplitude_range`` and ``period_range`` of the randomised training references (and of the
   held-out evaluation references, :mod:`smcspo_gym.rl.evaluate`): ``(0.15, 0.37)`` rad and
   ``(2.5, 6.0)`` s for the PUMA's eq. (57) reference (amplitude ``A = 0.34`` rad, period
