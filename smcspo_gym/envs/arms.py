@@ -179,8 +179,6 @@ def _build_panda() -> RobotSpec:
         camera=Camera(target=(0.0, 0.0, 0.5), distance=2.0, yaw=50.0, pitch=-20.0),
         lambda_d=PANDA_GAINS["lambda_d"],
         robust_gain=PANDA_GAINS["robust_gain"],
-        # About the peak of Gaz et al.'s friction plus a tenth of the torque limits.
-        residual_scale=(8.7, 8.7, 8.7, 8.7, 1.2, 1.2, 1.2),
     )
 
 

@@ -48,8 +48,8 @@ The fields:
   tracked exactly (:func:`~smcspo_gym.envs.gain_design.peak_perturbation`, over one
   period of the default reference, or the first 8 s of one given), at least
   :data:`~smcspo_gym.envs.gain_design.MIN_ROBUST_GAIN`).
-- ``residual_scale``: residual-RL torque per unit action (default 0.1 x
-  ``torque_limit``).
+- ``residual_scale``: residual-RL torque per unit action (default: what the joints
+  take, :func:`~smcspo_gym.envs.residual_scale.default_residual_scale`).
 - ``tachometer_ripple`` (0.05), ``tachometer_segments`` (7).
 - ``repair_inertia``: replace every link inertia that breaks the triangle
   inequality by the nearest consistent one, with a warning (default False: a
@@ -68,6 +68,7 @@ import numpy as np
 from agents.validation import per_joint
 from smcspo_gym.envs import gain_design
 from smcspo_gym.envs import urdf_stages as stages
+from smcspo_gym.envs.residual_scale import default_residual_scale
 from smcspo_gym.envs.spec_factories import NominalModels
 from smcspo_gym.sim import urdf as urdf_model
 
@@ -172,7 +173,9 @@ def spec_fields(path: str | os.PathLike[str], **fields: Any) -> dict[str, Any]:
         "reference": reference,
         "nominal_models": NominalModels(tuple(models)),
         "camera": stages.camera_of(doc, f["camera"]),
-        "residual_scale": residual_scale(f["residual_scale"], torque, names),
+        "residual_scale": residual_scale(
+            f["residual_scale"], names, m_home, velocity, control_hz, torque, terms["armature"]
+        ),
         "tachometer_ripple": ripple,
         "tachometer_segments": segments,
         "position_limits": tuple(limits),
@@ -191,10 +194,24 @@ def positive(name: str, value: Any) -> float:
     return x
 
 
-def residual_scale(given: Any, torque: np.ndarray, names: tuple[str, ...]) -> tuple[float, ...]:
-    """The residual-RL torque per unit action: ``given``, else a tenth of the torque limits."""
+def residual_scale(
+    given: Any,
+    names: tuple[str, ...],
+    m_home: np.ndarray,
+    velocity: np.ndarray,
+    control_hz: float,
+    torque: np.ndarray,
+    armature: Any,
+) -> tuple[float, ...]:
+    """The residual-RL torque per unit action: ``given``, else what the joints take.
+
+    The default is :func:`~smcspo_gym.envs.residual_scale.default_residual_scale` at the home
+    pose (armature included), at most a tenth of the torque limits.
+    """
     if given is None:
-        return tuple((0.1 * torque).tolist())
+        return tuple(
+            default_residual_scale(m_home, velocity, control_hz, torque, armature).tolist()
+        )
     return per_joint("residual_scale", given, len(names), "positive", joints=names)
 
 
