@@ -245,9 +245,28 @@ class Evaluation:
                         return run
         return None
 
+    def reference(self, table: Table) -> Run | None:
+        """The run whose error is the table's ratio baseline: SMCSPO's, or ``None`` without it."""
+        return next((r for r in table.runs if r.agent.kind == REFERENCE_AGENT), None)
+
     def ratio(self, run: Run, table: Table) -> float | None:
-        """``run``'s RMS error norm over SMCSPO's in the same table (``None`` without SMCSPO)."""
-        ref = next((r for r in table.runs if r.agent.kind == REFERENCE_AGENT), None)
-        if ref is None:
+        """``run``'s RMS error norm over SMCSPO's in the same table.
+
+        ``None`` without SMCSPO, and when either run has an episode that ended early: an
+        episode cut short has fewer, earlier samples, so its error says nothing of how well it
+        tracks, and it is neither scored nor the baseline (:meth:`ratio_note` says why).
+        """
+        ref = self.reference(table)
+        if ref is None or self.summary(run).failures or self.summary(ref).failures:
             return None
         return self.summary(run).error_norm_rms / self.summary(ref).error_norm_rms
+
+    def ratio_note(self, run: Run, table: Table) -> str | None:
+        """Why ``run`` has no ratio: ``"failed: REASON"``, its baseline's failure, or ``None``."""
+        own = self.summary(run).failures
+        if own:
+            return f"failed: {own[0]}"
+        ref = self.reference(table)
+        if ref is not None and self.summary(ref).failures:
+            return f"no ratio: {ref.key} ended early ({self.summary(ref).failures[0]})"
+        return None

@@ -55,6 +55,8 @@ def to_json(ev: Evaluation, extra: Mapping[str, Any] | None = None) -> dict[str,
                 "sensing": ev.runner.sensing(run),
                 "error_norm_rms": s.error_norm_rms,
                 "ratio_vs_smcspo": ev.ratio(run, table),
+                # why the ratio is null (an episode ended early); absent when there is one
+                **({"ratio_note": note} if (note := ev.ratio_note(run, table)) else {}),
                 "torque_step_norm_rms": s.torque_step_norm_rms,
                 "episodes": [
                     {"seed": tr.seed, "steps": len(tr.time), "failure": tr.failure}
@@ -131,6 +133,13 @@ CSV_FIELDS = (
 )
 
 
+def _csv_ratio(ratio: float | None, failures: tuple[str, ...]) -> str:
+    """The CSV's ratio cell: the number, ``failed`` for a run that ended early, or empty."""
+    if failures:
+        return "failed"
+    return "" if ratio is None else f"{ratio:.4f}"
+
+
 def to_csv(ev: Evaluation) -> str:
     """results.csv: one row per env, nominal model, agent and joint (SI units)."""
     buf = io.StringIO()
@@ -154,7 +163,7 @@ def to_csv(ev: Evaluation) -> str:
                         "mean_error_rad": f"{s.mean_error[j]:.6e}",
                         "rms_torque_Nm": f"{s.rms_torque[j]:.6e}",
                         "error_norm_rms_rad": f"{s.error_norm_rms:.6e}",
-                        "ratio_vs_smcspo": "" if ratio is None else f"{ratio:.4f}",
+                        "ratio_vs_smcspo": _csv_ratio(ratio, s.failures),
                         "episodes": len(ev.traces(run)),
                         "failures": len(s.failures),
                         "rms_torque_step_Nm": f"{s.rms_torque_step[j]:.6e}",
@@ -210,18 +219,27 @@ def markdown_tables(ev: Evaluation) -> str:
         for run in table.runs:
             s = ev.summary(run)
             ratio = ev.ratio(run, table)
-            label = run.agent.label + (" (failed: " + s.failures[0] + ")" if s.failures else "")
+            # An episode cut short has no ratio: "failed" in its place, the reason beside it.
+            shown = "-" if ratio is None else f"{ratio:.2f}"
+            if s.failures:
+                shown = f"failed: {s.failures[0]}"
             lines.append(
                 _row(
                     [
-                        label,
+                        run.agent.label,
                         ev.runner.sensing(run),
                         *(f"{1e3 * v:.3f}" for v in s.rms_error),
                         *(f"{1e3 * v:.3f}" for v in s.max_error),
                         *(f"{v:.2f}" for v in s.rms_torque),
-                        "-" if ratio is None else f"{ratio:.2f}",
+                        shown,
                     ]
                 )
+            )
+        ref = ev.reference(table)
+        if ref is not None and ev.summary(ref).failures:
+            lines.append(
+                f"\nno ratio: {ref.key} ended early ({ev.summary(ref).failures[0]}), so no run "
+                "is measured against it."
             )
         blocks.append("\n".join(lines))
     return "\n\n".join(blocks) + "\n"

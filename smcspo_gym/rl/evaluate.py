@@ -222,6 +222,7 @@ def _pooled(per_ref: list[dict[str, Any]]) -> dict[str, Any]:
         values = np.array([math.nan if m[key] is None else m[key] for m in per_ref])
         pooled[key] = _finite(float(np.sqrt(np.sum(values**2 * steps) / np.sum(steps))))
     pooled["completed"] = all(m["completed"] for m in per_ref)
+    pooled["failures"] = [m["failure"] for m in per_ref if m.get("failure")]
     # The control activity (added later: after the older keys, so they keep their order).
     if all("rms_torque_step" in m for m in per_ref):
         values = np.array(
@@ -250,6 +251,8 @@ def _comparison(
         return None
     base, pol = results[base_name], results[policy]
     if None in (base["rms_error"], base["rms_torque"], pol["rms_error"], pol["rms_torque"]):
+        return {"error_reduction": None, "torque_increase": None}
+    if not (base["completed"] and pol["completed"]):  # a run cut short is no win and no baseline
         return {"error_reduction": None, "torque_increase": None}
     return {
         "error_reduction": 1.0 - pol["rms_error"] / base["rms_error"],
@@ -299,7 +302,9 @@ def evaluate_run(
     reference makes the ``paper`` set, the others the ``held_out`` set, whose figures pool their
     episodes. ``error_reduction = 1 - rms_error / SMCSPO's`` and
     ``torque_increase = rms_torque / SMCSPO's - 1``; ``residual_vs_smcspo_ff`` compares the
-    policy with ``smcspo_ff`` in the same way. ``smcspo_ff``'s levels are identified once, on a
+    policy with ``smcspo_ff`` in the same way; both are ``null`` when either agent's episodes of
+    the set did not all run to the end (a run cut short is neither a win nor a baseline; its
+    ``failures`` say why). ``smcspo_ff``'s levels are identified once, on a
     calibration episode of the ``paper`` reference (no payload), and written under
     ``calibration`` with the oracle's.
 
@@ -384,15 +389,35 @@ def summary_table(evaluation: dict[str, Any]) -> str:
             m = summary.get(name)
             if m is None:
                 continue
-            label = labels.get(name, name)
-            flag = "" if m["completed"] else "  (episode ended early)"
-            if None in (m["rms_error"], m["rms_torque"], base["rms_error"], base["rms_torque"]):
-                lines.append(f"{set_name:<10}{label:<26}{'not finite':>18}{flag}")
-                continue
-            de = m["rms_error"] / base["rms_error"] - 1.0
-            du = m["rms_torque"] / base["rms_torque"] - 1.0
-            lines.append(
-                f"{set_name:<10}{label:<26}{1e3 * m['rms_error']:>18.3f}{m['rms_torque']:>18.2f}"
-                f"{100 * de:>16.1f}%{100 * du:>17.1f}%{_number(m.get('rms_torque_step')):>19}{flag}"
-            )
+            lines.append(_table_line(set_name, labels.get(name, name), m, base))
     return "\n".join(lines)
+
+
+def _ended_early(metrics: dict[str, Any]) -> str:
+    """Why an agent's episodes of a set did not all run to the end (``""`` if they did)."""
+    if metrics["completed"]:
+        return ""
+    failures = [f for f in metrics.get("failures", ()) if f]
+    return failures[0] if failures else "episode ended early"
+
+
+def _table_line(set_name: str, label: str, m: dict[str, Any], base: dict[str, Any]) -> str:
+    """One agent's line of :func:`summary_table`.
+
+    A run that ended early has no ratio ("failed" in its place, the reason beside it), and a
+    baseline that ended early gives no ratio to any run.
+    """
+    if None in (m["rms_error"], m["rms_torque"]):
+        reason = _ended_early(m)
+        return f"{set_name:<10}{label:<26}{'not finite':>18}" + (f"  ({reason})" if reason else "")
+    head = f"{set_name:<10}{label:<26}{1e3 * m['rms_error']:>18.3f}{m['rms_torque']:>18.2f}"
+    step = f"{_number(m.get('rms_torque_step')):>19}"
+    own, of_base = _ended_early(m), _ended_early(base)
+    if own:
+        return f"{head}{'failed':>17}{'failed':>18}{step}  ({own})"
+    if of_base or None in (base["rms_error"], base["rms_torque"]):
+        why = f"smcspo ended early: {of_base}" if of_base else "smcspo's metrics are not finite"
+        return f"{head}{'-':>17}{'-':>18}{step}  (no ratio: {why})"
+    de = m["rms_error"] / base["rms_error"] - 1.0
+    du = m["rms_torque"] / base["rms_torque"] - 1.0
+    return f"{head}{100 * de:>16.1f}%{100 * du:>17.1f}%{step}"

@@ -181,7 +181,13 @@ def run_sweep(
             f"it needs two grid axes (X by Y) and this sweep has {len(spec.axes)} ({swept}); "
             "summary.csv holds every condition"
         )
-    if figures and axes is not None:
+    others = [a.strip() for a in spec.agents if a.strip() != baseline]
+    if figures and axes is not None and not others:
+        result.heatmap_skipped = (
+            f"it shows each agent's error over {baseline}'s, and {baseline} is the only agent "
+            "of this sweep; summary.csv holds every condition"
+        )
+    if figures and axes is not None and others:
         values = {name: [value_text(v) for v in vals] for name, vals in spec.grid}
         result.files.append(
             report.heatmap(

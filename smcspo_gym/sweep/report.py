@@ -1,12 +1,16 @@
 """A sweep's summary table (over seeds) and its heatmap (error ratio against a baseline agent).
 
 - :func:`summary_rows`: one row per env, agent, nominal model and condition, with the number of
-  episodes that ran (``episodes``) and failed (``failed``), and for every metric its mean, its
+  episodes that ran (``episodes``), failed (``failed``: raised, or their worker died) and ended
+  early (``ended_early``: ran, but the env terminated them before the end, e.g. past a velocity
+  limit; their metrics cover fewer, earlier samples), and for every metric its mean, its
   sample standard deviation (``ddof=1``; empty for one episode) and its min and max over the
   seeds' episodes that ran. ``summary.csv`` is written atomically.
 - :func:`heatmap`: for each env and agent other than the baseline, a panel over two condition
   axes of ``mean_seeds(error_norm_rms) / mean_seeds(baseline's)`` in each condition, averaged
-  over the other axes if there are any. Below 1 the agent tracks better than the baseline.
+  over the other axes if there are any. Below 1 the agent tracks better than the baseline. A
+  condition in which either has an episode that ended early has no ratio ("ended early" on the
+  panel): a run cut short is neither a win nor a baseline.
 """
 
 from __future__ import annotations
@@ -21,7 +25,14 @@ import numpy as np
 
 from smcspo_gym import io as writer
 
-__all__ = ["heatmap", "ratio_grid", "summary_columns", "summary_rows", "write_summary"]
+__all__ = [
+    "ended_early",
+    "heatmap",
+    "ratio_grid",
+    "summary_columns",
+    "summary_rows",
+    "write_summary",
+]
 
 _STATS = ("mean", "std", "min", "max")
 
@@ -35,7 +46,18 @@ def _number(text: Any) -> float:
 
 def summary_columns(group: Sequence[str], metrics: Sequence[str]) -> list[str]:
     """The columns of ``summary.csv``."""
-    return [*group, "episodes", "failed", *(f"{m}_{s}" for m in metrics for s in _STATS)]
+    return [
+        *group,
+        "episodes",
+        "failed",
+        "ended_early",
+        *(f"{m}_{s}" for m in metrics for s in _STATS),
+    ]
+
+
+def ended_early(row: Mapping[str, Any]) -> bool:
+    """Whether an episode's row ran but was terminated before its end (``termination`` set)."""
+    return row["status"] == "ok" and bool(str(row.get("termination") or "").strip())
 
 
 def summary_rows(
@@ -52,6 +74,7 @@ def summary_rows(
         entry: dict[str, Any] = dict(zip(group, values))
         entry["episodes"] = len(ok)
         entry["failed"] = len(members) - len(ok)
+        entry["ended_early"] = sum(ended_early(r) for r in ok)
         for metric in metrics:
             x = np.array([_number(r.get(metric)) for r in ok], dtype=float)
             x = x[~np.isnan(x)]
@@ -90,17 +113,24 @@ def ratio_grid(
 
     Each condition's ratio is the mean over its seeds' episodes that ran of ``agent`` over the
     same of ``baseline``; conditions that differ only in ``other_axes`` are averaged. NaN where
-    either has no episode.
+    either has no episode; ``inf`` where either has an episode that ended early
+    (:func:`ended_early`) in a condition of that grid cell: no ratio is given for it.
     """
     means: dict[tuple[str, tuple[str, ...]], list[float]] = {}
+    cut: set[tuple[str, ...]] = set()
     for row in rows:
         if row["env"] != env_id or row["status"] != "ok" or row["agent"] not in (agent, baseline):
             continue
         condition = tuple(str(row[a]) for a in (x_axis, y_axis, *other_axes))
         means.setdefault((row["agent"], condition), []).append(_number(row[metric]))
+        if ended_early(row):
+            cut.add(condition)
     ratios: dict[tuple[str, str], list[float]] = {}
     for (who, condition), values in means.items():
         if who != agent or (baseline, condition) not in means:
+            continue
+        if condition in cut:
+            ratios.setdefault(condition[:2], []).append(math.inf)
             continue
         ratio = float(np.mean(values)) / float(np.mean(means[(baseline, condition)]))
         ratios.setdefault(condition[:2], []).append(ratio)
@@ -141,10 +171,13 @@ def heatmap(
     norm = TwoSlopeNorm(vmin=low, vcenter=1.0, vmax=high)
     image = None
     for ax, (env_id, agent), grid in zip(axs, panels, grids):
-        image = ax.imshow(grid, origin="lower", cmap="RdBu_r", norm=norm, aspect="auto")
+        shown = np.where(np.isinf(grid), np.nan, grid)  # "ended early": no colour either
+        image = ax.imshow(shown, origin="lower", cmap="RdBu_r", norm=norm, aspect="auto")
         for i in range(len(ys)):
             for j in range(len(xs)):
-                text = "n/a" if not math.isfinite(grid[i, j]) else f"{grid[i, j]:.2f}"
+                text = "n/a" if math.isnan(grid[i, j]) else f"{grid[i, j]:.2f}"
+                if math.isinf(grid[i, j]):
+                    text = "ended\nearly"
                 ax.text(j, i, text, ha="center", va="center", fontsize=8)
         ax.set_xticks(range(len(xs)), xs)
         ax.set_yticks(range(len(ys)), ys)
