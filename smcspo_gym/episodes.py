@@ -38,6 +38,12 @@ choice the two evaluations make differently, and :func:`summarise` takes it as `
 
 Either way there is one sample per control step, paired with its torque ``u_k``, and the window
 (``t >= window_start``) is applied to the sample's instant.
+
+The table of metrics, :data:`METRICS`, is the one place that names them: each :class:`Metric`
+is a field of :class:`Summary`, with its unit, whether it is per joint or one number, and its
+meaning. Every writer takes its keys and columns from it, through :meth:`Summary.norms`,
+:meth:`Summary.per_joint`, :meth:`Summary.joints` and :meth:`Summary.columns`: one name is one
+quantity everywhere (``rms_torque_step`` is per joint, its norm is ``torque_step_norm_rms``).
 """
 
 from __future__ import annotations
@@ -51,6 +57,8 @@ import gymnasium as gym
 import numpy as np
 
 __all__ = [
+    "METRICS",
+    "Metric",
     "Samples",
     "Summary",
     "Trace",
@@ -59,6 +67,7 @@ __all__ = [
     "run_episode",
     "summarise",
     "torque_steps",
+    "metric",
     "window_mask",
 ]
 
@@ -67,6 +76,66 @@ Samples = Literal["before", "after"]
 
 _STATE_KEYS = ("time", "q", "qd", "q_ref", "qd_ref")
 _STEP_KEYS = ("torque", "perturbation")
+
+
+# ---------------------------------------------------------------------------------- the metrics
+@dataclass(frozen=True)
+class Metric:
+    """One metric of :class:`Summary`.
+
+    Attributes:
+        name: The :class:`Summary` field, and the key or column every writer gives it.
+        unit: SI unit.
+        per_joint: One value per joint (an array), or one number over the joints (a norm).
+        doc: What it is, in a line.
+    """
+
+    name: str
+    unit: str
+    per_joint: bool
+    doc: str
+
+    @property
+    def column(self) -> str:
+        """Its CSV column, the name with the unit: ``rms_error_rad``, ``rms_torque_Nm``."""
+        return f"{self.name}_{self.unit.replace('*', '')}"
+
+    @property
+    def unit_text(self) -> str:
+        """Its unit and meaning, as the JSON files' ``units`` give it."""
+        return f"{self.unit} ({self.doc}{', per joint' if self.per_joint else ''})"
+
+
+#: Every metric, in the order the writers list them: per joint first, then the norms.
+METRICS: tuple[Metric, ...] = (
+    Metric("rms_error", "rad", True, "RMS of q - q_ref"),
+    Metric("max_error", "rad", True, "maximum of |q - q_ref|"),
+    Metric("mean_error", "rad", True, "mean of q - q_ref (the DC offset)"),
+    Metric("rms_torque", "N*m", True, "RMS torque"),
+    Metric("rms_torque_step", "N*m", True, "RMS torque change per control step"),
+    Metric("error_norm_rms", "rad", False, "RMS of the tracking-error norm ||q - q_ref||"),
+    Metric("torque_norm_rms", "N*m", False, "RMS of the torque norm ||u||"),
+    Metric(
+        "torque_step_norm_rms",
+        "N*m",
+        False,
+        "RMS of the norm of the torque change per control step (norm over joints)",
+    ),
+)
+_BY_NAME = {m.name: m for m in METRICS}
+
+
+def metric(name: str) -> Metric:
+    """The :class:`Metric` called ``name``.
+
+    Raises:
+        ValueError: For a name that is not in :data:`METRICS`.
+    """
+    try:
+        return _BY_NAME[name]
+    except KeyError:
+        names = ", ".join(_BY_NAME)
+        raise ValueError(f"unknown metric {name!r}; the metrics are: {names}") from None
 
 
 # ---------------------------------------------------------------------------------- records
@@ -172,6 +241,35 @@ class Summary:
     failures: tuple[str, ...]
     torque_norm_rms: float = math.nan
     torque_step_norm_rms: float = math.nan
+
+    def norms(self, names: Sequence[str] | None = None) -> dict[str, float]:
+        """The one-number metrics of :data:`METRICS` (or those of ``names``), by name."""
+        chosen = [metric(n) for n in names] if names is not None else METRICS
+        return {m.name: float(getattr(self, m.name)) for m in chosen if not m.per_joint}
+
+    def per_joint(self, names: Sequence[str] | None = None) -> dict[str, list[float]]:
+        """The per-joint metrics of :data:`METRICS` (or those of ``names``), as lists, by name."""
+        chosen = [metric(n) for n in names] if names is not None else METRICS
+        return {m.name: [float(v) for v in getattr(self, m.name)] for m in chosen if m.per_joint}
+
+    def joints(self, joint_names: Sequence[str]) -> dict[str, dict[str, float]]:
+        """Per joint (by its name), every per-joint metric: ``{joint: {metric: value}}``."""
+        values = self.per_joint()
+        return {
+            joint: {name: column[j] for name, column in values.items()}
+            for j, joint in enumerate(joint_names)
+        }
+
+    def columns(self, names: Sequence[str]) -> dict[str, float]:
+        """Flat columns of the metrics ``names``; a per-joint one as ``NAME_j1``, ``NAME_j2``..."""
+        out: dict[str, float] = {}
+        for name in names:
+            value = getattr(self, metric(name).name)
+            if metric(name).per_joint:
+                out.update({f"{name}_j{j + 1}": float(x) for j, x in enumerate(value)})
+            else:
+                out[name] = float(value)
+        return out
 
 
 # ---------------------------------------------------------------------------------- metrics

@@ -155,6 +155,12 @@ def build_parser() -> argparse.ArgumentParser:
         "each on a core; the results do not depend on it, and the frontier's CPU time counts "
         f"every worker's (default: the cores available, {available_cores()} here)",
     )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="--suite frontier only: keep the rows an interrupted run of the same settings left "
+        "in --out (frontier-rows.jsonl) and run only the missing agents",
+    )
     p.add_argument("--no-figures", action="store_true", help="write no PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -186,6 +192,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--references is for --suite frontier")
     if args.classical is not None and args.suite != "frontier":
         parser.error("--classical is for --suite frontier")
+    if args.resume and args.suite != "frontier":
+        parser.error("--resume is for --suite frontier")
     if args.suite is not None:
         given = [
             flag
@@ -301,6 +309,7 @@ def frontier_conditions(
 def _run_frontier_suite(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
     from smcspo_gym.envs.options import parse_set_options
     from smcspo_gym.evaluation.frontier import (
+        ROWS_FILE,
         classical_agents,
         markdown_frontier,
         run_frontier,
@@ -326,11 +335,17 @@ def _run_frontier_suite(args: argparse.Namespace, argv: Sequence[str] | None) ->
             seeds=range(args.seed, args.seed + args.episodes),
             progress=not args.quiet,
             workers=available_cores() if args.workers is None else args.workers,
+            rows_file=args.out / ROWS_FILE,
+            resume=args.resume,
         )
     except (ValueError, FileNotFoundError, ImportError) as exc:
         return _fail(exc)
     except KeyboardInterrupt:
-        return _fail("interrupted; no results written", 130)
+        return _fail(
+            f"interrupted; the finished agents are kept in {args.out / ROWS_FILE}: rerun with "
+            "--resume to run only the others",
+            130,
+        )
     emit(markdown_frontier(result))
     try:
         info = {

@@ -24,18 +24,17 @@ alone writes the files. Both give the same rows for the same cells (all but ``wa
 
 from __future__ import annotations
 
-import contextlib
 import math
 import multiprocessing
 import os
 import signal
 import socket
-import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
+from smcspo_gym.evaluation.pool import exit_with_parent, sigint_ignored
 from smcspo_gym.sweep.cells import Cell, failed_row, run_cell
 
 __all__ = [
@@ -100,6 +99,7 @@ def _worker(conn: Connection) -> None:
     its own ``KeyboardInterrupt`` traceback.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    exit_with_parent()  # a parent killed mid-episode (kill -9): do not run the episode out
     # The imports every cell needs, before the first cell: its episode timeout starts when the
     # worker takes it, and on a loaded machine these alone take seconds.
     import smcspo_gym.evaluation.run  # noqa: F401  (gymnasium, the envs, the agents)
@@ -122,31 +122,13 @@ def _worker(conn: Connection) -> None:
             return
 
 
-@contextlib.contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """Ignore SIGINT while a worker is started (in the main thread; elsewhere a no-op).
-
-    A started process inherits an ignored signal, and Python keeps it ignored (it installs its
-    ``KeyboardInterrupt`` handler only over the default), so a Ctrl-C during a worker's start-up
-    does not print a traceback from its imports either.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
 class _Slot:
     """One worker process and the cell it holds."""
 
     def __init__(self, context: Any) -> None:
         self.conn, child = context.Pipe(duplex=True)
         self.process = context.Process(target=_worker, args=(child,), daemon=True)
-        with _sigint_ignored():  # inherited: the worker ignores SIGINT from its first instant
+        with sigint_ignored():  # inherited: the worker ignores SIGINT from its first instant
             self.process.start()
         child.close()
         self.cell: Cell | None = None
