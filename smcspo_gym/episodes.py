@@ -100,10 +100,9 @@ class Metric:
         """Its CSV column, the name with the unit: ``rms_error_rad``, ``rms_torque_Nm``."""
         return f"{self.name}_{self.unit.replace('*', '')}"
 
-    @property
-    def unit_text(self) -> str:
-        """Its unit and meaning, as the JSON files' ``units`` give it."""
-        return f"{self.unit} ({self.doc}{', per joint' if self.per_joint else ''})"
+    def describe(self) -> dict[str, Any]:
+        """Its unit, whether it is per joint and its meaning: the JSON files' ``metrics`` entry."""
+        return {"unit": self.unit, "per_joint": self.per_joint, "doc": self.doc}
 
 
 #: Every metric, in the order the writers list them: per joint first, then the norms.

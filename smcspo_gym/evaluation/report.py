@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from smcspo_gym import __version__
+from smcspo_gym.episodes import METRICS, metric
 from smcspo_gym.evaluation.records import Evaluation
 from smcspo_gym.io import json_text, write_text
 
@@ -53,25 +54,15 @@ def to_json(ev: Evaluation, extra: Mapping[str, Any] | None = None) -> dict[str,
                 "agent": run.agent.label,
                 "nominal": run.nominal,
                 "sensing": ev.runner.sensing(run),
-                "error_norm_rms": s.error_norm_rms,
+                **s.norms(),  # error_norm_rms, torque_norm_rms, torque_step_norm_rms
                 "ratio_vs_smcspo": ev.ratio(run, table),
                 # why the ratio is null (an episode ended early); absent when there is one
                 **({"ratio_note": note} if (note := ev.ratio_note(run, table)) else {}),
-                "torque_step_norm_rms": s.torque_step_norm_rms,
                 "episodes": [
                     {"seed": tr.seed, "steps": len(tr.time), "failure": tr.failure}
                     for tr in ev.traces(run)
                 ],
-                "joints": {
-                    name: {
-                        "rms_error": s.rms_error[j],
-                        "max_error": s.max_error[j],
-                        "mean_error": s.mean_error[j],
-                        "rms_torque": s.rms_torque[j],
-                        "rms_torque_step": s.rms_torque_step[j],
-                    }
-                    for j, name in enumerate(names)
-                },
+                "joints": s.joints(names),  # every per-joint metric of episodes.METRICS
             }
             levels = getattr(ev.runner, "feedforward_levels", {}).get(run)
             if levels is not None:  # smcspo-ff (identified) and smcspo-ff-oracle (the plant's)
@@ -81,15 +72,8 @@ def to_json(ev: Evaluation, extra: Mapping[str, Any] | None = None) -> dict[str,
     doc = {
         "package": "smcspo-gym",
         "version": __version__,
-        "units": {
-            "rms_error": "rad",
-            "max_error": "rad",
-            "mean_error": "rad",
-            "rms_torque": "N*m",
-            "error_norm_rms": "rad",
-            "rms_torque_step": "N*m (RMS torque change per control step)",
-            "torque_step_norm_rms": "N*m (RMS of its norm over joints)",
-        },
+        "units": {m.name: m.unit for m in METRICS},
+        "metrics": {m.name: m.describe() for m in METRICS},  # the table, smcspo_gym.episodes
         "seeds": ev.seeds,
         "agents": ev.agents,
         "window": {"start_s": ev.window_start, "end": "episode end"},
@@ -130,6 +114,7 @@ CSV_FIELDS = (
     "failures",
     "rms_torque_step_Nm",
     "torque_step_norm_rms_Nm",
+    "torque_norm_rms_Nm",
 )
 
 
@@ -150,7 +135,8 @@ def to_csv(ev: Evaluation) -> str:
         for run in table.runs:
             s = ev.summary(run)
             ratio = ev.ratio(run, table)
-            for j, name in enumerate(names):
+            norms = {metric(k).column: f"{v:.6e}" for k, v in s.norms().items()}
+            for name, values in s.joints(names).items():
                 writer.writerow(
                     {
                         "env": table.condition.env_id,
@@ -158,16 +144,11 @@ def to_csv(ev: Evaluation) -> str:
                         "agent": run.agent.label,
                         "sensing": ev.runner.sensing(run),
                         "joint": name,
-                        "rms_error_rad": f"{s.rms_error[j]:.6e}",
-                        "max_error_rad": f"{s.max_error[j]:.6e}",
-                        "mean_error_rad": f"{s.mean_error[j]:.6e}",
-                        "rms_torque_Nm": f"{s.rms_torque[j]:.6e}",
-                        "error_norm_rms_rad": f"{s.error_norm_rms:.6e}",
+                        **{metric(k).column: f"{v:.6e}" for k, v in values.items()},
+                        **norms,
                         "ratio_vs_smcspo": _csv_ratio(ratio, s.failures),
                         "episodes": len(ev.traces(run)),
                         "failures": len(s.failures),
-                        "rms_torque_step_Nm": f"{s.rms_torque_step[j]:.6e}",
-                        "torque_step_norm_rms_Nm": f"{s.torque_step_norm_rms:.6e}",
                     }
                 )
     return buf.getvalue()

@@ -24,12 +24,16 @@ feedforward with the plant's true levels, an oracle (the upper reference, not a 
 
 Metrics, over every control step of one deterministic episode per reference
 (:func:`smcspo_gym.episodes.summarise` with ``samples="after"``: the error is sampled at the
-state each torque led to, window from 0 s): ``rms_error = sqrt(mean_t sum_j (q_j - q_ref_j)^2)``
-(rad, true ``q``), ``rms_torque = sqrt(mean_t sum_j u_j^2)`` (N*m, the torque applied) and the
-control activity ``rms_torque_step = sqrt(mean_t sum_j (u_j(t) - u_j(t - dt))^2)`` (N*m per
-control step, the first step's change counted as 0: ``Summary.torque_step_norm_rms``), with
-their per-joint RMS. A set pools its references' steps. A metric that is not finite (an episode
-whose state became non-finite) is written as ``null``.
+state each torque led to, window from 0 s), under the names of the one table
+:data:`smcspo_gym.episodes.METRICS`: ``error_norm_rms = sqrt(mean_t sum_j (q_j - q_ref_j)^2)``
+(rad, true ``q``), ``torque_norm_rms = sqrt(mean_t sum_j u_j^2)`` (N*m, the torque applied) and
+the control activity ``torque_step_norm_rms = sqrt(mean_t sum_j (u_j(t) - u_j(t - dt))^2)``
+(N*m per control step, the first step's change counted as 0), with their per-joint RMS
+(``rms_error_per_joint``, ``rms_torque_per_joint``, ``rms_torque_step_per_joint``). The same
+three norms are also written under their earlier keys ``rms_error``, ``rms_torque`` and
+``rms_torque_step`` (:data:`LEGACY_NORMS`), which this module's tables still read. A set pools
+its references' steps. A metric that is not finite (an episode whose state became non-finite)
+is written as ``null``.
 """
 
 from __future__ import annotations
@@ -56,6 +60,7 @@ __all__ = [
     "EPISODES_NAME",
     "EVALUATION_NAME",
     "EVAL_SEED",
+    "LEGACY_NORMS",
     "Reference",
     "evaluate_run",
     "evaluation_references",
@@ -71,6 +76,18 @@ __all__ = [
 
 #: Seed of the held-out evaluation references' generator; no training run draws from it.
 EVAL_SEED = 20_240_917
+
+#: evaluation.json's first keys of the norms, kept for the parsers of earlier versions: each
+#: old key (left) is the metric of :data:`smcspo_gym.episodes.METRICS` on the right, which is
+#: written beside it under its one name. (``rms_torque_step`` in results.json and the sweep is
+#: per joint: here it is ``rms_torque_step_per_joint``.)
+LEGACY_NORMS = {
+    "rms_error": "error_norm_rms",
+    "rms_torque": "torque_norm_rms",
+    "rms_torque_step": "torque_step_norm_rms",
+}
+#: The per-joint metrics an episode's entry lists, as ``NAME_per_joint``.
+PER_JOINT = ("rms_error", "rms_torque", "rms_torque_step")
 
 
 def start_pose(env_id: str, env_kwargs: dict[str, Any]) -> np.ndarray:
@@ -196,17 +213,16 @@ def policy_metrics(
     finally:
         env.close()
     s = summarise([trace], 0.0, samples="after")
+    norms = {k: _finite(v) for k, v in s.norms().items()}
+    joints = {k: [_finite(v) for v in vs] for k, vs in s.per_joint(PER_JOINT).items()}
     return {
-        "rms_error": _finite(s.error_norm_rms),
-        "rms_error_per_joint": [_finite(v) for v in s.rms_error.tolist()],
+        **{old: norms[new] for old, new in LEGACY_NORMS.items()},
+        **{f"{name}_per_joint": values for name, values in joints.items()},
         "max_abs_error": _finite(float(np.max(s.max_error))),
-        "rms_torque": _finite(s.torque_norm_rms),
-        "rms_torque_per_joint": [_finite(v) for v in s.rms_torque.tolist()],
-        "rms_torque_step": _finite(s.torque_step_norm_rms),
-        "rms_torque_step_per_joint": [_finite(v) for v in s.rms_torque_step.tolist()],
         "steps": trace.steps,
         "completed": trace.steps == episode_steps and trace.failure is None,
         "failure": trace.failure,
+        **norms,  # the one names of episodes.METRICS: error_norm_rms, torque_norm_rms, ...
     }
 
 
@@ -218,7 +234,7 @@ def _pooled(per_ref: list[dict[str, Any]]) -> dict[str, Any]:
     """
     steps = np.array([m["steps"] for m in per_ref], dtype=float)
     pooled: dict[str, Any] = {}
-    for key in ("rms_error", "rms_torque"):
+    for key in ("rms_error", "rms_torque"):  # the old keys, as before (see LEGACY_NORMS)
         values = np.array([math.nan if m[key] is None else m[key] for m in per_ref])
         pooled[key] = _finite(float(np.sqrt(np.sum(values**2 * steps) / np.sum(steps))))
     pooled["completed"] = all(m["completed"] for m in per_ref)
@@ -241,6 +257,9 @@ def _pooled(per_ref: list[dict[str, Any]]) -> dict[str, Any]:
             _finite(float(v))
             for v in np.sqrt(np.sum(joints**2 * steps[:, None], axis=0) / np.sum(steps))
         ]
+    for old, new in LEGACY_NORMS.items():  # the one names, the same numbers
+        if old in pooled:
+            pooled[new] = pooled[old]
     return pooled
 
 
@@ -361,8 +380,9 @@ def evaluate_run(
         "sets": sets,
         "per_reference": per_ref,
         "notes": (
-            "rms_error in rad (norm over joints), rms_torque in N*m; rms_torque_step: RMS torque "
-            "change per control step in N*m (norm over joints; 0 at the first step); "
+            "error_norm_rms (also rms_error) in rad, torque_norm_rms (also rms_torque) in N*m; "
+            "torque_step_norm_rms (also rms_torque_step): RMS of the norm of the torque change "
+            "per control step in N*m (0 at the first step); *_per_joint: per joint; "
             "one deterministic episode "
             f"per reference; held-out references drawn with seed {EVAL_SEED}; the paper "
             "reference is the robot's own default reference; smcspo_ff: Coulomb feedforward "

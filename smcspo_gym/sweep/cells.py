@@ -18,8 +18,11 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from smcspo_gym.episodes import metric
+
 __all__ = [
     "METRICS",
+    "ROW_METRICS",
     "Cell",
     "cell_key",
     "failed_row",
@@ -27,16 +30,21 @@ __all__ = [
     "run_cell",
 ]
 
-#: The metrics of a row: ``(column, Summary field, per joint)``. Per-joint columns end in
-#: ``_j1``, ``_j2``, ... (the paper's joint numbers).
-METRICS: tuple[tuple[str, str, bool], ...] = (
-    ("rms_error", "rms_error", True),
-    ("error_norm_rms", "error_norm_rms", False),
-    ("max_error", "max_error", True),
-    ("rms_torque", "rms_torque", True),
-    ("torque_norm_rms", "torque_norm_rms", False),
-    ("rms_torque_step", "rms_torque_step", True),
-    ("torque_step_norm_rms", "torque_step_norm_rms", False),
+#: The metrics a row holds, by their names in :data:`smcspo_gym.episodes.METRICS` (which says
+#: what each is, its unit and whether it is per joint), in the order of the columns.
+ROW_METRICS = (
+    "rms_error",
+    "error_norm_rms",
+    "max_error",
+    "rms_torque",
+    "torque_norm_rms",
+    "rms_torque_step",
+    "torque_step_norm_rms",
+)
+#: The metrics of a row: ``(column, Summary field, per joint)``, from the one table. Per-joint
+#: columns end in ``_j1``, ``_j2``, ... (the paper's joint numbers).
+METRICS: tuple[tuple[str, str, bool], ...] = tuple(
+    (name, name, metric(name).per_joint) for name in ROW_METRICS
 )
 
 
@@ -200,12 +208,6 @@ def run_cell(cell: Cell) -> dict[str, Any]:
         "termination": _one_line(trace.failure or ""),
         "steps": trace.steps,
     }
-    for name, attr, each in METRICS:
-        value = getattr(summary, attr)
-        if each:
-            for j, x in enumerate(value):
-                row[f"{name}_j{j + 1}"] = float(x)
-        else:
-            row[name] = float(value)
+    row.update(summary.columns(ROW_METRICS))
     row["wall_seconds"] = round(time.perf_counter() - start, 3)
     return row

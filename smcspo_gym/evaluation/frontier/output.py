@@ -39,9 +39,10 @@ def to_json(result: FrontierResult, extra: Mapping[str, Any] | None = None) -> d
         "package": "smcspo-gym",
         "version": __version__,
         "units": {
-            **{m.name: m.unit_text for m in METRICS if m.name in ROW_METRICS},
+            **{m.name: m.unit for m in METRICS if m.name in ROW_METRICS},
             "frontier_error": "rad (best classical error at this activity or less)",
         },
+        "metrics": {m.name: m.describe() for m in METRICS if m.name in ROW_METRICS},
         "seeds": result.seeds,
         "conditions": [
             {
