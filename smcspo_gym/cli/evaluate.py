@@ -120,6 +120,23 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="skip the paper-vs-measured claims and the extra runs they need",
     )
+    _add_frontier_options(p)
+    p.add_argument(
+        "--workers",
+        type=positive_int,
+        default=None,
+        help="processes that run the episodes (of the default run and of --suite frontier), "
+        "each on a core; the results do not depend on it, and the frontier's CPU time counts "
+        f"every worker's (default: the cores available, {available_cores()} here)",
+    )
+    p.add_argument("--no-figures", action="store_true", help="write no PNG figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    return p
+
+
+def _add_frontier_options(p: argparse.ArgumentParser) -> None:
+    """``--suite`` and the options of ``--suite frontier`` alone."""
     p.add_argument(
         "--suite",
         choices=SUITES,
@@ -148,23 +165,11 @@ def build_parser() -> argparse.ArgumentParser:
         "with the error after each torque, as evaluation.json's held_out set)",
     )
     p.add_argument(
-        "--workers",
-        type=positive_int,
-        default=None,
-        help="processes that run the episodes (of the default run and of --suite frontier), "
-        "each on a core; the results do not depend on it, and the frontier's CPU time counts "
-        f"every worker's (default: the cores available, {available_cores()} here)",
-    )
-    p.add_argument(
         "--resume",
         action="store_true",
         help="--suite frontier only: keep the rows an interrupted run of the same settings left "
         "in --out (frontier-rows.jsonl) and run only the missing agents",
     )
-    p.add_argument("--no-figures", action="store_true", help="write no PNG figures")
-    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
-    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    return p
 
 
 def _missing_eval_extra(figures: bool) -> str | None:

@@ -279,6 +279,22 @@ def _comparison(
     }
 
 
+def _set_summary(
+    per_ref: dict[str, dict[str, Any]], members: Sequence[Reference]
+) -> dict[str, Any]:
+    """One set's agents pooled over its references, and the comparisons between them."""
+    summary: dict[str, Any] = {}
+    for name in ("smcspo", "smcspo_ff", "smcspo_ff_oracle", "residual", "pure_rl"):
+        rows = [per_ref[r.name].get(name) for r in members]
+        summary[name] = None if any(r is None for r in rows) else _pooled(rows)
+    summary["residual_vs_smcspo"] = _comparison(summary, "residual")
+    summary["pure_rl_vs_smcspo"] = _comparison(summary, "pure_rl")
+    summary["smcspo_ff_vs_smcspo"] = _comparison(summary, "smcspo_ff")
+    summary["smcspo_ff_oracle_vs_smcspo"] = _comparison(summary, "smcspo_ff_oracle")
+    summary["residual_vs_smcspo_ff"] = _comparison(summary, "residual", "smcspo_ff")
+    return summary
+
+
 def _calibrate(env_id: str, env_kwargs: dict[str, Any]) -> dict[str, Any]:
     """``smcspo_ff``'s levels from one calibration episode on the paper reference, and the true.
 
@@ -358,19 +374,10 @@ def evaluate_run(
         for name, (m, settings) in agents.items():
             row[name] = policy_metrics(env_id, env_kwargs, ref, start, seed, m, settings)
         per_ref[ref.name] = row
-    names = ["smcspo", "smcspo_ff", "smcspo_ff_oracle", "residual", "pure_rl"]
-    sets: dict[str, dict[str, Any]] = {}
-    for set_name, members in (("paper", references[:1]), ("held_out", references[1:])):
-        summary: dict[str, Any] = {}
-        for name in names:
-            rows = [per_ref[r.name].get(name) for r in members]
-            summary[name] = None if any(r is None for r in rows) else _pooled(rows)
-        summary["residual_vs_smcspo"] = _comparison(summary, "residual")
-        summary["pure_rl_vs_smcspo"] = _comparison(summary, "pure_rl")
-        summary["smcspo_ff_vs_smcspo"] = _comparison(summary, "smcspo_ff")
-        summary["smcspo_ff_oracle_vs_smcspo"] = _comparison(summary, "smcspo_ff_oracle")
-        summary["residual_vs_smcspo_ff"] = _comparison(summary, "residual", "smcspo_ff")
-        sets[set_name] = summary
+    sets = {
+        set_name: _set_summary(per_ref, members)
+        for set_name, members in (("paper", references[:1]), ("held_out", references[1:]))
+    }
     return {
         "env_id": env_id,
         "env_kwargs": dict(env_kwargs),

@@ -175,29 +175,40 @@ def run_sweep(
             backend.run(todo, on_row)
     result = SweepResult(rows=list(log.rows), new=new, skipped=skipped)
     result.files.append(report.write_summary(out / SUMMARY, log.rows, group, metrics))
-    if figures and axes is None:
+    if figures:
+        _draw_heatmap(result, spec, out, axes, baseline)
+    return result
+
+
+def _draw_heatmap(
+    result: SweepResult, spec: SweepSpec, out: Path, axes: tuple[str, str] | None, baseline: str
+) -> None:
+    """Draw ``heatmap.png`` into ``out``, or say in ``result.heatmap_skipped`` why there is none."""
+    from smcspo_gym.sweep import report
+
+    if axes is None:
         swept = ", ".join(spec.axes) or "none"
         result.heatmap_skipped = (
             f"it needs two grid axes (X by Y) and this sweep has {len(spec.axes)} ({swept}); "
             "summary.csv holds every condition"
         )
-    others = [a.strip() for a in spec.agents if a.strip() != baseline]
-    if figures and axes is not None and not others:
+        return
+    agents = [a.strip() for a in spec.agents]
+    if all(a == baseline for a in agents):
         result.heatmap_skipped = (
             f"it shows each agent's error over {baseline}'s, and {baseline} is the only agent "
             "of this sweep; summary.csv holds every condition"
         )
-    if figures and axes is not None and others:
-        values = {name: [value_text(v) for v in vals] for name, vals in spec.grid}
-        result.files.append(
-            report.heatmap(
-                out / HEATMAP,
-                log.rows,
-                envs=list(spec.envs),
-                agents=[a.strip() for a in spec.agents],
-                baseline=baseline,
-                axes=axes,
-                axis_values=values,
-            )
+        return
+    values = {name: [value_text(v) for v in vals] for name, vals in spec.grid}
+    result.files.append(
+        report.heatmap(
+            out / HEATMAP,
+            result.rows,
+            envs=list(spec.envs),
+            agents=agents,
+            baseline=baseline,
+            axes=axes,
+            axis_values=values,
         )
-    return result
+    )
