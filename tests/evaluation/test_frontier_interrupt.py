@@ -161,3 +161,11 @@ def test_the_workers_of_a_suite_killed_with_sigkill_exit_within_5_s(tmp_path):
             p.kill()
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
+
+
+@pytest.mark.slow
+def test_tasks_that_finish_out_of_order_give_the_rows_in_order(tmp_path):
+    one = F.run_frontier([SHORT], AGENTS, seeds=[0])
+    two = F.run_frontier([SHORT], AGENTS, seeds=[0], workers=2, rows_file=tmp_path / "rows")
+    assert len(AGENTS) > F.runner.AGENTS_PER_TASK  # two tasks, on two workers
+    assert two.rows == one.rows
