@@ -17,7 +17,9 @@ agents: ``--env``, ``--agents`` and ``--nominal`` are refused with it) and write
 :func:`smcspo_gym.evaluation.frontier.run_frontier` (every law on every observer, tuning rule and
 ``lambda_d`` factor; ``--agents`` adds agents to its figure, ``--references held-out`` runs it on
 smcspo-train's held-out references) and writes ``frontier.json``, ``frontier.csv``,
-``frontier.md`` and ``frontier.png``.
+``frontier.md`` and ``frontier.png``; each finished agent's row is kept in
+``frontier-rows.jsonl`` as it arrives, so that a run stopped with Ctrl-C (one line, exit status
+130) goes on with ``--resume``.
 
 Bad input (an unknown env, agent or option, a bad option value, a missing model file, a negative
 seed, a metrics window that is negative, not a number or after the episodes' end, an output folder

@@ -169,3 +169,12 @@ def test_tasks_that_finish_out_of_order_give_the_rows_in_order(tmp_path):
     two = F.run_frontier([SHORT], AGENTS, seeds=[0], workers=2, rows_file=tmp_path / "rows")
     assert len(AGENTS) > F.runner.AGENTS_PER_TASK  # two tasks, on two workers
     assert two.rows == one.rows
+
+
+def test_resume_is_refused_without_the_frontier_suite(capsys):
+    from smcspo_gym.cli.evaluate import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["--resume", "--quiet"])
+    assert exit_.value.code == 2
+    assert "--resume is for --suite frontier" in capsys.readouterr().err

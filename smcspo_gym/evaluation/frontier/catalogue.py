@@ -150,7 +150,11 @@ def classical_agents(
 
 
 def _supports(observer: str, tuning: str) -> bool:
-    """Whether ``observer`` has the tuning rule ``tuning`` (Levant's has no bandwidth rule)."""
+    """Whether ``observer`` has the tuning rule ``tuning`` (Levant's has no bandwidth rule).
+
+    The one place the frontier dispatches on an observer's name for its rules; it reads the
+    observer class's declared tuning rules once the observers declare them (issue 25 item 14).
+    """
     return not (observer == "levant" and tuning == "bandwidth")
 
 
