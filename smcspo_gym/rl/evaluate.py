@@ -48,7 +48,7 @@ import gymnasium as gym
 import numpy as np
 
 from smcspo_gym.envs import trajectories
-from smcspo_gym.episodes import run_episode, summarise
+from smcspo_gym.episodes import METRICS, run_episode, summarise
 from smcspo_gym.rl.config import robot_spec
 from smcspo_gym.rl.plots import plot_training_curve, plot_training_curves
 from smcspo_gym.rl.policies import wrap_env
@@ -387,15 +387,18 @@ def evaluate_run(
         "sets": sets,
         "per_reference": per_ref,
         "notes": (
-            "error_norm_rms (also rms_error) in rad, torque_norm_rms (also rms_torque) in N*m; "
-            "torque_step_norm_rms (also rms_torque_step): RMS of the norm of the torque change "
-            "per control step in N*m (0 at the first step); *_per_joint: per joint; "
+            "rms_error in rad (norm over joints), rms_torque in N*m; rms_torque_step: RMS torque "
+            "change per control step in N*m (norm over joints; 0 at the first step); "
             "one deterministic episode "
             f"per reference; held-out references drawn with seed {EVAL_SEED}; the paper "
             "reference is the robot's own default reference; smcspo_ff: Coulomb feedforward "
             "levels identified once on the paper reference; smcspo_ff_oracle: the plant's true "
             "levels (an oracle, not a rival)"
         ),
+        # The one table of metrics (smcspo_gym.episodes.METRICS) and the earlier keys of the norms
+        # (the "notes" above keep their words, for the saved runs' equality check).
+        "metrics": {m.name: m.describe() for m in METRICS},
+        "legacy_keys": dict(LEGACY_NORMS),
     }
 
 
