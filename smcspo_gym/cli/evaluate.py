@@ -17,7 +17,9 @@ agents: ``--env``, ``--agents`` and ``--nominal`` are refused with it) and write
 :func:`smcspo_gym.evaluation.frontier.run_frontier` (every law on every observer, tuning rule and
 ``lambda_d`` factor; ``--agents`` adds agents to its figure, ``--references held-out`` runs it on
 smcspo-train's held-out references) and writes ``frontier.json``, ``frontier.csv``,
-``frontier.md`` and ``frontier.png``.
+``frontier.md`` and ``frontier.png``; each finished agent's row is kept in
+``frontier-rows.jsonl`` as it arrives, so that a run stopped with Ctrl-C (one line, exit status
+130) goes on with ``--resume``.
 
 Bad input (an unknown env, agent or option, a bad option value, a missing model file, a negative
 seed, a metrics window that is negative, not a number or after the episodes' end, an output folder
@@ -120,6 +122,23 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="skip the paper-vs-measured claims and the extra runs they need",
     )
+    _add_frontier_options(p)
+    p.add_argument(
+        "--workers",
+        type=positive_int,
+        default=None,
+        help="processes that run the episodes (of the default run and of --suite frontier), "
+        "each on a core; the results do not depend on it, and the frontier's CPU time counts "
+        f"every worker's (default: the cores available, {available_cores()} here)",
+    )
+    p.add_argument("--no-figures", action="store_true", help="write no PNG figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    return p
+
+
+def _add_frontier_options(p: argparse.ArgumentParser) -> None:
+    """``--suite`` and the options of ``--suite frontier`` alone."""
     p.add_argument(
         "--suite",
         choices=SUITES,
@@ -148,17 +167,11 @@ def build_parser() -> argparse.ArgumentParser:
         "with the error after each torque, as evaluation.json's held_out set)",
     )
     p.add_argument(
-        "--workers",
-        type=positive_int,
-        default=None,
-        help="processes that run the episodes (of the default run and of --suite frontier), "
-        "each on a core; the results do not depend on it, and the frontier's CPU time counts "
-        f"every worker's (default: the cores available, {available_cores()} here)",
+        "--resume",
+        action="store_true",
+        help="--suite frontier only: keep the rows an interrupted run of the same settings left "
+        "in --out (frontier-rows.jsonl) and run only the missing agents",
     )
-    p.add_argument("--no-figures", action="store_true", help="write no PNG figures")
-    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
-    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    return p
 
 
 def _missing_eval_extra(figures: bool) -> str | None:
@@ -186,6 +199,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--references is for --suite frontier")
     if args.classical is not None and args.suite != "frontier":
         parser.error("--classical is for --suite frontier")
+    if args.resume and args.suite != "frontier":
+        parser.error("--resume is for --suite frontier")
     if args.suite is not None:
         given = [
             flag
@@ -301,6 +316,7 @@ def frontier_conditions(
 def _run_frontier_suite(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
     from smcspo_gym.cli.set_options import parse_set_options
     from smcspo_gym.evaluation.frontier import (
+        ROWS_FILE,
         classical_agents,
         markdown_frontier,
         run_frontier,
@@ -326,11 +342,17 @@ def _run_frontier_suite(args: argparse.Namespace, argv: Sequence[str] | None) ->
             seeds=range(args.seed, args.seed + args.episodes),
             progress=not args.quiet,
             workers=available_cores() if args.workers is None else args.workers,
+            rows_file=args.out / ROWS_FILE,
+            resume=args.resume,
         )
     except (ValueError, FileNotFoundError, ImportError) as exc:
         return _fail(exc)
     except KeyboardInterrupt:
-        return _fail("interrupted; no results written", 130)
+        return _fail(
+            f"interrupted; the finished agents are kept in {args.out / ROWS_FILE}: rerun with "
+            "--resume to run only the others",
+            130,
+        )
     emit(markdown_frontier(result))
     try:
         info = {

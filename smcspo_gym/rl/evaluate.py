@@ -24,12 +24,16 @@ feedforward with the plant's true levels, an oracle (the upper reference, not a 
 
 Metrics, over every control step of one deterministic episode per reference
 (:func:`smcspo_gym.episodes.summarise` with ``samples="after"``: the error is sampled at the
-state each torque led to, window from 0 s): ``rms_error = sqrt(mean_t sum_j (q_j - q_ref_j)^2)``
-(rad, true ``q``), ``rms_torque = sqrt(mean_t sum_j u_j^2)`` (N*m, the torque applied) and the
-control activity ``rms_torque_step = sqrt(mean_t sum_j (u_j(t) - u_j(t - dt))^2)`` (N*m per
-control step, the first step's change counted as 0: ``Summary.torque_step_norm_rms``), with
-their per-joint RMS. A set pools its references' steps. A metric that is not finite (an episode
-whose state became non-finite) is written as ``null``.
+state each torque led to, window from 0 s), under the names of the one table
+:data:`smcspo_gym.episodes.METRICS`: ``error_norm_rms = sqrt(mean_t sum_j (q_j - q_ref_j)^2)``
+(rad, true ``q``), ``torque_norm_rms = sqrt(mean_t sum_j u_j^2)`` (N*m, the torque applied) and
+the control activity ``torque_step_norm_rms = sqrt(mean_t sum_j (u_j(t) - u_j(t - dt))^2)``
+(N*m per control step, the first step's change counted as 0), with their per-joint RMS
+(``rms_error_per_joint``, ``rms_torque_per_joint``, ``rms_torque_step_per_joint``). The same
+three norms are also written under their earlier keys ``rms_error``, ``rms_torque`` and
+``rms_torque_step`` (:data:`LEGACY_NORMS`), which this module's tables still read. A set pools
+its references' steps. A metric that is not finite (an episode whose state became non-finite)
+is written as ``null``.
 """
 
 from __future__ import annotations
@@ -44,7 +48,7 @@ import gymnasium as gym
 import numpy as np
 
 from smcspo_gym.envs import trajectories
-from smcspo_gym.episodes import run_episode, summarise
+from smcspo_gym.episodes import METRICS, run_episode, summarise
 from smcspo_gym.rl.config import robot_spec
 from smcspo_gym.rl.plots import plot_training_curve, plot_training_curves
 from smcspo_gym.rl.policies import wrap_env
@@ -56,6 +60,7 @@ __all__ = [
     "EPISODES_NAME",
     "EVALUATION_NAME",
     "EVAL_SEED",
+    "LEGACY_NORMS",
     "Reference",
     "evaluate_run",
     "evaluation_references",
@@ -71,6 +76,18 @@ __all__ = [
 
 #: Seed of the held-out evaluation references' generator; no training run draws from it.
 EVAL_SEED = 20_240_917
+
+#: evaluation.json's first keys of the norms, kept for the parsers of earlier versions: each
+#: old key (left) is the metric of :data:`smcspo_gym.episodes.METRICS` on the right, which is
+#: written beside it under its one name. (``rms_torque_step`` in results.json and the sweep is
+#: per joint: here it is ``rms_torque_step_per_joint``.)
+LEGACY_NORMS = {
+    "rms_error": "error_norm_rms",
+    "rms_torque": "torque_norm_rms",
+    "rms_torque_step": "torque_step_norm_rms",
+}
+#: The per-joint metrics an episode's entry lists, as ``NAME_per_joint``.
+PER_JOINT = ("rms_error", "rms_torque", "rms_torque_step")
 
 
 def start_pose(env_id: str, env_kwargs: dict[str, Any]) -> np.ndarray:
@@ -196,17 +213,16 @@ def policy_metrics(
     finally:
         env.close()
     s = summarise([trace], 0.0, samples="after")
+    norms = {k: _finite(v) for k, v in s.norms().items()}
+    joints = {k: [_finite(v) for v in vs] for k, vs in s.per_joint(PER_JOINT).items()}
     return {
-        "rms_error": _finite(s.error_norm_rms),
-        "rms_error_per_joint": [_finite(v) for v in s.rms_error.tolist()],
+        **{old: norms[new] for old, new in LEGACY_NORMS.items()},
+        **{f"{name}_per_joint": values for name, values in joints.items()},
         "max_abs_error": _finite(float(np.max(s.max_error))),
-        "rms_torque": _finite(s.torque_norm_rms),
-        "rms_torque_per_joint": [_finite(v) for v in s.rms_torque.tolist()],
-        "rms_torque_step": _finite(s.torque_step_norm_rms),
-        "rms_torque_step_per_joint": [_finite(v) for v in s.rms_torque_step.tolist()],
         "steps": trace.steps,
         "completed": trace.steps == episode_steps and trace.failure is None,
         "failure": trace.failure,
+        **norms,  # the one names of episodes.METRICS: error_norm_rms, torque_norm_rms, ...
     }
 
 
@@ -218,10 +234,11 @@ def _pooled(per_ref: list[dict[str, Any]]) -> dict[str, Any]:
     """
     steps = np.array([m["steps"] for m in per_ref], dtype=float)
     pooled: dict[str, Any] = {}
-    for key in ("rms_error", "rms_torque"):
+    for key in ("rms_error", "rms_torque"):  # the old keys, as before (see LEGACY_NORMS)
         values = np.array([math.nan if m[key] is None else m[key] for m in per_ref])
         pooled[key] = _finite(float(np.sqrt(np.sum(values**2 * steps) / np.sum(steps))))
     pooled["completed"] = all(m["completed"] for m in per_ref)
+    pooled["failures"] = [m["failure"] for m in per_ref if m.get("failure")]
     # The control activity (added later: after the older keys, so they keep their order).
     if all("rms_torque_step" in m for m in per_ref):
         values = np.array(
@@ -240,6 +257,9 @@ def _pooled(per_ref: list[dict[str, Any]]) -> dict[str, Any]:
             _finite(float(v))
             for v in np.sqrt(np.sum(joints**2 * steps[:, None], axis=0) / np.sum(steps))
         ]
+    for old, new in LEGACY_NORMS.items():  # the one names, the same numbers
+        if old in pooled:
+            pooled[new] = pooled[old]
     return pooled
 
 
@@ -251,10 +271,28 @@ def _comparison(
     base, pol = results[base_name], results[policy]
     if None in (base["rms_error"], base["rms_torque"], pol["rms_error"], pol["rms_torque"]):
         return {"error_reduction": None, "torque_increase": None}
+    if not (base["completed"] and pol["completed"]):  # a run cut short is no win and no baseline
+        return {"error_reduction": None, "torque_increase": None}
     return {
         "error_reduction": 1.0 - pol["rms_error"] / base["rms_error"],
         "torque_increase": pol["rms_torque"] / base["rms_torque"] - 1.0,
     }
+
+
+def _set_summary(
+    per_ref: dict[str, dict[str, Any]], members: Sequence[Reference]
+) -> dict[str, Any]:
+    """One set's agents pooled over its references, and the comparisons between them."""
+    summary: dict[str, Any] = {}
+    for name in ("smcspo", "smcspo_ff", "smcspo_ff_oracle", "residual", "pure_rl"):
+        rows = [per_ref[r.name].get(name) for r in members]
+        summary[name] = None if any(r is None for r in rows) else _pooled(rows)
+    summary["residual_vs_smcspo"] = _comparison(summary, "residual")
+    summary["pure_rl_vs_smcspo"] = _comparison(summary, "pure_rl")
+    summary["smcspo_ff_vs_smcspo"] = _comparison(summary, "smcspo_ff")
+    summary["smcspo_ff_oracle_vs_smcspo"] = _comparison(summary, "smcspo_ff_oracle")
+    summary["residual_vs_smcspo_ff"] = _comparison(summary, "residual", "smcspo_ff")
+    return summary
 
 
 def _calibrate(env_id: str, env_kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -299,7 +337,9 @@ def evaluate_run(
     reference makes the ``paper`` set, the others the ``held_out`` set, whose figures pool their
     episodes. ``error_reduction = 1 - rms_error / SMCSPO's`` and
     ``torque_increase = rms_torque / SMCSPO's - 1``; ``residual_vs_smcspo_ff`` compares the
-    policy with ``smcspo_ff`` in the same way. ``smcspo_ff``'s levels are identified once, on a
+    policy with ``smcspo_ff`` in the same way; both are ``null`` when either agent's episodes of
+    the set did not all run to the end (a run cut short is neither a win nor a baseline; its
+    ``failures`` say why). ``smcspo_ff``'s levels are identified once, on a
     calibration episode of the ``paper`` reference (no payload), and written under
     ``calibration`` with the oracle's.
 
@@ -334,19 +374,10 @@ def evaluate_run(
         for name, (m, settings) in agents.items():
             row[name] = policy_metrics(env_id, env_kwargs, ref, start, seed, m, settings)
         per_ref[ref.name] = row
-    names = ["smcspo", "smcspo_ff", "smcspo_ff_oracle", "residual", "pure_rl"]
-    sets: dict[str, dict[str, Any]] = {}
-    for set_name, members in (("paper", references[:1]), ("held_out", references[1:])):
-        summary: dict[str, Any] = {}
-        for name in names:
-            rows = [per_ref[r.name].get(name) for r in members]
-            summary[name] = None if any(r is None for r in rows) else _pooled(rows)
-        summary["residual_vs_smcspo"] = _comparison(summary, "residual")
-        summary["pure_rl_vs_smcspo"] = _comparison(summary, "pure_rl")
-        summary["smcspo_ff_vs_smcspo"] = _comparison(summary, "smcspo_ff")
-        summary["smcspo_ff_oracle_vs_smcspo"] = _comparison(summary, "smcspo_ff_oracle")
-        summary["residual_vs_smcspo_ff"] = _comparison(summary, "residual", "smcspo_ff")
-        sets[set_name] = summary
+    sets = {
+        set_name: _set_summary(per_ref, members)
+        for set_name, members in (("paper", references[:1]), ("held_out", references[1:]))
+    }
     return {
         "env_id": env_id,
         "env_kwargs": dict(env_kwargs),
@@ -364,6 +395,10 @@ def evaluate_run(
             "levels identified once on the paper reference; smcspo_ff_oracle: the plant's true "
             "levels (an oracle, not a rival)"
         ),
+        # The one table of metrics (smcspo_gym.episodes.METRICS) and the earlier keys of the norms
+        # (the "notes" above keep their words, for the saved runs' equality check).
+        "metrics": {m.name: m.describe() for m in METRICS},
+        "legacy_keys": dict(LEGACY_NORMS),
     }
 
 
@@ -384,15 +419,35 @@ def summary_table(evaluation: dict[str, Any]) -> str:
             m = summary.get(name)
             if m is None:
                 continue
-            label = labels.get(name, name)
-            flag = "" if m["completed"] else "  (episode ended early)"
-            if None in (m["rms_error"], m["rms_torque"], base["rms_error"], base["rms_torque"]):
-                lines.append(f"{set_name:<10}{label:<26}{'not finite':>18}{flag}")
-                continue
-            de = m["rms_error"] / base["rms_error"] - 1.0
-            du = m["rms_torque"] / base["rms_torque"] - 1.0
-            lines.append(
-                f"{set_name:<10}{label:<26}{1e3 * m['rms_error']:>18.3f}{m['rms_torque']:>18.2f}"
-                f"{100 * de:>16.1f}%{100 * du:>17.1f}%{_number(m.get('rms_torque_step')):>19}{flag}"
-            )
+            lines.append(_table_line(set_name, labels.get(name, name), m, base))
     return "\n".join(lines)
+
+
+def _ended_early(metrics: dict[str, Any]) -> str:
+    """Why an agent's episodes of a set did not all run to the end (``""`` if they did)."""
+    if metrics["completed"]:
+        return ""
+    failures = [f for f in metrics.get("failures", ()) if f]
+    return failures[0] if failures else "episode ended early"
+
+
+def _table_line(set_name: str, label: str, m: dict[str, Any], base: dict[str, Any]) -> str:
+    """One agent's line of :func:`summary_table`.
+
+    A run that ended early has no ratio ("failed" in its place, the reason beside it), and a
+    baseline that ended early gives no ratio to any run.
+    """
+    if None in (m["rms_error"], m["rms_torque"]):
+        reason = _ended_early(m)
+        return f"{set_name:<10}{label:<26}{'not finite':>18}" + (f"  ({reason})" if reason else "")
+    head = f"{set_name:<10}{label:<26}{1e3 * m['rms_error']:>18.3f}{m['rms_torque']:>18.2f}"
+    step = f"{_number(m.get('rms_torque_step')):>19}"
+    own, of_base = _ended_early(m), _ended_early(base)
+    if own:
+        return f"{head}{'failed':>17}{'failed':>18}{step}  ({own})"
+    if of_base or None in (base["rms_error"], base["rms_torque"]):
+        why = f"smcspo ended early: {of_base}" if of_base else "smcspo's metrics are not finite"
+        return f"{head}{'-':>17}{'-':>18}{step}  (no ratio: {why})"
+    de = m["rms_error"] / base["rms_error"] - 1.0
+    du = m["rms_torque"] / base["rms_torque"] - 1.0
+    return f"{head}{100 * de:>16.1f}%{100 * du:>17.1f}%{step}"
