@@ -4,6 +4,7 @@
 - :class:`SMC`: conventional sliding mode control, eq. (53), with measured velocity, or on any
   observer of :mod:`agents.observers` (``observer="eso"``).
 - :class:`CTM`: the computed torque method, eq. (54), likewise (on the ESO: linear ADRC).
+- :class:`FiniteDifferencePD`: the naive PD on finite-differenced positions (``pd-fd``).
 - :class:`FeedforwardSMCSPO`: SMCSPO plus a Coulomb feedforward on the sign of ``qd_ref``.
 - :class:`SlidingObserver` (eq. (15)) and :class:`SlidingPerturbationObserver` (eqs. (21)-(22)).
 - :mod:`agents.observers`: eight perturbation observers behind one protocol
@@ -12,6 +13,7 @@
 """
 
 from agents import observers
+from agents.baselines import FiniteDifferencePD
 from agents.controllers import CTM, SMC, SMCSPO, Estimate, NominalModel
 from agents.design import PAPER_GAINS, Gains, design, lambda_from_delay
 from agents.feedforward import FeedforwardSMCSPO
@@ -24,6 +26,7 @@ __all__ = [
     "SMCSPO",
     "Estimate",
     "FeedforwardSMCSPO",
+    "FiniteDifferencePD",
     "Gains",
     "NominalModel",
     "SlidingObserver",

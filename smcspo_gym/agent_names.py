@@ -34,11 +34,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-from agents import CTM, SMC, SMCSPO
+from agents import CTM, SMC, SMCSPO, FiniteDifferencePD
 from agents.observers import NAMES as OBSERVER_NAMES
 
 __all__ = [
     "AGENT_NAMES",
+    "BASELINE_AGENTS",
     "CLASSICAL_AGENTS",
     "FACTORY_KIND",
     "FEEDFORWARD_AGENTS",
@@ -66,6 +67,10 @@ CLASSICAL_AGENTS: dict[str, tuple[type, dict[str, Any]]] = {
     "smc": (SMC, {}),
     "ctm": (CTM, {}),
 }
+#: The naive baselines, opt-in (not in ``smcspo-eval``'s default agents): ``pd-fd``, a PD law on
+#: finite-differenced positions with no model and no observer (:mod:`agents.baselines`), the 0
+#: anchor of the ``track-v1`` benchmark score.
+BASELINE_AGENTS: dict[str, tuple[type, dict[str, Any]]] = {"pd-fd": (FiniteDifferencePD, {})}
 #: The laws that take ``:OBSERVER``.
 LAWS = ("smc", "ctm")
 #: The laws on an observer, position-only: ``LAW:OBSERVER`` for SMC (eq. (53)) and
@@ -124,6 +129,12 @@ class AgentName:
 AGENT_NAMES: tuple[AgentName, ...] = (
     AgentName("smcspo", "classical", "SMCSPO, eqs. (21)-(37), on the encoders only"),
     AgentName("smcspo-so", "classical", "SMCSPO on the sliding observer of eq. (15)"),
+    AgentName(
+        "pd-fd",
+        "classical",
+        "PD on finite-differenced positions, gains from lambda_d; no model, no observer (the "
+        "benchmark's 0 anchor)",
+    ),
     AgentName("smc", "classical", "SMC, eq. (53), on measured velocity", velocity=True),
     AgentName("ctm", "classical", "the computed-torque method, eq. (54)", velocity=True),
     AgentName(
@@ -198,7 +209,9 @@ def lookup(text: str) -> tuple[AgentName, str | None]:
     name = text.strip() if isinstance(text, str) else text
     if not isinstance(name, str) or not name:
         raise ValueError(f"an agent must be a non-empty string, got {text!r}")
-    if name in CLASSICAL_AGENTS or name in FEEDFORWARD_AGENTS or name == "adrc":
+    if name in CLASSICAL_AGENTS or name in BASELINE_AGENTS or name in FEEDFORWARD_AGENTS:
+        return _BY_NAME[name], None
+    if name == "adrc":
         return _BY_NAME[name], None
     if name in OBSERVER_AGENTS:
         return _BY_NAME["LAW:OBSERVER"], name

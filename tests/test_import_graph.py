@@ -20,7 +20,13 @@ ROOTS = (ROOT, Path(agents.__file__).parent)
 TOPS = tuple(root.name for root in ROOTS)
 #: Layers that must not import the higher ones.
 LOWER = ("smcspo_gym.sim", "smcspo_gym.envs", "smcspo_gym.episodes", "smcspo_gym.io")
-HIGHER = ("smcspo_gym.evaluation", "smcspo_gym.rl", "smcspo_gym.cli", "smcspo_gym.bench")
+HIGHER = (
+    "smcspo_gym.evaluation",
+    "smcspo_gym.rl",
+    "smcspo_gym.cli",
+    "smcspo_gym.bench",
+    "smcspo_gym.benchmark",
+)
 #: The layers of docs/architecture.md, lowest first: a module imports only its own layer and
 #: those before it. ``smcspo_gym`` itself (``ENV_IDS``, the registration) sits with the envs.
 LAYERS: tuple[tuple[str, ...], ...] = (
@@ -34,6 +40,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("smcspo_gym.rl",),
     ("smcspo_gym.sweep",),
     ("smcspo_gym.bench",),
+    ("smcspo_gym.benchmark",),
     ("smcspo_gym.cli",),
 )
 

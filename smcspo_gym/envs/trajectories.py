@@ -196,3 +196,104 @@ def evaluate(trajectory: Trajectory, t: float, n: int) -> tuple[np.ndarray, np.n
             raise ValueError(f"trajectory returned a non-finite {name} at t={t}: {a}")
         arrays.append(a)
     return arrays[0], arrays[1], arrays[2]
+
+
+@dataclass
+class Multisine:
+    """A band-limited multisine per joint: ``q_j = centre_j + sum_i a_ij sin(i w0 t + phi_ij)``.
+
+    The exciting trajectories of identification work (Gaz et al. 2019's Panda, Swevers et al.'s
+    periodic excitation): harmonics ``i = 1 .. H`` of the base frequency ``w0``. The benchmark
+    draws the amplitudes and phases from a seed (:mod:`smcspo_gym.benchmark`). It starts at
+    ``q(0)`` with the velocity ``qd(0)`` (the env starts the arm on the reference).
+
+    Args:
+        centre: Per-joint centre, rad.
+        amplitude: ``(n, H)`` amplitudes, rad.
+        phase: ``(n, H)`` phases, rad.
+        omega: The base angular frequency ``w0``, rad/s.
+    """
+
+    centre: Sequence[float]
+    amplitude: Sequence[Sequence[float]]
+    phase: Sequence[Sequence[float]]
+    omega: float
+
+    def __post_init__(self) -> None:
+        self._centre = np.asarray(self.centre, dtype=float).ravel()
+        self._amplitude = np.asarray(self.amplitude, dtype=float)
+        self._phase = np.asarray(self.phase, dtype=float)
+        n = len(self._centre)
+        if self._amplitude.ndim != 2 or self._amplitude.shape[0] != n:
+            raise ValueError(f"amplitude must have shape ({n}, H), got {self._amplitude.shape}")
+        if self._phase.shape != self._amplitude.shape:
+            raise ValueError(
+                f"phase must have shape {self._amplitude.shape}, got {self._phase.shape}"
+            )
+        if not (math.isfinite(self.omega) and self.omega > 0):
+            raise ValueError(f"omega must be a positive frequency in rad/s, got {self.omega!r}")
+        self._w = self.omega * np.arange(1, self._amplitude.shape[1] + 1, dtype=float)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Bounds of ``|q - centre|``, ``|qd|``, ``|qdd|`` per joint: ``sum_i |a_i| (i w0)^k``."""
+        a = np.abs(self._amplitude)
+        return a.sum(axis=1), (a * self._w).sum(axis=1), (a * self._w**2).sum(axis=1)
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reference position, velocity and acceleration at time ``t`` (s)."""
+        arg = self._w * t + self._phase
+        s, c = np.sin(arg), np.cos(arg)
+        a = self._amplitude
+        return (
+            self._centre + (a * s).sum(axis=1),
+            (a * self._w * c).sum(axis=1),
+            -(a * self._w**2 * s).sum(axis=1),
+        )
+
+
+@dataclass
+class PointToPoint:
+    """Quintic moves between poses with rests between them, all joints moving together.
+
+    Segment ``m`` goes from ``poses[m]`` to ``poses[m + 1]`` in ``move_seconds[m]`` along
+    ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` (zero velocity and acceleration at both ends),
+    after a rest of ``rest_seconds``; the first rest starts at ``t = 0``. After the last move the
+    arm rests at the last pose. At rest the joints stick under Coulomb friction, and each move
+    makes them slip again (the regime the benchmark's ``point-to-point`` family tests).
+
+    Args:
+        poses: ``(M + 1, n)`` poses, rad.
+        move_seconds: ``M`` move durations, s (each > 0).
+        rest_seconds: The rest before each move, s (>= 0).
+    """
+
+    poses: Sequence[Sequence[float]]
+    move_seconds: Sequence[float]
+    rest_seconds: float
+
+    def __post_init__(self) -> None:
+        self._poses = np.asarray(self.poses, dtype=float)
+        self._moves = np.asarray(self.move_seconds, dtype=float).ravel()
+        if self._poses.ndim != 2 or len(self._poses) != len(self._moves) + 1:
+            raise ValueError("poses must be (M + 1, n) for M move_seconds")
+        if np.any(~np.isfinite(self._moves)) or np.any(self._moves <= 0):
+            raise ValueError(f"move_seconds must be positive, got {self._moves}")
+        if not (math.isfinite(self.rest_seconds) and self.rest_seconds >= 0):
+            raise ValueError(f"rest_seconds must be >= 0, got {self.rest_seconds!r}")
+        ends = np.cumsum(self.rest_seconds + self._moves)
+        self._starts = ends - self._moves  # each move's start
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reference position, velocity and acceleration at time ``t`` (s)."""
+        n = self._poses.shape[1]
+        for m, (start, length) in enumerate(zip(self._starts.tolist(), self._moves.tolist())):
+            if t < start:
+                return self._poses[m].copy(), np.zeros(n), np.zeros(n)
+            if t < start + length:
+                tau = (t - start) / length
+                s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+                sd = 30.0 * tau**2 * (1.0 - tau) ** 2 / length
+                sdd = 60.0 * tau * (1.0 - 3.0 * tau + 2.0 * tau**2) / length**2
+                delta = self._poses[m + 1] - self._poses[m]
+                return self._poses[m] + s * delta, sd * delta, sdd * delta
+        return self._poses[-1].copy(), np.zeros(n), np.zeros(n)

@@ -24,6 +24,7 @@ import numpy as np
 
 from smcspo_gym import ALL_ENV_IDS
 from smcspo_gym.agent_names import (  # the one registry of agent names
+    BASELINE_AGENTS,
     CLASSICAL_AGENTS,
     FACTORY_KIND,
     FEEDFORWARD_AGENTS,
@@ -34,6 +35,7 @@ from smcspo_gym.envs.robots import ROBOTS
 from smcspo_gym.episodes import Summary, Trace, rms, window_mask
 
 __all__ = [
+    "BASELINE_AGENTS",
     "CLASSICAL_AGENTS",
     "FACTORY_KIND",
     "OBSERVER_AGENTS",
@@ -87,6 +89,7 @@ class AgentSpec:
         """Whether this is a classical controller (built from a nominal model)."""
         return (
             self.kind in CLASSICAL_AGENTS
+            or self.kind in BASELINE_AGENTS
             or self.kind in OBSERVER_AGENTS
             or self.kind in FEEDFORWARD_AGENTS
         )

@@ -48,6 +48,7 @@ from smcspo_gym.agent_names import TRAINED_PREFIXES, loader, lookup  # noqa: F40
 from smcspo_gym.episodes import run_episode, summarise
 from smcspo_gym.evaluation.claims import claim_runs, eq47_sweep, paper_claims
 from smcspo_gym.evaluation.records import (
+    BASELINE_AGENTS,
     CLASSICAL_AGENTS,
     FACTORY_KIND,
     FEEDFORWARD_AGENTS,
@@ -91,7 +92,11 @@ def _build_classical(spec: AgentSpec, env: gym.Env, nominal: str) -> Any:
         from smcspo_gym.evaluation.calibration import feedforward_agent
 
         return feedforward_agent(spec.kind, env, nominal)  # smcspo-ff calibrates on env
-    cls, kwargs = CLASSICAL_AGENTS.get(spec.kind) or OBSERVER_AGENTS[spec.kind]
+    cls, kwargs = (
+        CLASSICAL_AGENTS.get(spec.kind)
+        or BASELINE_AGENTS.get(spec.kind)
+        or OBSERVER_AGENTS[spec.kind]
+    )
     if spec.kind in OBSERVER_AGENTS:
         from smcspo_gym.evaluation.observers import observer_kwargs
 

@@ -54,6 +54,8 @@ __all__ = [
 PROBE_TIMEOUT = 5.0
 
 OnRow = Callable[[dict[str, Any]], None]
+#: What runs one cell in a worker: a module-level function (it is pickled by name).
+Task = Callable[[Any], dict[str, Any]]
 #: What a local worker sends when it takes a cell, before its row.
 STARTED = "started"
 
@@ -92,8 +94,11 @@ def check_timeout(timeout: float | None) -> float | None:
     return float(timeout)
 
 
-def _worker(conn: Connection) -> None:
+def _worker(conn: Connection, task: Task = run_cell) -> None:
     """A local worker: run the cells the parent sends, send back each row; stop on ``None``.
+
+    ``task`` is what runs a cell (:func:`~smcspo_gym.sweep.cells.run_cell`, or another
+    module-level function of a cell that returns a row, such as the benchmark's).
 
     It ignores SIGINT: a Ctrl-C in the terminal reaches the whole process group, and the parent
     alone answers it (it kills its workers and reports once), instead of every worker printing
@@ -115,7 +120,7 @@ def _worker(conn: Connection) -> None:
             conn.send(STARTED)  # the episode's clock starts now, not at the worker's spawn
         except (BrokenPipeError, OSError):
             return
-        row = run_cell(cell)
+        row = task(cell)
         try:
             conn.send(row)
         except (BrokenPipeError, OSError):  # the parent is gone: the row is lost, not written
@@ -143,9 +148,9 @@ def _sigint_ignored() -> Iterator[None]:
 class _Slot:
     """One worker process and the cell it holds."""
 
-    def __init__(self, context: Any) -> None:
+    def __init__(self, context: Any, task: Task = run_cell) -> None:
         self.conn, child = context.Pipe(duplex=True)
-        self.process = context.Process(target=_worker, args=(child,), daemon=True)
+        self.process = context.Process(target=_worker, args=(child, task), daemon=True)
         with _sigint_ignored():  # inherited: the worker ignores SIGINT from its first instant
             self.process.start()
         child.close()
@@ -184,10 +189,12 @@ class LocalBackend:
         workers: int | None = None,
         start_method: str = "spawn",
         episode_timeout: float | None = None,
+        task: Task = run_cell,
     ) -> None:
         self.workers = int(workers or os.cpu_count() or 1)
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers!r}")
+        self.task = task
         self.context = multiprocessing.get_context(start_method)
         self.episode_timeout = check_timeout(episode_timeout)
 
@@ -200,7 +207,7 @@ class LocalBackend:
     def run(self, cells: Sequence[Cell], on_row: OnRow) -> None:
         """Run every cell; call ``on_row(row)`` in this process as each finishes."""
         queue = list(reversed(cells))
-        slots = [_Slot(self.context) for _ in range(min(self.workers, len(cells)))]
+        slots = [_Slot(self.context, self.task) for _ in range(min(self.workers, len(cells)))]
         try:
             for slot in slots:
                 if queue:
@@ -233,7 +240,7 @@ class LocalBackend:
                                 time.perf_counter() - slot.started,
                             )
                         )
-                        slots[index] = _Slot(self.context)
+                        slots[index] = _Slot(self.context, self.task)
                         if queue:
                             slots[index].give(queue.pop())
                         continue
@@ -263,7 +270,7 @@ class LocalBackend:
                             )
                         )
                         slot.conn.close()
-                        slots[index] = _Slot(self.context)
+                        slots[index] = _Slot(self.context, self.task)
                         if queue:
                             slots[index].give(queue.pop())
         except BaseException:  # Ctrl-C or an error in on_row: the workers go at once
@@ -314,9 +321,12 @@ class RayBackend:
 
     name = "ray"
 
-    def __init__(self, workers: int | None = None, address: str | None = None) -> None:
+    def __init__(
+        self, workers: int | None = None, address: str | None = None, task: Task = run_cell
+    ) -> None:
         self.workers = int(workers or os.cpu_count() or 1)
         self.address = address
+        self.task = task
         self._started_here = False
 
     def connect(self) -> None:
@@ -370,7 +380,7 @@ class RayBackend:
         ray = self.import_ray()
         self.connect()
         try:
-            task = ray.remote(num_cpus=1, max_retries=0)(run_cell)
+            task = ray.remote(num_cpus=1, max_retries=0)(self.task)
             started = time.perf_counter()
             pending = {task.remote(cell): cell for cell in cells}
             while pending:
@@ -400,6 +410,7 @@ def make_backend(
     workers: int | None = None,
     address: str | None = None,
     episode_timeout: float | None = None,
+    task: Task = run_cell,
 ) -> Any:
     """The backend of ``--backend name``.
 
@@ -409,6 +420,7 @@ def make_backend(
         address: A Ray cluster's address (Ray only).
         episode_timeout: The local backend's episode timeout, s (``None``: the default of
             :func:`episode_timeout`; ``0``: none).
+        task: What runs one cell (default :func:`~smcspo_gym.sweep.cells.run_cell`).
 
     Raises:
         ValueError: For an unknown name, an ``address`` with the local backend, a bad timeout,
@@ -419,7 +431,7 @@ def make_backend(
     if name == "local":
         if address:
             raise ValueError("--address is for --backend ray")
-        return LocalBackend(workers, episode_timeout=episode_timeout)
+        return LocalBackend(workers, episode_timeout=episode_timeout, task=task)
     if episode_timeout is not None and name == "ray":
         raise ValueError(
             "--episode-timeout is for --backend local (a Ray task is not timed; stop a hung "
@@ -428,5 +440,5 @@ def make_backend(
     if name == "ray":
         RayBackend.import_ray()
         probe_ray_address(address)
-        return RayBackend(workers, address)
+        return RayBackend(workers, address, task)
     raise ValueError(f"unknown backend {name!r}; backends are: {', '.join(BACKENDS)}")
