@@ -20,6 +20,7 @@ nav:
   - Agents and observers: agents.md
   - Your own arm: arms.md
   - Results:
+      - "Leaderboard: the track-v1 benchmark": leaderboard.md
       - Reproducing the paper: paper.md
       - Observer benchmark: observer-benchmark.md
       - Classical baselines: baselines.md

@@ -129,12 +129,6 @@ class AgentName:
 AGENT_NAMES: tuple[AgentName, ...] = (
     AgentName("smcspo", "classical", "SMCSPO, eqs. (21)-(37), on the encoders only"),
     AgentName("smcspo-so", "classical", "SMCSPO on the sliding observer of eq. (15)"),
-    AgentName(
-        "pd-fd",
-        "classical",
-        "PD on finite-differenced positions, gains from lambda_d; no model, no observer (the "
-        "benchmark's 0 anchor)",
-    ),
     AgentName("smc", "classical", "SMC, eq. (53), on measured velocity", velocity=True),
     AgentName("ctm", "classical", "the computed-torque method, eq. (54)", velocity=True),
     AgentName(
@@ -159,6 +153,12 @@ AGENT_NAMES: tuple[AgentName, ...] = (
             "knows, so a residual trained on it could not be used; use smcspo-ff (the levels "
             "one calibration episode identifies)"
         ),
+    ),
+    AgentName(
+        "pd-fd",
+        "classical",
+        "PD on finite-differenced positions, gains from lambda_d; no model, no observer (the "
+        "benchmark's 0 anchor)",
     ),
     AgentName(
         "residual:PATH",

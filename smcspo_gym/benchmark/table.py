@@ -244,11 +244,19 @@ def markdown(board: dict[str, Any]) -> str:
     return "\n".join(head) + "\n"
 
 
-def write_markdown(board: dict[str, Any], path: Path) -> None:
-    """Write the Markdown into ``path``: between its generated block's lines if it has them."""
+def write_markdown(board: dict[str, Any], path: Path, figure: str | None = None) -> None:
+    """Write the Markdown into ``path``: between its generated block's lines if it has them.
+
+    Args:
+        board: :func:`leaderboard`'s result.
+        path: The Markdown file.
+        figure: The figure's path relative to ``path``'s folder, shown under the table.
+    """
     from smcspo_gym import io
 
     text = markdown(board)
+    if figure:
+        text += f"\n![Score against control activity]({figure})\n"
     target = Path(path)
     page = target.read_text(encoding="utf-8") if target.exists() else ""
     if BEGIN in page and END in page:

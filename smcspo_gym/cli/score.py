@@ -16,6 +16,7 @@ if an episode does not reproduce.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -166,10 +167,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         board = leaderboard(args.dirs)
         emit(markdown(board))
-        if args.markdown:
-            write_markdown(board, args.markdown)
         if args.plot:
             plot(board, args.plot)
+        if args.markdown:
+            figure = None
+            if args.plot:
+                figure = os.path.relpath(args.plot.resolve(), args.markdown.resolve().parent)
+            write_markdown(board, args.markdown, figure)
         return 0
     except (ValueError, FileNotFoundError, ImportError) as exc:
         return _fail(exc)

@@ -1,0 +1,118 @@
+"""Generate the committed track-v1 entries and the leaderboard page, by the installed smcspo-score.
+
+    python scripts/make_leaderboard.py                      # every entry, then the table
+    python scripts/make_leaderboard.py --only smcspo pd-fd  # some entries, then the table
+    python scripts/make_leaderboard.py --table-only         # the table from what is there
+    python scripts/make_leaderboard.py --check              # check --sample 1 on every entry
+    python scripts/make_leaderboard.py --runs /work/runs    # where sac-residual-s0..4 are
+
+Each entry is ``smcspo-score run SPEC --out leaderboard/track-v1/NAME --workers 2 --quiet``
+(resumable: rerunning skips the episodes already written), then
+
+    smcspo-score table leaderboard/track-v1/* --markdown docs/leaderboard.md \
+        --plot docs/leaderboard.png
+
+fills the page's generated block and the figure. The SAC residual of ``smcspo-train`` is one
+entry per training seed (``sac-residual-s0`` ... ``-s4``, each a ``smcspo-train --seed N`` run
+with the defaults), its training seed and budget in its manifest; its model is copied to
+``leaderboard/models/`` and committed with it; a seed whose run folder has no ``model.zip`` yet
+is skipped with a message. Run from the repository's top folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BOARD = ROOT / "leaderboard" / "track-v1"
+MODELS = ROOT / "leaderboard" / "models"
+PAGE = ROOT / "docs" / "leaderboard.md"
+FIGURE = ROOT / "docs" / "leaderboard.png"
+OBSERVERS = ("so", "spo", "eso", "dob", "tde", "hgo", "levant", "kalman")
+RESIDUAL_SEEDS = (0, 1, 2, 3, 4)
+
+#: ``(entry folder name, agent spec)``: the anchors, the paper's agents, both laws on each of
+#: the eight observers (the table shows which is best on each), the feedforward baseline, and
+#: the privileged references (``ctm`` reads the tachometer; ``smcspo-ff-oracle`` the true
+#: friction). ``ctm:eso`` is ``adrc``.
+CLASSICAL: tuple[tuple[str, str], ...] = (
+    ("pd-fd", "pd-fd"),
+    ("smcspo", "smcspo"),
+    ("smcspo-so", "smcspo-so"),
+    ("smc", "smc"),
+    ("ctm", "ctm"),
+    ("adrc", "adrc"),
+    *((f"smc-{o}", f"smc:{o}") for o in OBSERVERS),
+    *((f"ctm-{o}", f"ctm:{o}") for o in OBSERVERS if o != "eso"),
+    ("smcspo-ff", "smcspo-ff"),
+    ("smcspo-ff-oracle", "smcspo-ff-oracle"),
+)
+
+
+def entries(runs: Path) -> list[tuple[str, str]]:
+    """Every entry: the classical ones and the SAC residual seeds whose model exists.
+
+    A residual's ``model.zip`` and ``config.json`` are copied to ``leaderboard/models/NAME/``
+    (committed with the entries, so that ``smcspo-score check`` finds them on any checkout), and
+    the spec names that folder relative to the repository's top.
+    """
+    found = list(CLASSICAL)
+    for seed in RESIDUAL_SEEDS:
+        name = f"sac-residual-s{seed}"
+        run, kept = runs / name, MODELS / name
+        if (run / "model.zip").is_file():
+            kept.mkdir(parents=True, exist_ok=True)
+            for file in ("model.zip", "config.json"):
+                shutil.copyfile(run / file, kept / file)
+        if (kept / "model.zip").is_file():
+            found.append((name, f"residual:{kept.relative_to(ROOT)}"))
+        else:
+            print(f"skipped {name}: no {run / 'model.zip'} yet", file=sys.stderr)
+    return found
+
+
+def sh(*command: str) -> None:
+    """Run a command, echoed; stop on a failure."""
+    print("$", " ".join(command), file=sys.stderr, flush=True)
+    done = subprocess.run(command, cwd=ROOT)
+    if done.returncode:
+        raise SystemExit(f"{command[0]} exited with status {done.returncode}")
+
+
+def main() -> int:
+    """Run the entries asked for, then the table."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--only", nargs="+", default=None, metavar="NAME", help="entry names")
+    p.add_argument("--runs", type=Path, default=Path("/work/runs"), help="the residual runs")
+    p.add_argument("--workers", default="2", help="smcspo-score run --workers (default 2)")
+    p.add_argument("--table-only", action="store_true", help="only the table and the figure")
+    p.add_argument("--check", action="store_true", help="check --sample 1 on every entry")
+    args = p.parse_args()
+    chosen = [e for e in entries(args.runs) if args.only is None or e[0] in args.only]
+    if not args.table_only and not args.check:
+        for name, spec in chosen:
+            sh(
+                "smcspo-score",
+                "run",
+                spec,
+                "--out",
+                str(BOARD / name),
+                "--workers",
+                args.workers,
+                "--quiet",
+            )
+    if args.check:
+        for name, _ in chosen:
+            sh("smcspo-score", "check", str(BOARD / name), "--sample", "1")
+        return 0
+    folders = sorted(str(f) for f in BOARD.iterdir() if (f / "manifest.json").is_file())
+    sh("smcspo-score", "table", *folders, "--markdown", str(PAGE), "--plot", str(FIGURE))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
