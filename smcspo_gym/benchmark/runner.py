@@ -22,7 +22,6 @@ from smcspo_gym.benchmark import entry
 from smcspo_gym.benchmark.episode import (
     EpisodeCell,
     cell_id,
-    failed_episode_row,
     run_episode_row,
 )
 from smcspo_gym.benchmark.track_v1 import Protocol, protocol
@@ -65,8 +64,13 @@ def _describe(agent: str, proto: Protocol, declared: str | None) -> dict[str, An
     if spec.kind in ("residual", "rl"):
         assert spec.path is not None
         hyper, training, env_id = entry.trained_details(spec.path)
-        if env_id:
-            arms = [a for a in arms if a == env_id] or arms
+        if env_id and env_id not in arms:
+            raise ValueError(
+                f"{agent!r} was trained on {env_id}, which {proto.version} does not hold "
+                f"(its arms: {', '.join(arms)})"
+            )
+        if env_id:  # a trained policy covers the arm it was trained on
+            arms = [env_id]
     elif spec.classical:
         hyper = {
             "gains": "the defaults: the paper's design rule (eqs. (39), (43), (47))",
@@ -125,13 +129,6 @@ def _open_folder(out: Path, proto: Protocol, agent: str) -> dict[str, Any] | Non
     return None
 
 
-def _normalize(row: dict[str, Any], cell: EpisodeCell) -> dict[str, Any]:
-    """A backend's failed row (a dead worker, a timeout) as an episode row."""
-    if "status" not in row:
-        return row
-    return failed_episode_row(cell, f"error: {row.get('error')}", row.get("wall_seconds", 0), 0)
-
-
 def run_entry(
     agent: str,
     out: Path,
@@ -153,6 +150,11 @@ def run_entry(
         address: A Ray cluster's address (runs on Ray).
         information: A ``MODULE:FACTORY``'s declared information class.
         progress: Called with ``(done, planned)`` after each episode.
+
+    Returns:
+        The manifest as written, and under ``"lost"`` (not written) the episodes the backend
+        lost (a worker that died, an episode past its timeout): they are not rows, so that a
+        resume runs them again. An agent's own error is a row (a failed episode).
 
     Raises:
         ValueError: For a bad agent, protocol or folder.
@@ -184,10 +186,13 @@ def run_entry(
         return manifest
 
     entry.write_manifest(out, manifest)
-    by_key = {c.key: c for c in todo}
+    lost: list[str] = []
 
     def on_row(row: dict[str, Any]) -> None:
-        entry.append_row(out, _normalize(row, by_key[row["key"]]))
+        if "status" in row:  # the backend lost the episode (a dead worker, a timeout): not a
+            lost.append(f"{row['key']}: {row.get('error')}")  # result; a resume reruns it
+            return
+        entry.append_row(out, row)
         count[0] += 1
         if progress is not None:
             progress(count[0], len(cells))
@@ -205,6 +210,7 @@ def run_entry(
             backend.run(todo, on_row)
     finally:
         finish()
+    manifest["lost"] = lost
     return manifest
 
 

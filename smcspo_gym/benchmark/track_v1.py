@@ -7,10 +7,11 @@ leaderboard never mixes two versions' entries (:func:`smcspo_gym.benchmark.table
 
 The cells are arm x reference x condition (3 x 3 x 6 = 54), each run on :data:`TRACK_V1`'s
 five evaluation seeds: 270 episodes of 6 s per entry. Measured on the 2-core machine this suite
-is developed on, a classical agent costs about 0.4 CPU-s per episode (SMCSPO; the PUMA at
-600 Hz, the Panda's seven joints at 1 kHz), about 2 CPU-min per entry, under the 5 CPU-min
-budget; ``--workers`` runs the episodes in parallel (the manifest records the wall and CPU time
-of each entry).
+is developed on (under a load of about 10, other work running), SMCSPO's 270 episodes cost
+147 CPU-s (0.55 CPU-s each, the Panda's seven joints at 1 kHz the dearest), plus a few CPU-s
+per worker's start: about 2.5 CPU-min per classical entry, under the 5 CPU-min budget (an
+observer law costs more per step; ``smcspo-ff`` adds a calibration episode per episode). The
+manifest records each entry's wall and CPU time; ``--workers`` runs the episodes in parallel.
 
 ``--quick`` is :data:`QUICK`: one arm, two references, two conditions, two seeds and 2 s
 episodes, for CI and smoke tests. Its scores are not comparable with ``track-v1``'s, and its
@@ -171,20 +172,42 @@ class Protocol:
 
 
 _PAPER_MOTION = (
-    "the paper's references scaled up (their peaks: 0.17-0.68 rad, 0.27-0.53 rad/s, "
-    "0.43-0.84 rad/s^2); the env's velocity limit is a divergence guard, not a rated speed"
+    "about twice the paper references' peaks (0.17-0.68 rad, 0.27-0.53 rad/s, 0.43-0.84 rad/s^2): "
+    "the regime the paper's gains are designed for, stretched; the env's velocity limit is a "
+    "divergence guard, not a rated speed"
 )
+#: Franka Emika's datasheet limits of the Panda's joints (speed, rad/s; acceleration, rad/s^2).
+PANDA_SPEED = (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61)
+PANDA_ACCELERATION = (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0)
 ARMS: tuple[Arm, ...] = (
-    Arm("SCARA-v0", "paper", (0.6, 0.6), (1.5, 1.5), (6.0, 6.0), 2.0, _PAPER_MOTION),
-    Arm("PUMA560-v0", "paper", (0.6,) * 3, (1.5,) * 3, (6.0,) * 3, 2.5, _PAPER_MOTION),
+    Arm(
+        "SCARA-v0",
+        "paper",
+        (0.4, 0.4),
+        (0.6, 0.6),
+        (1.5, 1.5),
+        2.0,
+        _PAPER_MOTION + "; rated payload: none published, 2 kg (40 % of link 2's 5 kg)",
+    ),
+    Arm(
+        "PUMA560-v0",
+        "paper",
+        (0.4,) * 3,
+        (0.6,) * 3,
+        (1.5,) * 3,
+        2.5,
+        _PAPER_MOTION + "; rated payload 2.5 kg (Unimation's PUMA 560)",
+    ),
     Arm(
         "Panda-v0",
         "rigid",
-        (0.6,) * 7,
-        (2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61),
-        (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0),
+        (0.4,) * 7,
+        tuple(0.5 * v for v in PANDA_SPEED),
+        tuple(0.5 * a for a in PANDA_ACCELERATION),
         3.0,
-        "Franka Emika's datasheet: joint speed and acceleration limits, 3 kg payload",
+        "half of Franka Emika's datasheet speed and acceleration limits (the env ends an "
+        "episode at the datasheet speed: a reference at 80 % of it leaves the tracking no "
+        "margin); rated payload 3 kg",
     ),
 )
 REFERENCES: tuple[Reference, ...] = (

@@ -136,13 +136,15 @@ def _run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
+    for line in manifest["lost"]:
+        print(f"{PROG}: not run (rerun to resume): {line}", file=sys.stderr)
     emit(
         f"{manifest['agent']}: {manifest['episodes_done']}/{manifest['episodes_planned']} "
         f"episodes of {manifest['protocol']} ({manifest['information']}), "
         f"{manifest['cpu_seconds']:.1f} CPU-s in the episodes, {manifest['wall_seconds']:.1f} s "
         "wall" + (f"; {QUICK_NOTE}" if manifest["quick"] else "")
     )
-    return 0
+    return 1 if manifest["lost"] else 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
