@@ -107,17 +107,17 @@ def _default_out(agent: str) -> Path:
 def _run(args: argparse.Namespace) -> int:
     from smcspo_gym.benchmark.runner import QUICK_NOTE, run_entry
 
-    bar = None
-    if not args.quiet:
-        from tqdm import tqdm
-
-        bar = tqdm(total=0, unit="episode", desc=args.agent, file=sys.stderr)
+    bars: list = []  # made at the first episode: no bar before the input is checked
 
     def progress(done: int, planned: int) -> None:
-        if bar is not None:
-            bar.total = planned
-            bar.n = done
-            bar.refresh()
+        if args.quiet:
+            return
+        if not bars:
+            from tqdm import tqdm
+
+            bars.append(tqdm(total=planned, unit="episode", desc=args.agent, file=sys.stderr))
+        bars[0].n = done
+        bars[0].refresh()
 
     try:
         manifest = run_entry(
@@ -134,7 +134,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"{PROG}: interrupted: rerun the same command to resume", file=sys.stderr)
         return 130
     finally:
-        if bar is not None:
+        for bar in bars:
             bar.close()
     for line in manifest["lost"]:
         print(f"{PROG}: not run (rerun to resume): {line}", file=sys.stderr)
