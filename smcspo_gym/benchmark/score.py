@@ -61,14 +61,17 @@ def episode_score(
         floor: The lowest score.
 
     Raises:
-        ValueError: For anchors that give no scale (``e_low <= e_ref`` or not positive).
+        ValueError: For anchors that give no scale (``e_low <= e_ref`` or not positive), or an
+            error that is not positive.
     """
     if not (0.0 < e_ref < e_low and math.isfinite(e_low)):
         raise ValueError(
             f"no score scale: need 0 < e_ref < e_low, got e_ref={e_ref}, e_low={e_low}"
         )
-    if error is None or not math.isfinite(error) or error <= 0.0:
-        return floor if (failed or error is None or not math.isfinite(error)) else math.inf
+    if error is None or not math.isfinite(error):
+        return floor
+    if error <= 0.0:
+        raise ValueError(f"a tracking error must be positive, got {error}")
     score = 100.0 * math.log(e_low / error) / math.log(e_low / e_ref)
     if failed:
         score = min(score, 0.0)

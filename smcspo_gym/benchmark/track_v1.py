@@ -13,8 +13,8 @@ per worker's start: about 2.5 CPU-min per classical entry, under the 5 CPU-min b
 observer law costs more per step; ``smcspo-ff`` adds a calibration episode per episode). The
 manifest records each entry's wall and CPU time; ``--workers`` runs the episodes in parallel.
 
-``--quick`` is :data:`QUICK`: one arm, two references, two conditions, two seeds and 2 s
-episodes, for CI and smoke tests. Its scores are not comparable with ``track-v1``'s, and its
+``--quick`` is :data:`QUICK`: one arm (the PUMA), two references, two conditions, two seeds
+and 2 s episodes, for CI and smoke tests. Its scores are not comparable with ``track-v1``'s, and its
 manifest says so (``"quick": true``); the leaderboard refuses to mix it with full entries.
 """
 
@@ -276,7 +276,7 @@ QUICK = Protocol(
     version="track-v1-quick",
     base_version="track-v1",
     quick=True,
-    arms=ARMS[:1],
+    arms=ARMS[1:2],
     references=(REFERENCES[0], REFERENCES[2]),
     conditions=(CONDITIONS[0], CONDITIONS[3]),
     seeds=(0, 1),

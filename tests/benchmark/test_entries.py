@@ -80,9 +80,12 @@ def test_a_quick_entry_is_labelled_not_comparable_and_validates(quick, capsys):
 def test_the_anchors_score_0_and_100_and_the_table_is_bit_reproducible(quick, tmp_path):
     board = leaderboard([quick / "pd-fd", quick / "smcspo"])
     by = {e["agent"]: e for e in board["entries"]}
-    if board["cells"]:
-        assert by["smcspo"]["iqm"] == pytest.approx(100.0, abs=30)
-        assert by["smcspo"]["poi"] == pytest.approx(0.5)
+    assert board["cells"] == len(QUICK.cells()) and board["degenerate_cells"] == []
+    # per episode around the cell's mean: the IQM of the anchors is near 0 and 100
+    assert by["pd-fd"]["iqm"] == pytest.approx(0.0, abs=3.0)
+    assert by["smcspo"]["iqm"] == pytest.approx(100.0, abs=3.0)
+    assert by["smcspo"]["poi"] == pytest.approx(0.5) and by["pd-fd"]["poi"] == 0.0
+    assert by["smcspo"]["ranked"] and by["pd-fd"]["failure_rate"] == 0.0
     page = tmp_path / "page.md"
     page.write_text(f"# Board\n\n{BEGIN}\nold\n{END}\n\ntail\n")
     write_markdown(board, page)
@@ -177,7 +180,7 @@ def test_resume_after_sigint_gives_the_rows_of_an_uninterrupted_run(quick, tmp_p
     manifest, rows = read_entry(out)
     assert not manifest["complete"] and 1 <= len(rows) < manifest["episodes_planned"]
     with open(log, "a") as handle:  # a torn last line, as a kill -9 mid-write leaves
-        handle.write('{"key": "SCARA-v0/paper/noise/1", "arm": "SCA')
+        handle.write('{"key": "PUMA560-v0/paper/noise/1", "arm": "PUM')
     again = _cli(
         ["run", "smcspo", "--quick", "--workers", "1", "--quiet", "--out", str(out)], tmp_path
     )

@@ -45,6 +45,8 @@ def test_a_failed_episode_scores_as_e_low_or_worse_and_the_floor_bounds_it():
     assert episode_score(None, E_LOW, E_REF, True) == -100.0
     assert episode_score(math.inf, E_LOW, E_REF, True) == -100.0
     assert episode_score(E_LOW * 1e6, E_LOW, E_REF, True, floor=-100.0) == -100.0
+    with pytest.raises(ValueError, match="positive"):
+        episode_score(0.0, E_LOW, E_REF, False)
 
 
 def test_no_scale_is_refused_and_degenerate_cells_are_found():
