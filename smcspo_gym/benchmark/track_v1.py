@@ -7,9 +7,10 @@ leaderboard never mixes two versions' entries (:func:`smcspo_gym.benchmark.table
 
 The cells are arm x reference x condition (3 x 3 x 6 = 54), each run on :data:`TRACK_V1`'s
 five evaluation seeds: 270 episodes of 6 s per entry. Measured on the 2-core machine this suite
-is developed on (under a load of about 10, other work running), SMCSPO's 270 episodes cost
-147 CPU-s (0.55 CPU-s each, the Panda's seven joints at 1 kHz the dearest), plus a few CPU-s
-per worker's start: about 2.5 CPU-min per classical entry, under the 5 CPU-min budget (an
+is developed on (under a load of about 12, other work running), ``smcspo-score run smcspo
+--workers 2`` cost 144 CPU-s in all (143 CPU-s in its 270 episodes, 0.53 CPU-s each, the
+Panda's seven joints at 1 kHz the dearest) and 9.4 min of wall time: about 2.4 CPU-min per
+classical entry, under the 5 CPU-min budget (an
 observer law costs more per step; ``smcspo-ff`` adds a calibration episode per episode). The
 manifest records each entry's wall and CPU time; ``--workers`` runs the episodes in parallel.
 
