@@ -269,6 +269,7 @@ def write_markdown(board: dict[str, Any], path: Path, figure: str | None = None)
 def plot(board: dict[str, Any], path: Path) -> None:
     """Score against activity with the intervals, the Pareto front drawn, into ``path`` (PNG)."""
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -298,9 +299,22 @@ def plot(board: dict[str, Any], path: Path) -> None:
         )
     front = sorted((r["activity"], r["iqm"]) for r in board["entries"] if r["pareto"])
     if front:
-        ax.step(*zip(*front), where="post", color="0.4", lw=1, ls="--", label="Pareto front")
+        xs, ys = zip(*front)
+        ax.step(
+            xs,
+            ys,
+            where="post",
+            color="0.4",
+            lw=1,
+            ls="--",
+            marker="o",
+            mfc="none",
+            ms=11,
+            label="Pareto front",
+        )
         ax.legend(fontsize=8)
     ax.set_xscale("log")
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("median control activity (torque change per step / torque limit)")
     ax.set_ylabel("IQM score (0: pd-fd, 100: SMCSPO)")
     ax.set_title(f"{board['protocol']}: filled = ranked (position-only), open = references")
