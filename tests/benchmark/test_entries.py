@@ -213,8 +213,9 @@ def test_a_bring_your_own_agent_runs_through_the_protocol_and_shows_in_the_table
 def test_an_episode_whose_worker_dies_is_no_row_and_a_resume_runs_it(tmp_path):
     (tmp_path / "dying.py").write_text(
         "import os\nfrom agents import SMCSPO\n\n\ndef make(env):\n"
-        "    if env.unwrapped.options.encoder_noise > 0 and not os.path.exists('healed'):\n"
-        "        os._exit(3)  # the worker dies in the noise cells\n"
+        "    if env.unwrapped.options.encoder_noise > 0 and not os.path.exists('died'):\n"
+        "        open('died', 'w').close()\n"
+        "        os._exit(3)  # the worker dies, once, in a noise cell\n"
         "    return SMCSPO.from_env(env)\n"
     )
     out = tmp_path / "dying-entry"
@@ -223,9 +224,8 @@ def test_an_episode_whose_worker_dies_is_no_row_and_a_resume_runs_it(tmp_path):
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 1 and "not run (rerun to resume)" in err
     manifest, rows = read_entry(out)
-    assert not manifest["complete"] and all("noise" not in r["key"] for r in rows)
-    assert len(rows) == manifest["episodes_planned"] // 2
-    (tmp_path / "healed").write_text("")
+    assert not manifest["complete"] and len(rows) == manifest["episodes_planned"] - 1
+    assert all(r["failure"] is None for r in rows)  # the lost episode is no failed row
     again = _cli(args, tmp_path, extra_path=tmp_path)
     _, err = again.communicate(timeout=300)
     assert again.returncode == 0, err
