@@ -39,20 +39,28 @@ def test_every_listed_package_is_a_folder_of_the_source_tree() -> None:
 
 
 def test_every_c_extension_is_listed_optional_and_without_fused_multiply_add() -> None:
-    """The three extensions and their C twins' contract: -ffp-contract=off where bits matter.
+    """The five extensions and their C twins' contract: -ffp-contract=off where bits matter.
 
     ``_substeps.c`` and ``agents/_kernel.c`` share ``agents/smallmat.h``: both find it through
     their include dirs, and the wheel and the sdist carry it (the ``agents`` package data).
     """
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     modules = {m["name"]: m for m in config["ext-modules"]}
-    assert set(modules) == {"smcspo_gym.sim._substeps", "smcspo_gym.sim._rigid", "agents._kernel"}
+    assert set(modules) == {
+        "smcspo_gym.sim._substeps",
+        "smcspo_gym.sim._rigid",
+        "agents._kernel",
+        "agents._laws",
+        "agents.observers._steps",
+    }
     for module in modules.values():
         assert module["optional"] is True
         for source in module["sources"]:
             assert (ROOT / source).is_file()
+    # every twin of a Python loop (all but _rigid, which is checked to 1e-12, not bit for bit)
+    for name in set(modules) - {"smcspo_gym.sim._rigid"}:
+        assert "-ffp-contract=off" in modules[name]["extra-compile-args"], name
     for name in ("smcspo_gym.sim._substeps", "agents._kernel"):
-        assert "-ffp-contract=off" in modules[name]["extra-compile-args"]
         assert "agents" in modules[name]["include-dirs"]
         assert "agents/smallmat.h" in modules[name]["depends"]
     for source in ("smcspo_gym/sim/_substeps.c", "agents/_kernel.c"):
