@@ -224,11 +224,16 @@ def _trained_information(path: str) -> str:
 def trained_details(path: str) -> tuple[dict[str, Any], dict[str, Any], str | None]:
     """``(hyperparameters, training, env id)`` of a trained policy, from its ``config.json``.
 
-    The training record holds the seed and the budget (timesteps, parallel envs, algorithm).
+    The training record holds the seed, the protocol it trained on (``None``: the randomised
+    eq. (57) references) and the budget: timesteps and parallel envs from ``config.json``, and,
+    where the run folder has a ``budget.json`` (:mod:`smcspo_gym.rl.budget`), the steps trained,
+    the wall and CPU time summed over its sessions and the machine of its last session.
     """
+    from smcspo_gym.rl.budget import read_budget
     from smcspo_gym.rl.run_dir import read_config, resolve_model_path
 
-    config = read_config(resolve_model_path(path)[1])
+    config_path = resolve_model_path(path)[1]
+    config = read_config(config_path)
     residual = config.get("residual") or {}
     hyper = {
         "algo": config.get("algo"),
@@ -236,5 +241,17 @@ def trained_details(path: str) -> tuple[dict[str, Any], dict[str, Any], str | No
         "residual": {k: v for k, v in residual.items() if k != "base_kwargs"},
         "train_env_kwargs": config.get("train_env_kwargs", {}),
     }
-    budget = {"timesteps": config.get("timesteps"), "n_envs": config.get("n_envs")}
-    return hyper, {"seed": config.get("seed"), "budget": budget}, config.get("env_id")
+    if config.get("base_lambda_scale", 1.0) != 1.0:
+        hyper["base_lambda_scale"] = config["base_lambda_scale"]
+    budget: dict[str, Any] = {"timesteps": config.get("timesteps"), "n_envs": config.get("n_envs")}
+    spent = read_budget(Path(config_path).parent)
+    if spent is not None:
+        budget |= {
+            "timesteps_trained": spent["timesteps"],
+            "wall_seconds": spent["wall_s"],
+            "cpu_seconds": spent["cpu_s"],
+            "sessions": len(spent["sessions"]),
+            "machine": spent["sessions"][-1]["machine"] if spent["sessions"] else None,
+        }
+    training = {"seed": config.get("seed"), "protocol": config.get("protocol"), "budget": budget}
+    return hyper, training, config.get("env_id")

@@ -34,7 +34,13 @@ QUICK_NOTE = "a --quick subset: its score is not comparable with the full protoc
 
 
 def plan(proto: Protocol, agent: str, arms: Sequence[str]) -> list[EpisodeCell]:
-    """The episodes of ``agent`` on the protocol's cells of ``arms``, in the protocol's order."""
+    """The episodes of ``agent`` on the protocol's cells of ``arms``, in the protocol's order.
+
+    An arm of the base protocol outside a quick subset's (a trained policy's own arm) gets the
+    subset's references, conditions and seeds.
+    """
+    base = [a.env_id for a in protocol(proto.base_version).arms]
+    ordered = [a for a in base if a in arms]
     return [
         EpisodeCell(
             cell_id(env_id, ref, cond, seed),
@@ -47,8 +53,9 @@ def plan(proto: Protocol, agent: str, arms: Sequence[str]) -> list[EpisodeCell]:
             seed,
             proto.episode_seconds,
         )
-        for env_id, ref, cond in proto.cells()
-        if env_id in arms
+        for env_id in ordered
+        for ref in (r.name for r in proto.references)
+        for cond in (c.name for c in proto.conditions)
         for seed in proto.seeds
     ]
 
@@ -64,10 +71,11 @@ def _describe(agent: str, proto: Protocol, declared: str | None) -> dict[str, An
     if spec.kind in ("residual", "rl"):
         assert spec.path is not None
         hyper, training, env_id = entry.trained_details(spec.path)
-        if env_id and env_id not in arms:
+        held = [a.env_id for a in protocol(proto.base_version).arms]
+        if env_id and env_id not in held:
             raise ValueError(
                 f"{agent!r} was trained on {env_id}, which {proto.version} does not hold "
-                f"(its arms: {', '.join(arms)})"
+                f"(its arms: {', '.join(held)})"
             )
         if env_id:  # a trained policy covers the arm it was trained on
             arms = [env_id]

@@ -17,6 +17,13 @@ manifest records each entry's wall and CPU time; ``--workers`` runs the episodes
 ``--quick`` is :data:`QUICK`: one arm (the PUMA), two references, two conditions, two seeds
 and 2 s episodes, for CI and smoke tests. Its scores are not comparable with ``track-v1``'s, and its
 manifest says so (``"quick": true``); the leaderboard refuses to mix it with full entries.
+A trained policy covers the arm it was trained on: its quick run takes the same subset on that
+arm (:meth:`Protocol.arm` finds every arm of the base protocol).
+
+**Training seeds.** ``smcspo-train --protocol track-v1`` draws its training references from the
+same families, conditions and generator (:func:`~smcspo_gym.benchmark.references.draw_rng`) with
+seeds from :data:`TRAINING_SEEDS` only, a range that no evaluation seed is in: a trained policy
+never sees one of the references it is scored on.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ from typing import Any
 __all__ = [
     "PROTOCOLS",
     "QUICK",
+    "TRAINING_SEEDS",
     "TRACK_V1",
     "Arm",
     "Condition",
@@ -136,6 +144,8 @@ class Protocol:
         for arm in self.arms:
             if arm.env_id == env_id:
                 return arm
+        if self.quick:  # a trained policy's quick run is on its own arm
+            return PROTOCOLS[self.base_version].arm(env_id)
         raise ValueError(f"{env_id!r} is no arm of {self.version}")
 
     def reference(self, name: str) -> Reference:
@@ -285,6 +295,10 @@ QUICK = Protocol(
     window_start=0.5,
     bootstrap_samples=500,
 )
+
+#: The seeds of ``smcspo-train --protocol``'s training references: from 1 000 000 up, disjoint
+#: from every protocol's evaluation seeds (``Protocol.seeds``, small integers; a test checks).
+TRAINING_SEEDS = range(1_000_000, 1_000_000 + 2**31)
 
 #: The protocols by name.
 PROTOCOLS: dict[str, Protocol] = {"track-v1": TRACK_V1}

@@ -6,6 +6,7 @@ Argument parsing only; the work is :func:`smcspo_gym.rl.train.train`. Examples::
     smcspo-train --env PUMA560-v0 --algo sac --no-residual --out runs/sac-pure
     smcspo-train --out runs/sac-residual --resume
     smcspo-train --base ctm:tde --torque-change-penalty 100 --out runs/sac-smooth
+    smcspo-train --protocol track-v1 --env Panda-v0 --seed 1 --out runs/panda-s1
 """
 
 from __future__ import annotations
@@ -178,7 +179,41 @@ def build_parser() -> argparse.ArgumentParser:
         help="no progress bar or progress lines (the final results table is still printed)",
     )
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    add_protocol_arguments(p)
     return p
+
+
+def add_protocol_arguments(p: argparse.ArgumentParser) -> None:
+    """``--protocol`` and ``--base-lambda-scale`` (issue 27: training for the benchmark)."""
+    from smcspo_gym.benchmark import PROTOCOLS
+
+    p.add_argument(
+        "--protocol",
+        default=None,
+        choices=tuple(PROTOCOLS),
+        help="train on a benchmark protocol's reference families and conditions, with "
+        "training seeds disjoint from its evaluation seeds, each episode the protocol's length "
+        "(default: the randomised eq. (57) references and payloads); the run folder scores "
+        "with smcspo-score run residual:OUT",
+    )
+    p.add_argument(
+        "--base-lambda-scale",
+        type=_positive_float,
+        default=1.0,
+        metavar="FACTOR",
+        help="the factor on the base's lambda_d, the paper's design rule (default 1; 2: a "
+        "base at twice the bandwidth, the frontier suite's 'smcspo x2')",
+    )
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
 
 
 def _show_warning(message: Warning | str, *args: object, **kwargs: object) -> None:
@@ -253,6 +288,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 checkpoint_freq=args.checkpoint_freq,
                 eval_freq=args.eval_freq,
                 pure_rl=args.pure_rl,
+                protocol=args.protocol,
+                base_lambda_scale=args.base_lambda_scale,
                 **penalty,
                 **steps,
                 **shown,

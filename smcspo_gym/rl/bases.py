@@ -111,29 +111,52 @@ def _env_id(env: Any) -> str:
     return spec.id.split(":")[-1]
 
 
-def build_base(name: str, env: Any, **kwargs: Any) -> Any:
+def build_base(name: str, env: Any, lambda_scale: float = 1.0, **kwargs: Any) -> Any:
     """The base controller ``name`` for ``env`` (``kwargs`` go to the controller's ``from_env``).
 
+    Args:
+        name: The base (see the module docstring).
+        env: The env it controls.
+        lambda_scale: The factor on the paper's ``lambda_d`` (SMCSPO's design rule, which the
+            frontier suite scales the same way: ``smcspo x2``); 1 leaves the base as it is.
+        **kwargs: The controller's own (``smcspo-ff``: ``levels``).
+
     Raises:
-        ValueError: For an unknown base, or SMC/CTM on a position-only env (saying to give the
-            env a tachometer, ``velocity_sensor=True``).
+        ValueError: For an unknown base, SMC/CTM on a position-only env (saying to give the
+            env a tachometer, ``velocity_sensor=True``), or a ``lambda_scale`` on a factory.
     """
-    from agents import CTM, SMC, SMCSPO
+    from agents import SMCSPO
 
     key = check_base(name)
+    if lambda_scale != 1.0:
+        law = _split("ctm:eso" if key == "adrc" else key)[0]
+        if law not in (*LAWS, "smcspo", "smcspo-so", "smcspo-ff"):
+            raise ValueError(f"a lambda_d scale is for the classical laws, not base {name!r}")
+        paper = np.asarray(SMCSPO.from_env(env).lambda_d, float)
+        kwargs = {**kwargs, "lambda_d": paper * float(lambda_scale)}
+    return _build(key, env, **kwargs)
+
+
+def _build(key: str, env: Any, **kwargs: Any) -> Any:
+    """The base ``key`` (checked) for ``env``."""
+    from agents import CTM, SMC, SMCSPO
+
     law, observer = _split(key)
     if key == "smcspo":
         return SMCSPO.from_env(env, **kwargs)
     if key == "smcspo-so":  # SMCSPO on the sliding observer of eq. (15)
         return SMCSPO.from_env(env, observer="so", **kwargs)
     if key == "smcspo-ff":
+        from agents import FeedforwardSMCSPO
         from smcspo_gym.evaluation.calibration import feedforward_agent
 
-        levels = kwargs.get("levels")
+        levels = kwargs.pop("levels", None)
         if levels is None:  # not recorded: calibrate once on a fresh env of the same options
             base = env.unwrapped
             options = {k: v for k, v in base.options.as_kwargs().items() if k != "render_mode"}
             levels = base_kwargs(key, f"smcspo_gym:{_env_id(env)}", options)["levels"]
+        if kwargs:  # a scaled lambda_d: the same agent, built with it
+            return FeedforwardSMCSPO.from_env(env, levels=np.array(levels), **kwargs)
         return feedforward_agent(key, env, levels=np.array(levels))
     if key == "adrc":
         law, observer = "ctm", "eso"

@@ -120,6 +120,12 @@ class TrainConfig:
         verbose: Print progress lines.
         tensorboard: Folder of SB3's own TensorBoard logs (``tensorboard_log``); ``None``:
             ``out/tensorboard`` when the tensorboard package is installed, else none.
+        protocol: Train on a benchmark protocol's episodes (``"track-v1"``: its reference
+            families and conditions, with training seeds disjoint from its evaluation seeds;
+            :mod:`smcspo_gym.benchmark.training`) instead of the randomised eq. (57) references
+            and ``payload_range``; ``None``: those.
+        base_lambda_scale: The factor on the base's ``lambda_d`` (the paper's design rule, x1);
+            ``2.0``: a base at twice the bandwidth, as the frontier suite's ``smcspo x2``.
 
     Raises:
         ValueError: For an unknown env or algorithm, a bad count or range, or a ``scale`` that
@@ -152,6 +158,8 @@ class TrainConfig:
     progress_bar: bool = True
     verbose: bool = True
     tensorboard: str | None = None
+    protocol: str | None = None
+    base_lambda_scale: float = 1.0
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -161,6 +169,8 @@ class TrainConfig:
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
         if self.eval_freq < 0:
             raise ValueError(f"eval_freq must be >= 0, got {self.eval_freq}")
+        if not (math.isfinite(self.base_lambda_scale) and self.base_lambda_scale > 0):
+            raise ValueError(f"base_lambda_scale must be > 0, got {self.base_lambda_scale}")
         from smcspo_gym.rl.bases import check_base, needs_velocity
 
         self.base = check_base(self.base)
@@ -233,13 +243,16 @@ def residual_settings(config: TrainConfig) -> dict[str, Any] | None:
         return None
     from smcspo_gym.envs.wrappers import ESTIMATE_SCALES
 
-    return {
+    settings: dict[str, Any] = {
         "scale": list(config.scale or ()),
         "hold_steps": config.hold_steps,
         "estimate_scales": list(ESTIMATE_SCALES),
         "base": config.base,
         "base_kwargs": dict(config.base_kwargs),
     }
+    if config.base_lambda_scale != 1.0:  # only then: earlier runs' settings stay as they were
+        settings["lambda_scale"] = config.base_lambda_scale
+    return settings
 
 
 def run_config(config: TrainConfig, hyper: dict[str, Any]) -> dict[str, Any]:
@@ -254,6 +267,9 @@ def run_config(config: TrainConfig, hyper: dict[str, Any]) -> dict[str, Any]:
     data.pop("progress_bar")
     data.pop("verbose")
     data.pop("tensorboard")  # where logs go, not how the policy was trained
+    for name, default in (("protocol", None), ("base_lambda_scale", 1.0)):
+        if data[name] == default:  # a default run's config.json is as it was before them
+            data.pop(name)
     return data | {
         "format": 1,
         "hyperparameters": hyper,

@@ -6,6 +6,11 @@ joint from ``amplitude_range`` (PUMA: ``(0.15, 0.37)`` rad) and one period ``T``
 ``period_range`` (``(2.5, 6.0)`` s) (:func:`training_trajectory`); a wrist payload drawn from
 ``payload_range = (0, 2)`` kg (:class:`RandomPayload`). Each env is wrapped as the run's
 residual settings say (:func:`smcspo_gym.rl.wrapping.wrap_env`) and in SB3's ``Monitor``.
+
+With ``config.protocol`` the episodes are the protocol's instead (its registered source,
+:mod:`smcspo_gym.rl.episode_sources`): its reference families and conditions, drawn at every
+reset with training seeds disjoint from its evaluation seeds, each episode the protocol's
+length; ``amplitude_range``, ``period_range`` and ``payload_range`` are then unused.
 """
 
 from __future__ import annotations
@@ -63,6 +68,12 @@ def make_training_env(config: TrainConfig, start: np.ndarray) -> gym.Env:
     from stable_baselines3.common.monitor import Monitor
 
     kwargs = config.env_kwargs | config.train_env_kwargs
+    if config.protocol is not None:
+        from smcspo_gym.rl.episode_sources import episode_source
+
+        source = episode_source(config.protocol)
+        raw = source.make(config.env_id, kwargs | source.episode_options(), start)
+        return Monitor(wrap_env(raw, residual_settings(config)))
     kwargs["trajectory"] = training_trajectory(config, start)
     env = RandomPayload(gym.make(config.env_id, **kwargs), *config.payload_range)
     return Monitor(wrap_env(env, residual_settings(config)))
@@ -80,7 +91,12 @@ def training_episode_steps(config: TrainConfig) -> int:
 
     A residual agent's step holds ``hold_steps`` control steps; a pure-RL agent's is one.
     """
-    env = gym.make(config.env_id, **(config.env_kwargs | config.train_env_kwargs))
+    kwargs = config.env_kwargs | config.train_env_kwargs
+    if config.protocol is not None:
+        from smcspo_gym.rl.episode_sources import episode_source
+
+        kwargs |= episode_source(config.protocol).episode_options()
+    env = gym.make(config.env_id, **kwargs)
     try:
         steps = int(env.unwrapped.max_episode_steps)
     finally:

@@ -54,6 +54,8 @@ class TrainPlan:
         references: The evaluation references; the first is the robot's own (the learning
             curve's).
         pure_rl_run: The pure-RL run ``config.pure_rl`` points to (read once), or ``None``.
+        episodes: What ``config.json`` records of a protocol's training episodes
+            (``config.protocol``; :mod:`smcspo_gym.rl.episode_sources`), or ``None``.
     """
 
     config: TrainConfig
@@ -65,6 +67,7 @@ class TrainPlan:
     tensorboard: str | None
     references: tuple[Reference, ...]
     pure_rl_run: SavedRun | None = None
+    episodes: Mapping[str, Any] | None = None
 
     @property
     def start_pose(self) -> np.ndarray:
@@ -76,13 +79,19 @@ def resolve_run(config: TrainConfig) -> TrainPlan:
     """Check ``config`` against ``config.out`` and resolve it into a :class:`TrainPlan`.
 
     Raises:
-        ValueError: For a bad env option, ``resume`` without a checkpoint, a fresh run into a
+        ValueError: For a bad env option, an unknown protocol or an arm it does not hold,
+            ``resume`` without a checkpoint, a fresh run into a
             directory holding checkpoints, a pickled replay buffer to resume from, or a pure-RL
             run to compare with that is missing or unreadable.
         ImportError: If stable-baselines3 (or, for ``config.tensorboard``, tensorboard) is
             missing.
     """
     algo_class(config.algo)
+    episodes = None
+    if config.protocol is not None:  # an unknown protocol or arm: refused before any work
+        from smcspo_gym.rl.episode_sources import episode_source
+
+        episodes = MappingProxyType(episode_source(config.protocol).describe(config.env_id))
     pure = None
     if config.residual and config.pure_rl not in (None, "train"):
         pure = SavedRun.open(config.pure_rl)  # checked now, not after the whole training run
@@ -116,6 +125,7 @@ def resolve_run(config: TrainConfig) -> TrainPlan:
         tensorboard=tensorboard_folder(config),
         references=tuple(references),
         pure_rl_run=pure,
+        episodes=episodes,
     )
 
 

@@ -5,6 +5,8 @@ A run folder ``OUT`` holds::
     OUT/config.json            everything needed to rebuild the env and the policy (CONFIG_NAME)
     OUT/model.zip              the trained SB3 model (MODEL_NAME)
     OUT/evaluation.json        the policy against SMCSPO (EVALUATION_NAME)
+    OUT/budget.json            each session's steps, wall and CPU time and machine
+                               (smcspo_gym.rl.budget)
     OUT/curve.csv              the learning curve (CURVE_NAME), only with eval_freq > 0
     OUT/episodes.csv           the training episodes' returns (EPISODES_NAME), once one has ended
     OUT/training_curve.png     the plot of both (TRAINING_CURVE_NAME), where curve.csv is written

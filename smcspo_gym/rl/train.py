@@ -15,7 +15,9 @@ flows one way, each step reading the one frozen :class:`~smcspo_gym.rl.plan.Trai
    learning curve: every ``eval_freq`` steps the deterministic policy's RMS tracking error on the
    robot's own reference is appended to ``curve.csv`` (:mod:`smcspo_gym.rl.callbacks`);
 3. writes ``model.zip``, ``config.json`` (everything needed to rebuild the env and the policy,
-   see :func:`smcspo_gym.rl.policies.load_trained`) and ``evaluation.json``
+   see :func:`smcspo_gym.rl.policies.load_trained`; with ``protocol``, also its
+   ``training_episodes``), ``budget.json`` (the session's steps, wall and CPU time and machine,
+   :mod:`smcspo_gym.rl.budget`) and ``evaluation.json``
    (:func:`smcspo_gym.rl.evaluate.evaluate_run`): RMS tracking error and RMS torque of the
    policy, SMCSPO alone, and pure RL of the same algorithm (``pure_rl``: a run pointed to, or
    one trained in the same call), on the robot's own reference and five held-out references;
@@ -58,6 +60,7 @@ import numpy as np
 
 from smcspo_gym.io import write_json
 from smcspo_gym.rl.algos import ALGOS, algo_class, sb3_kwargs, zero_initial_action
+from smcspo_gym.rl.budget import BUDGET_NAME, record_session
 from smcspo_gym.rl.callbacks import progress_callback
 from smcspo_gym.rl.checkpoints import (
     grow_replay_buffer,
@@ -194,7 +197,7 @@ def _train(plan: TrainPlan) -> dict[str, Any]:
     torch.set_num_threads(1)
     config = plan.config
     env = vec_env(config, plan.start_pose)
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     try:
         model = build_model(plan, env)
         for message in (
@@ -203,14 +206,18 @@ def _train(plan: TrainPlan) -> dict[str, Any]:
         ):
             if message is not None:
                 warnings.warn(message, UserWarning, stacklevel=2)
-        write_json(
-            os.path.join(config.out, CONFIG_NAME), run_config(config, dict(plan.hyperparameters))
-        )
+        saved = run_config(config, dict(plan.hyperparameters))
+        if plan.episodes is not None:  # the protocol's training episodes, as resolved
+            saved["training_episodes"] = dict(plan.episodes)
+        write_json(os.path.join(config.out, CONFIG_NAME), saved)
         first = int(model.num_timesteps)
         status = _learn(plan, model)
     finally:
         env.close()
     wall = time.perf_counter() - t0
+    budget = record_session(
+        config.out, first, int(model.num_timesteps), wall, time.process_time() - cpu0, status
+    )
     rows = read_csv(os.path.join(config.out, EPISODES_NAME))
     lengths = [int(float(r["length"])) for r in rows if int(r["timesteps"]) > first]
     message = short_episodes_warning(config, lengths, plan.episode_steps)
@@ -233,6 +240,7 @@ def _train(plan: TrainPlan) -> dict[str, Any]:
         "wall_s": wall,
         "resumed": config.resume,
     }
+    result["budget"] = budget
     write_json(os.path.join(config.out, EVALUATION_NAME), evaluation)
     plot_training_curve(config.out)
     return result
@@ -280,7 +288,7 @@ def build_model(plan: TrainPlan, env: Any) -> Any:
     )
     if config.residual:
         zero_initial_action(model)
-    for stale in (CURVE_NAME, EPISODES_NAME):
+    for stale in (CURVE_NAME, EPISODES_NAME, BUDGET_NAME):
         if os.path.exists(os.path.join(config.out, stale)):
             os.remove(os.path.join(config.out, stale))
     return model

@@ -20,7 +20,8 @@ def wrap_env(env: gym.Env, residual: Mapping[str, Any] | None) -> gym.Env:
     Args:
         env: A smcspo-gym env.
         residual: The ``residual`` entry of a ``config.json`` (``scale``, ``hold_steps``,
-            ``estimate_scales``, ``base``, ``base_kwargs``), or ``None`` for pure RL.
+            ``estimate_scales``, ``base``, ``base_kwargs``, and ``lambda_scale`` where the
+            base's ``lambda_d`` is scaled), or ``None`` for pure RL.
 
     Raises:
         ValueError: For an unknown base controller (:mod:`smcspo_gym.rl.bases`).
@@ -30,7 +31,12 @@ def wrap_env(env: gym.Env, residual: Mapping[str, Any] | None) -> gym.Env:
     from smcspo_gym.envs.wrappers import ResidualAction
     from smcspo_gym.rl.bases import build_base
 
-    base = build_base(residual.get("base", "smcspo"), env, **residual.get("base_kwargs", {}))
+    base = build_base(
+        residual.get("base", "smcspo"),
+        env,
+        lambda_scale=float(residual.get("lambda_scale", 1.0)),
+        **residual.get("base_kwargs", {}),
+    )
     return ResidualAction(
         env,
         base,
