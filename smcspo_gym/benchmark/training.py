@@ -1,4 +1,4 @@
-"""The training episodes of ``smcspo-train --protocol track-v1``: the protocol's cells, unseen seeds.
+"""``smcspo-train --protocol track-v1``'s training episodes: the protocol's cells, unseen seeds.
 
 At every reset, :class:`ProtocolEpisodes` draws one of the protocol's conditions and one of its
 reference families uniformly, and a training seed from
@@ -97,7 +97,7 @@ class ProtocolEpisodes(gym.Wrapper):
 
 
 class ProtocolSource:
-    """The training-episode source of a protocol (:class:`~smcspo_gym.rl.episode_sources.EpisodeSource`)."""
+    """A protocol's source of training episodes (an ``EpisodeSource`` of the RL layer)."""
 
     def __init__(self, proto: Protocol) -> None:
         self.proto = proto
