@@ -8,8 +8,10 @@ probability of improvement over SMCSPO with its interval, the failure rate, the 
 normalized control activity, the Pareto front of (score, activity) among the ranked entries,
 and the breakdowns per arm and per condition. Only complete ``position-only`` entries over every
 arm are ranked; the others (``velocity``, ``oracle``, an entry on some arms only) are shown as
-references. Everything is seeded (``Protocol.bootstrap_seed``), so the table regenerates
-bit-identically from the same files.
+references. A trained policy covers its own arm: the learned section
+(:mod:`smcspo_gym.benchmark.learned`) compares it, on that arm's cells, with SMCSPO,
+``smcspo-ff`` and the classical front. Everything is seeded (``Protocol.bootstrap_seed``), so
+the table regenerates bit-identically from the same files.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from smcspo_gym.benchmark import entry
+from smcspo_gym.benchmark.learned import learned_markdown, learned_section
 from smcspo_gym.benchmark.score import (
     anchor_scale,
     episode_score,
@@ -32,7 +35,16 @@ from smcspo_gym.benchmark.score import (
 )
 from smcspo_gym.benchmark.track_v1 import protocol
 
-__all__ = ["ANCHORS", "BEGIN", "END", "leaderboard", "markdown", "plot", "write_markdown"]
+__all__ = [
+    "ANCHORS",
+    "BEGIN",
+    "END",
+    "cell_scores",
+    "leaderboard",
+    "markdown",
+    "plot",
+    "write_markdown",
+]
 
 #: The anchors' agent specs: score 0 and score 100.
 ANCHORS = ("pd-fd", "smcspo")
@@ -93,7 +105,8 @@ def _scales(entries: list[Any]) -> tuple[dict[tuple[str, str, str], tuple[float,
     return scales, degenerate
 
 
-def _scores(rows: list[dict[str, Any]], scales: dict, floor: float) -> dict[tuple, list[float]]:
+def cell_scores(rows: list[dict[str, Any]], scales: dict, floor: float) -> dict[tuple, list[float]]:
+    """The scores of ``rows`` per cell (cells without a scale left out), in key order."""
     out: dict[tuple, list[float]] = {}
     for row in sorted(rows, key=lambda r: r["key"]):
         cell = _cell(row)
@@ -115,7 +128,7 @@ def _breakdown(scores: dict[tuple, list[float]], axis: int) -> dict[str, float]:
 def _summarize(
     name: str, manifest: dict, rows: list, scales: dict, ref_scores: dict, proto: Any
 ) -> dict:
-    scores = _scores(rows, scales, proto.score_floor)
+    scores = cell_scores(rows, scales, proto.score_floor)
     cells = sorted(scores)
     samples, seed = proto.bootstrap_samples, proto.bootstrap_seed
     point, low, high = (
@@ -170,7 +183,7 @@ def leaderboard(folders: Sequence[Path]) -> dict[str, Any]:
     proto = protocol(entries[0][1]["base_protocol"], entries[0][1]["quick"])
     scales, degenerate = _scales(entries)
     ref_rows = next(rows for _, m, rows in entries if m["agent"] == "smcspo")
-    ref_scores = _scores(ref_rows, scales, proto.score_floor)
+    ref_scores = cell_scores(ref_rows, scales, proto.score_floor)
     rows = [_summarize(n, m, r, scales, ref_scores, proto) for n, m, r in entries]
     rows.sort(
         key=lambda r: (
@@ -183,10 +196,12 @@ def leaderboard(folders: Sequence[Path]) -> dict[str, Any]:
     front = pareto_front(ranked)
     for r in rows:
         r["pareto"] = r["name"] in front
+    learned = learned_section(entries, lambda rs: cell_scores(rs, scales, proto.score_floor), proto)
     return {
         "protocol": version,
         "quick": proto.quick,
         "entries": rows,
+        "learned": learned,
         "degenerate_cells": ["/".join(c) for c in degenerate],
         "cells": len(scales),
     }
@@ -234,6 +249,7 @@ def markdown(board: dict[str, Any]) -> str:
                 + " | ".join(_fmt(r[key].get(c, math.nan)) for c in columns)
                 + " |"
             )
+    head += learned_markdown(board.get("learned", []))
     if board["degenerate_cells"]:
         head += [
             "",
