@@ -1,0 +1,225 @@
+"""Issue 27's training grid: approaches x training seeds of ``smcspo-train --protocol track-v1``.
+
+Each job is one ``smcspo-train --protocol track-v1`` run into its own run folder
+``ROOT/<approach>-<env>-s<seed>`` (:func:`jobs`), run by :func:`run_job` in a worker of the
+sweep's backends (:mod:`smcspo_gym.sweep.backends`: local spawned processes, or Ray on a
+cluster, one CPU per job), as the sweeps and ``smcspo-score run`` run their episodes. The grid
+resumes: a job whose folder holds a finished model of the asked steps is skipped, and one with
+checkpoints continues from the last (``--resume``). Every run folder then scores with
+``smcspo-score run residual:FOLDER``, its budget (steps, wall, CPU, machine) in its
+``budget.json``.
+
+The approaches (:data:`APPROACHES`) are the options of ``smcspo-train`` that issue 27 names;
+each is a set of :class:`~smcspo_gym.rl.config.TrainConfig` fields over the defaults, with the
+command line that makes it (:func:`command`).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = ["APPROACHES", "Approach", "TrainJob", "command", "jobs", "run_grid", "run_job"]
+
+
+@dataclass(frozen=True)
+class Approach:
+    """One approach of the grid.
+
+    Attributes:
+        name: The approach's name (the run folders' prefix).
+        fields: :class:`~smcspo_gym.rl.config.TrainConfig` fields over the defaults.
+        flags: The ``smcspo-train`` options that give the same fields.
+        doc: What it is.
+    """
+
+    name: str
+    fields: dict[str, Any] = field(default_factory=dict)
+    flags: tuple[str, ...] = ()
+    doc: str = ""
+
+
+#: The approaches that are options of smcspo-train today.
+APPROACHES: dict[str, Approach] = {
+    a.name: a
+    for a in (
+        Approach("residual-ff", doc="today's residual on smcspo-ff (the baseline)"),
+        Approach(
+            "base-2x",
+            {"base_lambda_scale": 2.0},
+            ("--base-lambda-scale", "2"),
+            "the residual on smcspo-ff at twice the paper's lambda_d",
+        ),
+        Approach(
+            "hold-20",
+            {"hold_steps": 20},
+            ("--hold-steps", "20"),
+            "each residual action held 20 control steps (a slower, smoother feedforward)",
+        ),
+    )
+}
+
+
+def penalty_approach(weight: float) -> Approach:
+    """The residual trained with the torque-change penalty ``weight`` (the env option).
+
+    Issue 27 sizes ``weight`` from the classical front's slope at SMCSPO's activity.
+    """
+    from smcspo_gym.rl.config import TrainConfig
+
+    train_env = dict(TrainConfig().train_env_kwargs) | {"torque_change_penalty": float(weight)}
+    return Approach(
+        f"penalty-{weight:g}",
+        {"train_env_kwargs": train_env},
+        ("--torque-change-penalty", f"{weight:g}"),
+        "the reward's torque-change penalty, sized from the classical front's slope",
+    )
+
+
+@dataclass(frozen=True)
+class TrainJob:
+    """One run of the grid, as plain data (sent to a worker).
+
+    Attributes:
+        key: ``<approach>-<env>-s<seed>``, the run folder's name.
+        approach: The approach.
+        env_id: The arm.
+        seed: The training seed.
+        out: The run folder.
+        timesteps: Agent steps.
+        protocol: The protocol trained on.
+        env_kwargs: Env options (``--set``) for training and the run's final evaluation.
+        episode_seconds: Unused by the job; the local backend's default timeout reads it
+            (the grid runs without one).
+    """
+
+    key: str
+    approach: Approach
+    env_id: str
+    seed: int
+    out: str
+    timesteps: int
+    protocol: str = "track-v1"
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    episode_seconds: float = 0.0
+
+    def head(self) -> dict[str, Any]:
+        """The row's identifying fields (a backend's failed row carries them)."""
+        return {"key": self.key, "approach": self.approach.name, "env_id": self.env_id}
+
+
+def jobs(
+    approaches: Sequence[Approach],
+    seeds: Sequence[int],
+    env_id: str,
+    root: str,
+    timesteps: int,
+    protocol: str = "track-v1",
+    env_kwargs: dict[str, Any] | None = None,
+) -> list[TrainJob]:
+    """Every ``approach x seed`` job, each in ``root/<approach>-<env>-s<seed>``."""
+    out = []
+    for approach in approaches:
+        for seed in seeds:
+            key = f"{approach.name}-{env_id}-s{int(seed)}"
+            out.append(
+                TrainJob(
+                    key,
+                    approach,
+                    env_id,
+                    int(seed),
+                    os.path.join(root, key),
+                    timesteps,
+                    protocol,
+                    dict(env_kwargs or {}),
+                )
+            )
+    return out
+
+
+def command(job: TrainJob) -> str:
+    """The ``smcspo-train`` command line of ``job``."""
+    parts = [
+        "smcspo-train",
+        "--protocol",
+        job.protocol,
+        "--env",
+        job.env_id,
+        "--seed",
+        str(job.seed),
+        "--timesteps",
+        str(job.timesteps),
+        *job.approach.flags,
+        *(f"--set {k}={v}" for k, v in job.env_kwargs.items()),
+        "--out",
+        job.out,
+    ]
+    return " ".join(parts)
+
+
+def _done(job: TrainJob) -> bool:
+    from smcspo_gym.rl.budget import read_budget
+    from smcspo_gym.rl.run_dir import MODEL_NAME
+
+    budget = read_budget(job.out) if os.path.isdir(job.out) else None
+    finished = os.path.isfile(os.path.join(job.out, MODEL_NAME))
+    return finished and budget is not None and budget["timesteps"] >= job.timesteps
+
+
+def run_job(job: TrainJob) -> dict[str, Any]:
+    """Train ``job`` (resume it, or skip it if done); its row (never raises for a run fault)."""
+    import smcspo_gym.benchmark  # noqa: F401 - registers the protocols' training episodes
+    from smcspo_gym.rl.checkpoints import latest_checkpoint
+    from smcspo_gym.rl.config import TrainConfig, saved_config
+    from smcspo_gym.rl.train import train
+
+    wall, cpu = time.perf_counter(), time.process_time()
+    head = job.head() | {"seed": job.seed, "out": job.out}
+    try:
+        if _done(job):
+            return head | {"status": "done already", "timesteps": job.timesteps}
+        quiet = {"progress_bar": False, "verbose": False}
+        if latest_checkpoint(job.out) is not None:
+            config = saved_config(job.out, resume=True, timesteps=job.timesteps, **quiet)
+        else:
+            config = TrainConfig(
+                env_id=job.env_id,
+                seed=job.seed,
+                out=job.out,
+                timesteps=job.timesteps,
+                protocol=job.protocol,
+                env_kwargs=dict(job.env_kwargs),
+                **job.approach.fields,
+                **quiet,
+            )
+        result = train(config)
+    except Exception as exc:  # the grid goes on; the row says why
+        return head | {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
+    return head | {
+        "status": result["status"],
+        "timesteps": result["timesteps"],
+        "wall_seconds": round(time.perf_counter() - wall, 3),
+        "cpu_seconds": round(time.process_time() - cpu, 3),
+    }
+
+
+def run_grid(
+    todo: Sequence[TrainJob],
+    on_row: Callable[[dict[str, Any]], Any],
+    workers: int = 1,
+    address: str | None = None,
+) -> None:
+    """Run ``todo`` on local workers (``0``: in this process) or a Ray cluster (``address``)."""
+    if workers == 0 and not address:
+        for job in todo:
+            on_row(run_job(job))
+        return
+    from smcspo_gym.sweep.backends import make_backend
+
+    name = "ray" if address else "local"
+    timeout = 0 if name == "local" else None  # a training run is not timed
+    backend = make_backend(name, workers or None, address, episode_timeout=timeout, task=run_job)
+    backend.run(list(todo), on_row)

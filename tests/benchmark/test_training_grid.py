@@ -1,0 +1,74 @@
+"""scripts/train_protocol_grid.py and smcspo_gym.benchmark.grid: seeds on local workers, resumed."""
+
+from __future__ import annotations
+
+import json
+import runpy
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from smcspo_gym.benchmark.grid import APPROACHES, jobs, run_grid  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+#: The runs' final evaluation on 0.5 s episodes (training episodes are the protocol's).
+SHORT = {"episode_seconds": 0.5}
+pytestmark = pytest.mark.filterwarnings("ignore:SAC takes its first gradient step")
+
+
+def test_two_tiny_seeds_train_on_two_local_workers_and_a_rerun_skips_them(
+    tmp_path: Path,
+) -> None:
+    todo = jobs([APPROACHES["base-2x"]], [0, 1], "SCARA-v0", str(tmp_path), 24, env_kwargs=SHORT)
+    rows: list[dict] = []
+    run_grid(todo, rows.append, workers=2)
+    assert sorted(r["key"] for r in rows) == ["base-2x-SCARA-v0-s0", "base-2x-SCARA-v0-s1"]
+    assert {r["status"] for r in rows} == {"done"}, rows
+    for job in todo:  # each seed its own run folder, with its protocol, approach and budget
+        config = json.loads((Path(job.out) / "config.json").read_text())
+        assert config["protocol"] == "track-v1" and config["seed"] == job.seed
+        assert config["residual"]["lambda_scale"] == 2.0
+        budget = json.loads((Path(job.out) / "budget.json").read_text())
+        assert budget["timesteps"] == 24 and len(budget["sessions"]) == 1
+    again: list[dict] = []
+    run_grid(todo, again.append, workers=0)
+    assert {r["status"] for r in again} == {"done already"}
+
+
+def test_a_job_asked_for_more_steps_resumes_from_its_checkpoint(tmp_path: Path) -> None:
+    (job,) = jobs([APPROACHES["residual-ff"]], [3], "SCARA-v0", str(tmp_path), 16, env_kwargs=SHORT)
+    rows: list[dict] = []
+    run_grid([job], rows.append, workers=0)
+    longer = jobs([APPROACHES["residual-ff"]], [3], "SCARA-v0", str(tmp_path), 32, env_kwargs=SHORT)
+    run_grid(longer, rows.append, workers=0)  # a model of 16 steps: not done, resumed
+    assert [r["status"] for r in rows] == ["done", "done"]
+    budget = json.loads((Path(job.out) / "budget.json").read_text())
+    assert [(s["start_timesteps"], s["end_timesteps"]) for s in budget["sessions"]] == [
+        (0, 16),
+        (16, 32),
+    ]
+
+
+def test_the_script_lists_one_command_per_approach_and_seed(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    script = str(ROOT / "scripts" / "train_protocol_grid.py")
+    argv = ["--list", "--seeds", "0", "1", "--penalty", "30", "--root", "R"]
+    import sys
+
+    old = sys.argv
+    sys.argv = [script, *argv]
+    try:
+        with pytest.raises(SystemExit) as stop:
+            runpy.run_path(script, run_name="__main__")
+    finally:
+        sys.argv = old
+    assert stop.value.code == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 2 * (len(APPROACHES) + 1)
+    assert (
+        "smcspo-train --protocol track-v1 --env PUMA560-v0 --seed 1 --timesteps 30000 "
+        "--torque-change-penalty 30 --out R/penalty-30-PUMA560-v0-s1" in lines
+    )
