@@ -66,8 +66,9 @@ def entries(runs: Path) -> list[tuple[str, str]]:
         run, kept = runs / name, MODELS / name
         if (run / "model.zip").is_file():
             kept.mkdir(parents=True, exist_ok=True)
-            for file in ("model.zip", "config.json"):
-                shutil.copyfile(run / file, kept / file)
+            for file in ("model.zip", "config.json", "budget.json"):
+                if (run / file).is_file():  # budget.json: runs of earlier versions have none
+                    shutil.copyfile(run / file, kept / file)
         if (kept / "model.zip").is_file():
             found.append((name, f"residual:{kept.relative_to(ROOT)}"))
         else:

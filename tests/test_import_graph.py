@@ -216,6 +216,8 @@ def test_episodes_imports_no_other_layer_above_the_envs() -> None:
 def test_each_rl_module_imports_only_those_before_it_in_the_documented_order() -> None:
     order = [
         "run_dir",
+        "budget",
+        "episode_sources",
         "bases",
         "algos",
         "wrapping",
