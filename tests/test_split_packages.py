@@ -22,7 +22,7 @@ OLD_NAMES = {
     ).split(),
     "smcspo_gym.evaluation.observers": (
         "COHERENCE_MIN CONDITIONS CSV_FIELDS IDEAL_COUNT LAWS ObserverSuite REVERSAL_SECONDS "
-        "SENSITIVITY Stream TUNING_RULES _Recorder _active_entry _fmt _joined _num _row "
+        "SENSITIVITY Stream TUNING_RULES "
         "active_scores aligned_truth csv_rows drive law_label make_observer "
         "markdown_observer_tables measured_magnitude observer_kwargs passive_scores properties "
         "record reversal_times run_suite score sine_response to_json write_observer_results"
@@ -36,6 +36,9 @@ MOVED_PRIVATE = {
     "smcspo_gym.bench.report": ["_format_value"],
     "smcspo_gym.bench.scaling": ["_qualified", "_replay_in_process"],
     "smcspo_gym.bench.sweeps": ["_time_backend"],
+    "smcspo_gym.evaluation.observers.active": ["_active_entry"],
+    "smcspo_gym.evaluation.observers.output": ["_fmt", "_joined", "_num", "_row"],
+    "smcspo_gym.evaluation.observers.recording": ["_Recorder"],
 }
 SUBMODULES = {
     "smcspo_gym.bench": "config machine raw_loop timing scaling sweeps report".split(),

@@ -49,7 +49,8 @@ SCARA_PLOT_SECONDS = 2.0
 _OMEGA = np.logspace(-2, 1, 400)  # omega / lambda_d
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def save_figure(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` to ``path`` as a 100-dpi PNG, atomically (:mod:`smcspo_gym.io`); ``path``."""
     FigureCanvasAgg(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
@@ -234,8 +235,8 @@ def write_figures(ev: Evaluation, out_dir: str | Path) -> tuple[list[Path], list
     """
     out = Path(out_dir)
     written = [
-        _save(fig3(), out / "fig3_observer_magnitude.png"),
-        _save(fig4(), out / "fig4_sliding_magnitude.png"),
+        save_figure(fig3(), out / "fig3_observer_magnitude.png"),
+        save_figure(fig4(), out / "fig4_sliding_magnitude.png"),
     ]
     skipped = []
     scara = ev.find("SCARA-v0", "smcspo")
@@ -248,7 +249,7 @@ def write_figures(ev: Evaluation, out_dir: str | Path) -> tuple[list[Path], list
             ("fig7_velocity_error.png", fig7),
             ("fig8_sliding_function.png", fig8),
         ):
-            written.append(_save(draw(trace), out / name))
+            written.append(save_figure(draw(trace), out / name))
     for name, agent, title in _PUMA_FIGURES:
         run = ev.find("PUMA560-v0", agent)
         if run is None:
@@ -256,10 +257,10 @@ def write_figures(ev: Evaluation, out_dir: str | Path) -> tuple[list[Path], list
             continue
         opts = ", ".join(f"{k}={v}" for k, v in run.condition.options)
         figure = tracking_figure(ev.traces(run)[0], f"{title}\n{opts}")
-        written.append(_save(figure, out / name))
+        written.append(save_figure(figure, out / name))
     points = ev.sweeps.get("eq47")
     if points:
-        written.append(_save(eq47_figure(points), out / "eq47_lambda_delay.png"))
+        written.append(save_figure(eq47_figure(points), out / "eq47_lambda_delay.png"))
     else:
         skipped.append("eq47_lambda_delay.png (needs the claims' eq. (47) sweep)")
     return written, skipped

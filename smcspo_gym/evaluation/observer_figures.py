@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 
 from agents import observers
 from agents.observers import analysis
-from smcspo_gym.evaluation.figures import _save
+from smcspo_gym.evaluation.figures import save_figure
 from smcspo_gym.evaluation.observers import (
     COHERENCE_MIN,
     REVERSAL_SECONDS,
@@ -159,8 +159,12 @@ def write_observer_figures(suite: ObserverSuite, out_dir: str | Path) -> list[Pa
     cache: dict[tuple[Any, ...], list[float]] = {}
     for label in suite.streams:
         slug = _slug(label)
-        written.append(_save(reversal_figure(suite, label), out / f"observers_reversal_{slug}.png"))
         written.append(
-            _save(magnitude_figure(suite, label, cache), out / f"observers_magnitude_{slug}.png")
+            save_figure(reversal_figure(suite, label), out / f"observers_reversal_{slug}.png")
+        )
+        written.append(
+            save_figure(
+                magnitude_figure(suite, label, cache), out / f"observers_magnitude_{slug}.png"
+            )
         )
     return written

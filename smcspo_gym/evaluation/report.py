@@ -24,14 +24,14 @@ from smcspo_gym.io import json_text, write_text
 
 
 # ---------------------------------------------------------------------------------- output
-def _clean(value: Any) -> Any:
+def json_safe(value: Any) -> Any:
     """JSON-safe: arrays to lists, non-finite floats to ``None``."""
     if isinstance(value, np.ndarray):
-        return _clean(value.tolist())
+        return json_safe(value.tolist())
     if isinstance(value, Mapping):
-        return {str(k): _clean(v) for k, v in value.items()}
+        return {str(k): json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
+        return [json_safe(v) for v in value]
     if isinstance(value, (float, np.floating)):
         return float(value) if math.isfinite(value) else None
     if isinstance(value, np.integer):
@@ -95,7 +95,7 @@ def to_json(ev: Evaluation, extra: Mapping[str, Any] | None = None) -> dict[str,
         **({"errors": list(ev.errors)} if getattr(ev, "errors", None) else {}),
         **(extra or {}),
     }
-    return _clean(doc)
+    return json_safe(doc)
 
 
 CSV_FIELDS = (

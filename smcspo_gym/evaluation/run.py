@@ -100,8 +100,13 @@ def _build_classical(spec: AgentSpec, env: gym.Env, nominal: str) -> Any:
     return cls.from_env(env, nominal=nominal, **kwargs)
 
 
-def _load_trained(spec: AgentSpec, env_id: str, env_kwargs: dict[str, Any]) -> tuple[gym.Env, Any]:
-    """The env and policy of ``residual:PATH`` or ``rl:PATH``, by the RL layer's loader."""
+def load_trained_agent(
+    spec: AgentSpec, env_id: str, env_kwargs: dict[str, Any]
+) -> tuple[gym.Env, Any]:
+    """The env and policy of ``residual:PATH`` or ``rl:PATH``, by the RL layer's loader.
+
+    The frontier suite loads its trained ``--agents`` through this too.
+    """
     assert spec.path is not None
     trained_loader = spec.loader or loader(spec.kind, spec.label)
     return trained_loader.load(spec.path, env_id, env_kwargs)
@@ -138,7 +143,7 @@ def build_agent(run: Run, env: gym.Env | None = None) -> tuple[gym.Env, Any]:
                 velocity_sensor=run.agent.needs_velocity,
             )
         return env, build_from_factory(run.agent.label, env)
-    return _load_trained(run.agent, run.condition.env_id, run.condition.kwargs)
+    return load_trained_agent(run.agent, run.condition.env_id, run.condition.kwargs)
 
 
 # ---------------------------------------------------------------------------------- runs

@@ -482,7 +482,7 @@ def test_trained_spec_records_every_control_step(
         env = wrappers.ResidualAction(gym.make(env_id, **env_kwargs), scale=1.0, hold_steps=7)
         return env, ZeroPolicy()
 
-    monkeypatch.setattr(evaluation, "_load_trained", fake_load)
+    monkeypatch.setattr(evaluation, "load_trained_agent", fake_load)
     out = tmp_path / "out"
     args = [
         "--env",

@@ -103,11 +103,16 @@ def _trained_env(text: str) -> str | None:
 def _extra(agent: FrontierAgent, condition: FrontierCondition, kwargs: dict[str, Any]) -> Any:
     """An ``--agents`` spec on the condition: ``(env, predictor)``, as ``smcspo-eval`` builds it."""
     from smcspo_gym.evaluation.records import Condition, Run
-    from smcspo_gym.evaluation.run import TRAINED_PREFIXES, _load_trained, build_agent, parse_agent
+    from smcspo_gym.evaluation.run import (
+        TRAINED_PREFIXES,
+        build_agent,
+        load_trained_agent,
+        parse_agent,
+    )
 
     spec = parse_agent(agent.spec or "")
     if spec.kind in TRAINED_PREFIXES:  # by the RL layer's registered loader (a higher layer)
-        return _load_trained(spec, condition.env_id, kwargs)
+        return load_trained_agent(spec, condition.env_id, kwargs)
     env = gym.make(condition.env_id, **kwargs, velocity_sensor=spec.needs_velocity)
     plain = {k: v for k, v in condition.options.items()}
     run = Run(Condition.of(condition.env_id, plain), spec, "paper" if spec.classical else None)

@@ -66,7 +66,6 @@ from ``smcspo_gym.evaluation.observers`` as before the split.
 
 from __future__ import annotations
 
-from smcspo_gym.evaluation.observers.active import _active_entry as _active_entry
 from smcspo_gym.evaluation.observers.active import active_scores
 from smcspo_gym.evaluation.observers.conditions import (
     COHERENCE_MIN,
@@ -86,10 +85,6 @@ from smcspo_gym.evaluation.observers.output import (
     to_json,
     write_observer_results,
 )
-from smcspo_gym.evaluation.observers.output import _fmt as _fmt
-from smcspo_gym.evaluation.observers.output import _joined as _joined
-from smcspo_gym.evaluation.observers.output import _num as _num
-from smcspo_gym.evaluation.observers.output import _row as _row
 from smcspo_gym.evaluation.observers.passive import (
     aligned_truth,
     drive,
@@ -100,7 +95,6 @@ from smcspo_gym.evaluation.observers.passive import (
     score,
 )
 from smcspo_gym.evaluation.observers.recording import Stream, record
-from smcspo_gym.evaluation.observers.recording import _Recorder as _Recorder
 from smcspo_gym.evaluation.observers.spectra import measured_magnitude, sine_response
 from smcspo_gym.evaluation.observers.suite import ObserverSuite, run_suite
 

@@ -190,7 +190,7 @@ def csv_rows(suite: ObserverSuite) -> list[dict[str, Any]]:
 def to_json(suite: ObserverSuite, extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The observers.json document (SI units: rad, rad/s, rad/s^2, N*m)."""
     from smcspo_gym import __version__
-    from smcspo_gym.evaluation.report import _clean
+    from smcspo_gym.evaluation.report import json_safe
 
     doc = {
         "package": "smcspo-gym",
@@ -216,7 +216,7 @@ def to_json(suite: ObserverSuite, extra: Mapping[str, Any] | None = None) -> dic
         "conditions": suite.conditions,
         **dict(extra or {}),
     }
-    return _clean(doc)
+    return json_safe(doc)
 
 
 def write_observer_results(
