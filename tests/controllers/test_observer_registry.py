@@ -100,6 +100,18 @@ def test_a_registered_observer_runs_under_smc_with_the_laws_robust_gain(toy: str
         env.close()
 
 
+def test_the_frontier_runs_a_registered_observer_only_under_the_tunings_it_declares(
+    toy: str,
+) -> None:
+    from smcspo_gym.evaluation.frontier import classical_agents
+
+    rows = {(a.name, a.tuning) for a in classical_agents(lambda_scales=(1.0,))}
+    assert ("smc:alphabeta", "poles") in rows and ("ctm:alphabeta", "poles") in rows
+    assert ("smc:alphabeta", "bandwidth") not in rows  # it declares tunings = ("poles",)
+    assert ("ctm:alphabeta", "bandwidth") not in rows
+    assert ("smc:eso", "bandwidth") in rows
+
+
 def test_register_observer_refuses_a_taken_name_and_a_bad_one() -> None:
     with pytest.raises(ValueError, match="registered already"):
         observers.register_observer("eso", _AlphaBetaObserver)

@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from agents import observers
 from agents.observers import NAMES as OBSERVER_NAMES
 from smcspo_gym.episodes import Samples
 from smcspo_gym.evaluation.observers import TUNING_RULES, law_label
@@ -150,12 +151,11 @@ def classical_agents(
 
 
 def _supports(observer: str, tuning: str) -> bool:
-    """Whether ``observer`` has the tuning rule ``tuning`` (Levant's has no bandwidth rule).
+    """Whether ``observer`` has the tuning rule ``tuning``, as its class declares (``tunings``).
 
-    The one place the frontier dispatches on an observer's name for its rules; it reads the
-    observer class's declared tuning rules once the observers declare them (issue 25 item 14).
+    Levant's differentiator, for one, declares only ``"poles"`` (it has no bandwidth rule).
     """
-    return not (observer == "levant" and tuning == "bandwidth")
+    return tuning in observers.observer_class(observer).tunings
 
 
 @dataclass
