@@ -19,6 +19,7 @@ from gymnasium import spaces
 
 from agents.inertia import solver_for
 from smcspo_gym.envs import trajectories
+from smcspo_gym.envs.failures import speed_failure
 from smcspo_gym.envs.options import EnvOptions, reset_options
 from smcspo_gym.envs.robots import ROBOTS, RobotSpec
 from smcspo_gym.envs.sensors import Encoder, Tachometer
@@ -358,10 +359,7 @@ class ArmTrackingEnv(gym.Env):
             if not lo <= qj <= hi:
                 return f"{names[j]} left its limits [{lo:.4g}, {hi:.4g}] rad: q = {qj:.4g}"
             if abs(qdj) > vmax:
-                return (
-                    f"{names[j]} speed {qdj:.4g} rad/s exceeds the velocity limit "
-                    f"{vmax:.4g} rad/s: unstable physics"
-                )
+                return speed_failure(names[j], qdj, vmax)
         raise AssertionError("unreachable")  # pragma: no cover
 
     def _check_action(self, action: Any) -> list[float]:

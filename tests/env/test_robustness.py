@@ -296,6 +296,28 @@ def test_unstable_physics_terminates_with_a_failure(case: Any) -> None:
         env.close()
 
 
+def test_a_joint_past_its_velocity_limit_ends_the_episode_saying_what_to_check() -> None:
+    from smcspo_gym.envs.failures import speed_failure
+
+    spec = dataclasses.replace(robots.SCARA, torque_limit=(1e3, 1e3))
+    env = ArmTrackingEnv(spec)
+    try:
+        env.reset(seed=0)
+        for _ in range(1, 51):
+            _, _, terminated, _, info = env.step(np.full(2, 1e3))
+            if terminated:
+                break
+        assert terminated, "1000 N*m on the SCARA leaves the velocity limit within 50 steps"
+        qd = env.sim.state()[1]  # what was seen: the joint state the physics ended on
+        vmax = np.array(spec.velocity_limits)
+        j = int(np.argmax(np.abs(qd) > vmax))
+        expected = speed_failure(spec.joint_names[j], float(qd[j]), float(vmax[j]))
+        assert info["failure"] == expected
+        assert "nominal model" in info["failure"] and "unstable physics" not in info["failure"]
+    finally:
+        env.close()
+
+
 def test_failure_step_info_is_finite() -> None:
     env = _unstable_env(1.7e308)
     try:
