@@ -23,6 +23,7 @@ from smcspo_gym.envs.failures import speed_failure
 from smcspo_gym.envs.options import EnvOptions, reset_options
 from smcspo_gym.envs.robots import ROBOTS, RobotSpec
 from smcspo_gym.envs.sensors import Encoder, Tachometer
+from smcspo_gym.envs.urdf_stages import check_user_models
 from smcspo_gym.sim.simulator import Simulator
 
 #: The package's own trajectory types, checked once at reset: finite arrays of shape (n,) by
@@ -161,6 +162,7 @@ class ArmTrackingEnv(gym.Env):
 
         self.nominal_models = dict(spec.nominal_models(spec))
         self.nominal_model = next(iter(self.nominal_models.values()))
+        check_user_models(self.nominal_models, start[0] if spec.home is None else spec.home)
 
         self._vmax = list(spec.velocity_limits)
         self.torque_limit = np.array(spec.torque_limit, dtype=float)

@@ -401,6 +401,22 @@ def check_nominal_model(name: str, model: Any, home: np.ndarray) -> None:
         )
 
 
+def check_user_models(models: Mapping[str, Any], home: Sequence[float]) -> None:
+    """:func:`check_nominal_model` on each of ``models`` that the package did not build.
+
+    ``ArmTrackingEnv`` calls this on its spec's models, so that a model on a hand-built
+    :class:`~smcspo_gym.envs.spec.RobotSpec` is checked as ``from_urdf``'s ``nominal_models``
+    are. The package's own models (the classes of :mod:`smcspo_gym.envs.nominal`, but a user's
+    function in :class:`~smcspo_gym.envs.nominal.FunctionInertia`) are not: the built-in arms'
+    are SPD by construction, and their envs compute nothing more.
+    """
+    at = np.array(home, dtype=float)
+    for name, model in models.items():
+        own = type(model).__module__ == nominal.__name__
+        if not own or isinstance(model, nominal.FunctionInertia):
+            check_nominal_model(str(name), model, at)
+
+
 def custom_models(given: Any, n: int, robot: str, home: np.ndarray) -> list[tuple[str, Any]]:
     """The user's extra nominal models by name, each checked at ``home``."""
     out: list[tuple[str, Any]] = []

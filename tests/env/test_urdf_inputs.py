@@ -252,6 +252,43 @@ def test_a_custom_nominal_model_is_checked_at_home_naming_it(
         RobotSpec.from_urdf(KUKA, nominal_models={"mine": function}, robust_gain=10.0)
 
 
+class _Fixed:
+    """A user's nominal model: one inertia matrix at every ``q``."""
+
+    def __init__(self, matrix: list[list[float]]) -> None:
+        self.matrix = np.array(matrix)
+
+    def inertia(self, q: np.ndarray) -> np.ndarray:
+        return self.matrix.copy()
+
+
+@pytest.mark.parametrize(
+    ("matrix", "message"),
+    [
+        ([[1.0, 0.0], [0.0, 0.0]], r"nominal model 'mine' is singular at the home pose"),
+        ([[1.0, 0.0], [0.0, -0.01]], r"nominal model 'mine' is not positive definite at the home"),
+        ([[1.0, 0.5], [0.0, 1.0]], r"nominal model 'mine' is not symmetric at the home pose"),
+    ],
+    ids=["singular", "negative", "asymmetric"],
+)
+def test_a_custom_nominal_model_on_a_hand_built_spec_is_checked_when_the_env_is_built(
+    matrix: list[list[float]], message: str
+) -> None:
+    import dataclasses
+
+    from smcspo_gym.envs import nominal, robots
+
+    def models(spec: RobotSpec) -> dict[str, object]:  # the user's, second after the paper's
+        return {"paper": nominal.ScaraInertia(), "mine": _Fixed(matrix)}
+
+    with pytest.raises(ValueError, match=message):
+        ArmTrackingEnv(dataclasses.replace(robots.SCARA, nominal_models=models))
+    good = {"paper": nominal.ScaraInertia(), "mine": _Fixed([[1.0, 0.1], [0.1, 0.5]])}
+    env = ArmTrackingEnv(dataclasses.replace(robots.SCARA, nominal_models=lambda spec: good))
+    assert list(env.nominal_models) == ["paper", "mine"]
+    env.close()
+
+
 MASSLESS = """<?xml version="1.0"?>
 <robot name="massless">
   <link name="base"/>
