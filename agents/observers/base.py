@@ -26,6 +26,7 @@ import numpy as np
 
 from agents.inertia import solver_for
 from agents.observers.sliding import expm
+from agents.validation import per_joint_array
 
 ArrayLike = float | Sequence[float] | np.ndarray
 
@@ -84,20 +85,13 @@ def check_dt(dt: Any) -> float:
 
 
 def per_joint(name: str, value: Any, n: int) -> np.ndarray:
-    """``value`` (a number, or one per joint) as a positive finite array of shape (n,)."""
-    if isinstance(value, (str, bytes, bool)) or value is None:
-        raise TypeError(f"{name} must be a number or one number per joint, got {value!r}")
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a number or one number per joint, got {value!r}") from None
-    if arr.ndim == 0:
-        arr = np.full(n, float(arr))
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must be a number or {n} numbers (one per joint), got {value!r}")
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    return arr.copy()
+    """``value`` (a number, or one per joint) as a positive finite array of shape (n,).
+
+    :func:`agents.validation.per_joint`'s check (``"positive"``): its messages name the field,
+    the joint and the value; anything but numbers is a
+    :class:`~agents.validation.PerJointTypeError` (a ``TypeError``).
+    """
+    return per_joint_array(name, value, n, "positive")
 
 
 def check_sampling(name: str, lambda_d: np.ndarray, dt: float) -> None:

@@ -15,21 +15,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from agents.validation import per_joint_array
+
 #: Default normalising scales of the base estimates appended to the observation:
 #: ``qd_hat`` in rad/s, ``perturbation_hat`` in rad/s^2, ``s_hat`` in rad/s. On PUMA560-v0
 #: along the paper's reference, SMCSPO's estimates peak at about 0.6 rad/s, 60 rad/s^2 and
 #: 1.1 rad/s (RMS 0.4, 13-32 and 0.1-0.3), so each scaled estimate is of order one.
 ESTIMATE_SCALES: tuple[float, float, float] = (1.0, 50.0, 0.5)
-
-
-def _per_joint(name: str, value: float | Sequence[float], n: int) -> np.ndarray:
-    try:
-        a = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number or {n} numbers, got {value!r}") from None
-    if not np.all(np.isfinite(a)) or np.any(a < 0):
-        raise ValueError(f"{name} must be finite and >= 0 per joint, got {value!r}")
-    return a
 
 
 class ResidualAction(gym.Wrapper):
@@ -114,7 +106,7 @@ class ResidualAction(gym.Wrapper):
         self.base = base
         n = int(np.prod(env.action_space.shape))
         self.n = n
-        self.scale = _per_joint("scale", scale, n)
+        self.scale = per_joint_array("scale", scale, n, "non-negative")
         if isinstance(hold_steps, bool) or int(hold_steps) != hold_steps or hold_steps < 1:
             raise ValueError(f"hold_steps must be an integer >= 1, got {hold_steps!r}")
         self.hold_steps = int(hold_steps)

@@ -61,3 +61,55 @@ def test_a_value_that_breaks_the_constraint_names_the_field_the_joint_and_the_va
 def test_an_unknown_constraint_is_refused() -> None:
     with pytest.raises(ValueError, match="constraint must be one of"):
         per_joint("x", 1.0, 1, "even")
+
+
+def _observer_with(**kwargs: object) -> object:
+    from agents import observers
+    from smcspo_gym.envs.nominal import ScaraInertia
+
+    kwargs = {"lambda_d": 50.0, **kwargs}
+    return observers.make(str(kwargs.pop("name")), ScaraInertia(), 1e-3, **kwargs)
+
+
+def _residual_with(scale: object) -> object:
+    import gymnasium as gym
+
+    import smcspo_gym  # noqa: F401  (registers the envs)
+    from agents import SMCSPO
+    from smcspo_gym.envs.wrappers import ResidualAction
+
+    env = gym.make("SCARA-v0", episode_seconds=0.1)
+    return ResidualAction(env, SMCSPO.from_env(env), scale=scale)
+
+
+@pytest.mark.parametrize(
+    ("build", "message"),
+    [
+        # the observers' parameters (agents/observers/base.py had its own copy)
+        (lambda: _observer_with(name="eso", lambda_d=[50.0, -1.0]), "lambda_d must be positive"),
+        (lambda: _observer_with(name="eso", lambda_d="50"), "lambda_d must be a number or 2"),
+        (lambda: _observer_with(name="hgo", qd_max=[1.0, 0.0]), "qd_max must be positive"),
+        (lambda: _observer_with(name="levant", lipschitz=[1.0, -1.0]), "lipschitz must be"),
+        # the residual wrapper's scale (smcspo_gym/envs/wrappers.py had its own copy)
+        (lambda: _residual_with([1.0, -0.5]), "scale must be >= 0"),
+        (lambda: _residual_with([1.0, 2.0, 3.0]), "scale must be a number or 2 numbers"),
+        (lambda: _residual_with("1"), "scale must be a number or 2 numbers"),
+    ],
+    ids=[
+        "observer-negative",
+        "observer-string",
+        "hgo-zero",
+        "levant-negative",
+        "residual-negative",
+        "residual-count",
+        "residual-string",
+    ],
+)
+def test_the_observers_and_the_residual_wrapper_refuse_through_the_one_check(
+    build: object, message: str
+) -> None:
+    """Each refusal reads as :func:`per_joint`'s: the field, the constraint and the joint."""
+    with pytest.raises(
+        ValueError, match=rf"^{message}.*(for every joint; joint 1 is|one per joint)"
+    ):
+        build()
