@@ -39,6 +39,7 @@ import numpy as np
 
 from agents.observers.base import Observer
 from agents.observers.registry import RegistryNames, observer_class
+from agents.validation import per_joint_array
 
 #: Observers with a rational analytic transfer function (``cls.response == "rational"``): a live
 #: view of the registry, as :data:`agents.observers.NAMES`.
@@ -215,9 +216,7 @@ def noise_gain(
     attr = "perturbation_hat" if output == "psi_hat" else "qd_hat"
     ob = copy.deepcopy(observer)
     n = ob.n
-    sigma = np.broadcast_to(np.asarray(count, dtype=float), (n,)).copy()
-    if not np.all(np.isfinite(sigma)) or np.any(sigma <= 0):
-        raise ValueError(f"count must be a positive encoder resolution in rad, got {count!r}")
+    sigma = per_joint_array("count (one encoder count, rad)", count, n, "positive")
     zero = np.zeros(n)
     ob.reset(zero)
     if type(ob).noise_gain_method == "simulate":

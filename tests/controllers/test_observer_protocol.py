@@ -623,5 +623,9 @@ def test_analysis_rejects_what_it_cannot_answer() -> None:
     with pytest.raises(ValueError, match="not 'levant'"):
         analysis.bandwidth_omega("levant", 50.0)
     ob = observers.make("eso", _UnitInertia(), 1e-3, 50.0)
-    with pytest.raises(ValueError, match="count must be a positive"):
+    with pytest.raises(ValueError, match=r"count \(one encoder count, rad\) must be positive"):
         analysis.noise_gain(ob, 0.0)
+    with pytest.raises(ValueError, match=r"^count \(one encoder count, rad\) must be a number"):
+        analysis.noise_gain(ob, "abc")  # numpy's "could not convert string to float" before
+    with pytest.raises(ValueError, match=rf"^count .* must be a number or {ob.n} numbers"):
+        analysis.noise_gain(ob, [1e-3] * (ob.n + 1))
