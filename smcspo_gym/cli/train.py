@@ -16,6 +16,7 @@ import os
 import sys
 import warnings
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import gymnasium as gym
 
@@ -23,6 +24,9 @@ from smcspo_gym import __version__
 from smcspo_gym.cli import positive_int as _positive_int
 from smcspo_gym.cli._common import emit, folder_name, guard_streams, non_negative_float
 from smcspo_gym.cli.set_options import parse_set_options
+
+if TYPE_CHECKING:  # the RL layer is imported when the parser is built, not with this module
+    from smcspo_gym.rl.config import TrainConfig
 
 
 def _numbers(text: str) -> tuple[float, ...]:
@@ -46,18 +50,10 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``smcspo-train``."""
-    from smcspo_gym import ALL_ENV_IDS
-    from smcspo_gym.agent_names import base_help
-    from smcspo_gym.rl.config import TrainConfig, default_hyperparameters, robot_defaults
+    from smcspo_gym.rl.config import TrainConfig
     from smcspo_gym.rl.policies import UNTRUSTED_HINT
 
     d = TrainConfig()
-    ppo_rollout = default_hyperparameters("ppo")["n_steps"]
-    starts = default_hyperparameters("sac")["learning_starts"]
-    scales = "; ".join(
-        f"{env_id}: {','.join(f'{s:g}' for s in robot_defaults(env_id)['scale'])}"
-        for env_id in ALL_ENV_IDS
-    )
     p = _Parser(
         prog="smcspo-train",
         description="Train a Stable-Baselines3 policy: a torque residual on top of a classical "
@@ -65,6 +61,18 @@ def build_parser() -> argparse.ArgumentParser:
         "or pure RL (--no-residual); writes model.zip, config.json and evaluation.json to --out.",
         epilog=f"Model files (--pure-rl RUN, --resume checkpoints): {UNTRUSTED_HINT}.",
     )
+    _add_training_arguments(p, d)
+    _add_residual_arguments(p, d)
+    _add_run_directory_arguments(p, d)
+    return p
+
+
+def _add_training_arguments(p: argparse.ArgumentParser, d: TrainConfig) -> None:
+    """What is trained, on which env, for how long: ``--env`` to ``--set``."""
+    from smcspo_gym.rl.config import default_hyperparameters
+
+    ppo_rollout = default_hyperparameters("ppo")["n_steps"]
+    starts = default_hyperparameters("sac")["learning_starts"]
     p.add_argument(
         "--env",
         default=d.env_id,
@@ -110,6 +118,18 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="env option for training and evaluation, as for smcspo-eval (repeatable)",
     )
+
+
+def _add_residual_arguments(p: argparse.ArgumentParser, d: TrainConfig) -> None:
+    """The residual on its base controller, and the pure-RL comparison: ``--base`` on."""
+    from smcspo_gym import ALL_ENV_IDS
+    from smcspo_gym.agent_names import base_help
+    from smcspo_gym.rl.config import robot_defaults
+
+    scales = "; ".join(
+        f"{env_id}: {','.join(f'{s:g}' for s in robot_defaults(env_id)['scale'])}"
+        for env_id in ALL_ENV_IDS
+    )
     p.add_argument(
         "--base",
         default=None,
@@ -146,6 +166,10 @@ def build_parser() -> argparse.ArgumentParser:
         "train one in OUT/pure-rl in this call (default: none). Its model.zip is loaded "
         "without unpickling, but use only runs you trust",
     )
+
+
+def _add_run_directory_arguments(p: argparse.ArgumentParser, d: TrainConfig) -> None:
+    """Checkpoints, the learning curve, resuming and the logs: ``--checkpoint-freq`` on."""
     p.add_argument(
         "--checkpoint-freq",
         type=_positive_int,
@@ -178,7 +202,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="no progress bar or progress lines (the final results table is still printed)",
     )
     p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    return p
 
 
 def _show_warning(message: Warning | str, *args: object, **kwargs: object) -> None:
