@@ -24,6 +24,7 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -182,53 +183,70 @@ def _check_types(data: dict[str, Any]) -> None:
         raise ValueError(f"seeds must be a list of integers, got {seeds!r}")
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``smcspo-sweep``; returns the exit status."""
-    guard_streams()
-    args = build_parser().parse_args(argv)
-    try:
-        from smcspo_gym.sweep import check_heatmap
-        from smcspo_gym.sweep.backends import make_backend
-        from smcspo_gym.sweep.grid import SweepSpec
+@dataclass(frozen=True)
+class _Plan:
+    """A checked sweep, before any file is written: its settings, cells and backend."""
 
-        data = _settings(args)
-        _check_types(data)
-        spec = SweepSpec.build(
-            envs=data.get("env", ["PUMA560-v0"]),
-            agents=data.get("agents", list(DEFAULT_AGENTS)),
-            grid=data.get("grid", {}),
-            fixed=data.get("set", {}),
-            seeds=data.get("seeds", [0]),
-            **{k: data[k] for k in ("nominal", "window_start") if k in data},
-        )
-        cells = spec.cells()  # every value checked here, before any work
-        heatmap = data.get("heatmap")
-        check_heatmap(spec, tuple(heatmap) if heatmap else None, data.get("baseline"))
-        backend = make_backend(
-            data.get("backend", "local"),
-            data.get("workers"),
-            data.get("address"),
-            data.get("episode_timeout"),
-        )
-    except (ValueError, TypeError, FileNotFoundError, ImportError) as exc:
-        return _fail(exc)
-    if not str(data.get("out", DEFAULT_OUT)).strip():
-        return _fail("out must be a folder name, got '' (it would write into the current folder)")
-    out = Path(data.get("out", DEFAULT_OUT))
+    data: dict[str, Any]
+    spec: Any  # smcspo_gym.sweep.grid.SweepSpec
+    cells: list[Any]
+    heatmap: tuple[str, ...] | None
+    backend: Any
+
+
+def _plan(args: argparse.Namespace) -> _Plan:
+    """The sweep that ``args`` ask for, every value checked.
+
+    Raises:
+        ValueError, TypeError, FileNotFoundError, ImportError: For bad input (one line each).
+    """
+    from smcspo_gym.sweep import check_heatmap
+    from smcspo_gym.sweep.backends import make_backend
+    from smcspo_gym.sweep.grid import SweepSpec
+
+    data = _settings(args)
+    _check_types(data)
+    spec = SweepSpec.build(
+        envs=data.get("env", ["PUMA560-v0"]),
+        agents=data.get("agents", list(DEFAULT_AGENTS)),
+        grid=data.get("grid", {}),
+        fixed=data.get("set", {}),
+        seeds=data.get("seeds", [0]),
+        **{k: data[k] for k in ("nominal", "window_start") if k in data},
+    )
+    cells = spec.cells()  # every value checked here, before any work
+    heatmap = data.get("heatmap")
+    check_heatmap(spec, tuple(heatmap) if heatmap else None, data.get("baseline"))
+    backend = make_backend(
+        data.get("backend", "local"),
+        data.get("workers"),
+        data.get("address"),
+        data.get("episode_timeout"),
+    )
+    return _Plan(data, spec, cells, tuple(heatmap) if heatmap else None, backend)
+
+
+def _out_problem(args: argparse.Namespace, out_name: Any) -> str | None:
+    """Why the sweep cannot write to ``out_name`` (or draw its figures), or ``None``."""
+    if not str(out_name).strip():
+        return "out must be a folder name, got '' (it would write into the current folder)"
+    out = Path(out_name)
     if out.exists() and not out.is_dir():
-        return _fail(f"--out {out} exists and is not a folder")
+        return f"--out {out} exists and is not a folder"
     if not args.no_figures:
         import importlib.util
 
         if importlib.util.find_spec("matplotlib") is None:
-            return _fail('matplotlib is missing: install the eval extra, pip install ".[eval]"')
-    try:
-        created = prepare_out_folder(out, PROG)
-    except OSError as exc:
-        return _fail(f"--out {out} cannot be created or written: {exc.strerror or exc}")
+            return 'matplotlib is missing: install the eval extra, pip install ".[eval]"'
+    return None
+
+
+def _run(args: argparse.Namespace, plan: _Plan, out: Path, created: list[Path]) -> int:
+    """Join the backend, run the sweep into ``out`` and report; the exit status."""
     from smcspo_gym.sweep import run_sweep
     from smcspo_gym.sweep.store import SpecMismatchError
 
+    backend = plan.backend
     connect = getattr(backend, "connect", None)
     if connect is not None:  # join Ray's cluster before sweep.json and episodes.csv exist
         try:
@@ -238,11 +256,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _fail(exc)
     try:
         result = run_sweep(
-            spec,
+            plan.spec,
             out,
             backend=backend,
-            heatmap=tuple(heatmap) if heatmap else None,
-            baseline=data.get("baseline"),
+            heatmap=plan.heatmap,
+            baseline=plan.data.get("baseline"),
             figures=not args.no_figures,
             progress=not args.quiet,
         )
@@ -260,11 +278,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not args.quiet and not args.no_figures and result.heatmap_skipped:
         print(f"{PROG}: note: no heatmap: {result.heatmap_skipped}", file=sys.stderr)
     emit(
-        f"{len(cells)} cells: {result.new} run now, {result.skipped} already recorded, "
+        f"{len(plan.cells)} cells: {result.new} run now, {result.skipped} already recorded, "
         f"{result.failed} failed; wrote {out / 'episodes.csv'}, "
         + ", ".join(str(p) for p in result.files)
     )
     return 1 if result.failed else 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``smcspo-sweep``; returns the exit status."""
+    guard_streams()
+    args = build_parser().parse_args(argv)
+    try:
+        plan = _plan(args)
+    except (ValueError, TypeError, FileNotFoundError, ImportError) as exc:
+        return _fail(exc)
+    problem = _out_problem(args, plan.data.get("out", DEFAULT_OUT))
+    if problem is not None:
+        return _fail(problem)
+    out = Path(plan.data.get("out", DEFAULT_OUT))
+    try:
+        created = prepare_out_folder(out, PROG)
+    except OSError as exc:
+        return _fail(f"--out {out} cannot be created or written: {exc.strerror or exc}")
+    return _run(args, plan, out, created)
 
 
 if __name__ == "__main__":  # pragma: no cover
