@@ -27,92 +27,97 @@ def _row(cells: Sequence[str]) -> str:
 
 def markdown_observer_tables(suite: ObserverSuite) -> str:
     """The passive tables (one per condition, both tuning rules) and the active tables."""
-    blocks = []
-    for cond in suite.conditions:
-        n = len(cond["joint_names"])
-        count = (
-            "one count"
-            if cond["encoder_resolution"] is not None
-            else f"{IDEAL_COUNT * 1e6:g} urad (ideal positions)"
+    blocks = [_passive_table(suite, cond) for cond in suite.conditions]
+    blocks += [_active_table(suite, c) for c in suite.conditions if c["active"] is not None]
+    return "\n\n".join(blocks) + "\n"
+
+
+def _passive_table(suite: ObserverSuite, cond: dict[str, Any]) -> str:
+    """One condition's passive table: every observer under both tuning rules."""
+    n = len(cond["joint_names"])
+    count = (
+        "one count"
+        if cond["encoder_resolution"] is not None
+        else f"{IDEAL_COUNT * 1e6:g} urad (ideal positions)"
+    )
+    head = (
+        f"### Observers, passive: {cond['label']} ({cond['env_id']})\n\n"
+        f"One SMCSPO run, seed {suite.seeds[0]}, replayed into each observer; window "
+        f"{suite.window_start:g} s to the end; per joint j1 / ... / j{n}. Psi~ = Psi^ - Psi "
+        f"(Psi over the period just ended). BW: -3 dB bandwidth of Psi^/Psi (rad/s); noise: "
+        f"RMS Psi^ (rad/s^2) for white encoder noise of {count}; reversal / start-up peak: "
+        f"max |Psi~| (rad/s^2) in the {REVERSAL_SECONDS:g} s after each reference velocity "
+        "reversal / after the start.\n"
+    )
+    cols = [
+        "observer",
+        "tuning",
+        "w (rad/s)",
+        "BW (rad/s)",
+        "noise",
+        "RMS Psi~ / RMS Psi",
+        "RMS qd~ (mrad/s)",
+        "reversal peak",
+        "start-up peak",
+    ]
+    lines = [head, _row(cols), _row(["---"] * 2 + ["---:"] * (len(cols) - 2))]
+    names = list(cond["passive"]["poles"])
+    gap = cond.get("spo_vs_eso_max_psi_gap")
+    if gap is not None:
+        lines[0] += (
+            "Largest |Psi^_spo - Psi^_eso| over the whole run (start-up and reversals "
+            f"included): {_joined(gap)} rad/s^2.\n"
         )
-        head = (
-            f"### Observers, passive: {cond['label']} ({cond['env_id']})\n\n"
-            f"One SMCSPO run, seed {suite.seeds[0]}, replayed into each observer; window "
-            f"{suite.window_start:g} s to the end; per joint j1 / ... / j{n}. Psi~ = Psi^ - Psi "
-            f"(Psi over the period just ended). BW: -3 dB bandwidth of Psi^/Psi (rad/s); noise: "
-            f"RMS Psi^ (rad/s^2) for white encoder noise of {count}; reversal / start-up peak: "
-            f"max |Psi~| (rad/s^2) in the {REVERSAL_SECONDS:g} s after each reference velocity "
-            "reversal / after the start.\n"
-        )
-        cols = [
-            "observer",
-            "tuning",
-            "w (rad/s)",
-            "BW (rad/s)",
-            "noise",
-            "RMS Psi~ / RMS Psi",
-            "RMS qd~ (mrad/s)",
-            "reversal peak",
-            "start-up peak",
-        ]
-        lines = [head, _row(cols), _row(["---"] * 2 + ["---:"] * (len(cols) - 2))]
-        names = list(cond["passive"]["poles"])
-        gap = cond.get("spo_vs_eso_max_psi_gap")
-        if gap is not None:
-            lines[0] += (
-                "Largest |Psi^_spo - Psi^_eso| over the whole run (start-up and reversals "
-                f"included): {_joined(gap)} rad/s^2.\n"
-            )
-        for name in names:
-            for tuning in TUNING_RULES:
-                e = cond["passive"].get(tuning, {}).get(name)
-                if e is None:
-                    lines.append(_row([name, tuning, "not defined", *["-"] * (len(cols) - 3)]))
-                    continue
-                lines.append(
-                    _row(
-                        [
-                            name,
-                            tuning,
-                            _joined(e["omega"]),
-                            _joined(e["bandwidth_3db"]),
-                            _joined(e["noise_gain"]),
-                            _joined(e["psi_rel_rms"]),
-                            _joined(e["qd_rms"], 1e3),
-                            _joined(e["reversal_peak"]),
-                            _joined(e["startup_peak"]),
-                        ]
-                    )
-                )
-        blocks.append("\n".join(lines))
-    for cond in suite.conditions:
-        if cond["active"] is None:
-            continue
-        n = len(cond["joint_names"])
-        head = (
-            f"### Observers, active: {cond['label']} ({cond['env_id']})\n\n"
-            f"The law on the observer in closed loop, position-only, tuning 'poles'; seeds "
-            f"{suite.seeds}; window {suite.window_start:g} s to the end; per joint j1 / ... / "
-            f"j{n}. e = q - q_d (true q); du = torque change per step (control activity).\n"
-        )
-        cols = ["agent", "RMS e (mrad)", "max e (mrad)", "RMS du (N*m)", "RMS qd~ (mrad/s)"]
-        lines = [head, _row([*cols, "failures"]), _row(["---"] + ["---:"] * len(cols))]
-        for label, e in cond["active"].items():
-            qd = e["velocity_error_rms"]
+    for name in names:
+        for tuning in TUNING_RULES:
+            e = cond["passive"].get(tuning, {}).get(name)
+            if e is None:
+                lines.append(_row([name, tuning, "not defined", *["-"] * (len(cols) - 3)]))
+                continue
             lines.append(
                 _row(
                     [
-                        label,
-                        _joined(e["rms_error"], 1e3),
-                        _joined(e["max_error"], 1e3),
-                        _joined(e["rms_torque_step"]),
-                        "-" if qd is None else _joined(qd, 1e3),
-                        ", ".join(e["failures"]) or "0",
+                        name,
+                        tuning,
+                        _joined(e["omega"]),
+                        _joined(e["bandwidth_3db"]),
+                        _joined(e["noise_gain"]),
+                        _joined(e["psi_rel_rms"]),
+                        _joined(e["qd_rms"], 1e3),
+                        _joined(e["reversal_peak"]),
+                        _joined(e["startup_peak"]),
                     ]
                 )
             )
-        blocks.append("\n".join(lines))
-    return "\n\n".join(blocks) + "\n"
+    return "\n".join(lines)
+
+
+def _active_table(suite: ObserverSuite, cond: dict[str, Any]) -> str:
+    """One condition's active table: each law on each observer in closed loop."""
+    n = len(cond["joint_names"])
+    head = (
+        f"### Observers, active: {cond['label']} ({cond['env_id']})\n\n"
+        f"The law on the observer in closed loop, position-only, tuning 'poles'; seeds "
+        f"{suite.seeds}; window {suite.window_start:g} s to the end; per joint j1 / ... / "
+        f"j{n}. e = q - q_d (true q); du = torque change per step (control activity).\n"
+    )
+    cols = ["agent", "RMS e (mrad)", "max e (mrad)", "RMS du (N*m)", "RMS qd~ (mrad/s)"]
+    lines = [head, _row([*cols, "failures"]), _row(["---"] + ["---:"] * len(cols))]
+    for label, e in cond["active"].items():
+        qd = e["velocity_error_rms"]
+        lines.append(
+            _row(
+                [
+                    label,
+                    _joined(e["rms_error"], 1e3),
+                    _joined(e["max_error"], 1e3),
+                    _joined(e["rms_torque_step"]),
+                    "-" if qd is None else _joined(qd, 1e3),
+                    ", ".join(e["failures"]) or "0",
+                ]
+            )
+        )
+    return "\n".join(lines)
 
 
 CSV_FIELDS = (
