@@ -173,18 +173,6 @@ def run_entry(
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     count = [len(done)]
-
-    def finish() -> dict[str, Any]:
-        final = entry.read_episodes(out)
-        manifest["episodes_done"] = len(final)
-        manifest["complete"] = len(final) == len(cells)
-        manifest["cpu_seconds"] = round(sum(r["cpu_seconds"] for r in final), 3)
-        manifest["wall_seconds"] = round(
-            (old or {}).get("wall_seconds", 0.0) + time.perf_counter() - start, 3
-        )
-        entry.write_manifest(out, manifest)
-        return manifest
-
     entry.write_manifest(out, manifest)
     lost: list[str] = []
 
@@ -198,20 +186,39 @@ def run_entry(
             progress(count[0], len(cells))
 
     try:
-        if workers == 0 and not address:
-            for cell in todo:
-                on_row(run_episode_row(cell))
-        elif todo:
-            from smcspo_gym.sweep.backends import make_backend
-
-            backend = make_backend(
-                "ray" if address else "local", workers or None, address, task=run_episode_row
-            )
-            backend.run(todo, on_row)
+        _execute(todo, on_row, workers, address)
     finally:
-        finish()
+        _finish(out, manifest, len(cells), (old or {}).get("wall_seconds", 0.0), start)
     manifest["lost"] = lost
     return manifest
+
+
+def _execute(
+    todo: list[Any], on_row: Callable[[dict[str, Any]], None], workers: int, address: str | None
+) -> None:
+    """Run the episodes ``todo``: in this process (``workers == 0``), on local workers or Ray."""
+    if workers == 0 and not address:
+        for cell in todo:
+            on_row(run_episode_row(cell))
+    elif todo:
+        from smcspo_gym.sweep.backends import make_backend
+
+        backend = make_backend(
+            "ray" if address else "local", workers or None, address, task=run_episode_row
+        )
+        backend.run(todo, on_row)
+
+
+def _finish(
+    out: Path, manifest: dict[str, Any], planned: int, earlier_wall: float, start: float
+) -> None:
+    """Write the manifest's totals from the episodes on disk (a resumed run's wall added)."""
+    final = entry.read_episodes(out)
+    manifest["episodes_done"] = len(final)
+    manifest["complete"] = len(final) == planned
+    manifest["cpu_seconds"] = round(sum(r["cpu_seconds"] for r in final), 3)
+    manifest["wall_seconds"] = round(earlier_wall + time.perf_counter() - start, 3)
+    entry.write_manifest(out, manifest)
 
 
 def _close(a: Any, b: Any, rtol: float) -> bool:
