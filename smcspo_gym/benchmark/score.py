@@ -15,8 +15,10 @@ two named reference policies, on a log scale because the errors span decades: 0 
   ``e_low`` as ``e_low`` is above ``e_ref``), so that one diverged episode cannot make a mean
   infinite;
 - **a degenerate cell**: where an anchor has no finite mean error (it failed every seed) or
-  ``e_low <= e_ref`` (the naive PD tracks as well as SMCSPO), the scale is undefined; the cell
-  is left out of every entry's score and listed in the leaderboard.
+  ``e_low <= e_ref`` (the naive PD tracks as well as SMCSPO), the scale is undefined; where
+  ``e_low < min_anchor_ratio * e_ref`` (1.5 in track-v1) it is too stretched to mean much
+  (every score of the cell scaled by ``1 / log(e_low / e_ref)``). Either way the cell is left
+  out of every entry's score and listed in the leaderboard with its anchors.
 
 **The aggregates** follow rliable (Agarwal et al. 2021), written here on numpy/scipy:
 
@@ -79,11 +81,12 @@ def episode_score(
 
 
 def anchor_scale(
-    low: Sequence[float | None], ref: Sequence[float | None]
+    low: Sequence[float | None], ref: Sequence[float | None], min_ratio: float = 1.0
 ) -> tuple[float, float] | None:
     """``(e_low, e_ref)``, the anchors' mean errors over a cell's seeds, or ``None`` if degenerate.
 
-    Every anchor episode must have a finite error; ``e_low`` must be above ``e_ref``.
+    Every anchor episode must have a finite error; ``e_low`` must be above ``e_ref``, by at least
+    the factor ``min_ratio`` (the protocol's ``min_anchor_ratio``).
     """
 
     def mean(values: Sequence[float | None]) -> float:
@@ -92,6 +95,8 @@ def anchor_scale(
 
     e_low, e_ref = mean(low), mean(ref)
     if not (math.isfinite(e_low) and math.isfinite(e_ref) and 0.0 < e_ref < e_low):
+        return None
+    if e_low < min_ratio * e_ref:
         return None
     return e_low, e_ref
 

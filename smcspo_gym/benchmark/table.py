@@ -68,8 +68,10 @@ def _load(folders: Sequence[Path]) -> list[tuple[str, dict[str, Any], list[dict[
     return entries
 
 
-def _scales(entries: list[Any]) -> tuple[dict[tuple[str, str, str], tuple[float, float]], list]:
-    """The anchors' scale per cell, and the degenerate cells."""
+def _scales(
+    entries: list[Any], min_ratio: float
+) -> tuple[dict[tuple[str, str, str], tuple[float, float]], list]:
+    """The anchors' scale per cell, and the degenerate cells (``min_ratio``: the protocol's)."""
     anchors = {}
     for spec in ANCHORS:
         found = [rows for _, m, rows in entries if m["agent"] == spec]
@@ -84,7 +86,7 @@ def _scales(entries: list[Any]) -> tuple[dict[tuple[str, str, str], tuple[float,
     scales, degenerate = {}, []
     for cell in sorted(set(anchors["pd-fd"]) | set(anchors["smcspo"])):
         scale = anchor_scale(
-            anchors["pd-fd"].get(cell, [None]), anchors["smcspo"].get(cell, [None])
+            anchors["pd-fd"].get(cell, [None]), anchors["smcspo"].get(cell, [None]), min_ratio
         )
         if scale is None:
             degenerate.append(cell)
@@ -168,7 +170,7 @@ def leaderboard(folders: Sequence[Path]) -> dict[str, Any]:
     entries = _load(folders)
     version = entries[0][1]["protocol"]
     proto = protocol(entries[0][1]["base_protocol"], entries[0][1]["quick"])
-    scales, degenerate = _scales(entries)
+    scales, degenerate = _scales(entries, proto.min_anchor_ratio)
     ref_rows = next(rows for _, m, rows in entries if m["agent"] == "smcspo")
     ref_scores = _scores(ref_rows, scales, proto.score_floor)
     rows = [_summarize(n, m, r, scales, ref_scores, proto) for n, m, r in entries]

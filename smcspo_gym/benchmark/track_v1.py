@@ -110,6 +110,11 @@ class Protocol:
         saturation_share: An episode whose torque is at a limit on some joint for more than
             this share of the control steps has failed.
         score_floor: The lowest score an episode can get (a failed or non-finite one).
+        min_anchor_ratio: A cell is scored only where ``e_low / e_ref`` (pd-fd's mean error over
+            SMCSPO's) is at least this. Closer anchors stretch every score of the cell by
+            ``1 / log(e_low / e_ref)``: at 1.5 a 1 % change of error moves a score by 2.5
+            points, at 1.08 (PUMA560-v0's fourier cells) by 13. Set after the anchors were
+            measured, before any other entry was scored; cells below it are listed, not scored.
         bootstrap_samples: Resamples of the stratified bootstrap.
         bootstrap_seed: Its seed (the table is bit-reproducible).
         budget_cpu_seconds: The CPU budget of one classical entry on the reference machine, s.
@@ -127,6 +132,7 @@ class Protocol:
     divergence_rad: float = 0.5
     saturation_share: float = 0.25
     score_floor: float = -100.0
+    min_anchor_ratio: float = 1.5
     bootstrap_samples: int = 2000
     bootstrap_seed: int = 20261223
     budget_cpu_seconds: float = 300.0

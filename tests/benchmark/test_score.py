@@ -15,6 +15,7 @@ from smcspo_gym.benchmark.score import (
     probability_of_improvement,
     stratified_bootstrap,
 )
+from smcspo_gym.benchmark.track_v1 import TRACK_V1
 
 E_LOW, E_REF = 0.04, 0.004  # a decade apart: log(e_low / e_ref) = log(10)
 
@@ -55,6 +56,16 @@ def test_no_scale_is_refused_and_degenerate_cells_are_found():
     assert anchor_scale([0.04, 0.02], [0.004, 0.006]) == (pytest.approx(0.03), pytest.approx(0.005))
     assert anchor_scale([0.003], [0.004]) is None  # pd-fd as good as SMCSPO
     assert anchor_scale([0.04, None], [0.004]) is None  # an anchor episode failed
+
+
+def test_anchors_closer_than_the_protocols_ratio_give_no_scale() -> None:
+    # e_low / e_ref = 1.08 (as PUMA560-v0's fourier cells): every score there would be
+    # stretched 13x against a cell with anchors e apart; track-v1 asks for 1.5.
+    assert TRACK_V1.min_anchor_ratio == 1.5
+    assert anchor_scale([0.0108], [0.0100], TRACK_V1.min_anchor_ratio) is None
+    assert anchor_scale([0.0149], [0.0100], 1.5) is None
+    assert anchor_scale([0.0150], [0.0100], 1.5) == (0.0150, 0.0100)
+    assert anchor_scale([0.0108], [0.0100]) == (0.0108, 0.0100)  # no ratio asked: a scale
 
 
 def test_iqm_is_the_mean_of_the_middle_half():
