@@ -111,6 +111,13 @@ def _env_id(env: Any) -> str:
     return spec.id.split(":")[-1]
 
 
+def lambda_scalable(name: str) -> bool:
+    """Whether base ``name`` has the paper's ``lambda_d`` to scale (the classical laws do)."""
+    key = check_base(name)
+    law = _split("ctm:eso" if key == "adrc" else key)[0]
+    return law in (*LAWS, "smcspo", "smcspo-so", "smcspo-ff")
+
+
 def build_base(name: str, env: Any, lambda_scale: float = 1.0, **kwargs: Any) -> Any:
     """The base controller ``name`` for ``env`` (``kwargs`` go to the controller's ``from_env``).
 
@@ -129,8 +136,7 @@ def build_base(name: str, env: Any, lambda_scale: float = 1.0, **kwargs: Any) ->
 
     key = check_base(name)
     if lambda_scale != 1.0:
-        law = _split("ctm:eso" if key == "adrc" else key)[0]
-        if law not in (*LAWS, "smcspo", "smcspo-so", "smcspo-ff"):
+        if not lambda_scalable(key):
             raise ValueError(f"a lambda_d scale is for the classical laws, not base {name!r}")
         paper = np.asarray(SMCSPO.from_env(env).lambda_d, float)
         kwargs = {**kwargs, "lambda_d": paper * float(lambda_scale)}

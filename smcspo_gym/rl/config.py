@@ -171,9 +171,14 @@ class TrainConfig:
             raise ValueError(f"eval_freq must be >= 0, got {self.eval_freq}")
         if not (math.isfinite(self.base_lambda_scale) and self.base_lambda_scale > 0):
             raise ValueError(f"base_lambda_scale must be > 0, got {self.base_lambda_scale}")
-        from smcspo_gym.rl.bases import check_base, needs_velocity
+        from smcspo_gym.rl.bases import check_base, lambda_scalable, needs_velocity
 
         self.base = check_base(self.base)
+        if self.base_lambda_scale != 1.0 and not (self.residual and lambda_scalable(self.base)):
+            raise ValueError(
+                f"base_lambda_scale is for a residual on a classical law, not on {self.base!r}"
+                + ("" if self.residual else " (pure RL has no base)")
+            )
         if self.residual and needs_velocity(self.base):
             self.env_kwargs = {**self.env_kwargs, "velocity_sensor": True}
         spec = robot_spec(self.env_id)

@@ -157,3 +157,19 @@ def test_a_base_at_twice_lambda_d_has_twice_the_papers_bandwidth() -> None:
             build_base("tests.byo_agents:sb3_adrc", env, lambda_scale=2.0)
     finally:
         env.close()
+
+
+def test_bad_protocol_options_are_refused_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = str(tmp_path / "run")
+    assert train_main(["--protocol", "track-v9", "--out", out]) == 2
+    assert "invalid choice: 'track-v9'" in capsys.readouterr().err
+    assert train_main(["--base-lambda-scale", "0", "--out", out]) == 2
+    assert "expected a number > 0, got '0'" in capsys.readouterr().err
+    assert train_main(["--base-lambda-scale", "2", "--no-residual", "--out", out]) == 2
+    assert "pure RL has no base" in capsys.readouterr().err
+    args = ["--base-lambda-scale", "2", "--base", "tests.byo_agents:sb3_adrc", "--out", out]
+    assert train_main(args) == 2
+    assert "not on 'tests.byo_agents:sb3_adrc'" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
