@@ -220,6 +220,7 @@ def test_each_rl_module_imports_only_those_before_it_in_the_documented_order() -
         "episode_sources",
         "bases",
         "algos",
+        "shaping",
         "wrapping",
         "model_files",
         "policies",

@@ -59,6 +59,18 @@ APPROACHES: dict[str, Approach] = {
             ("--hold-steps", "20"),
             "each residual action held 20 control steps (a slower, smoother feedforward)",
         ),
+        Approach(
+            "lowpass-50ms",
+            {"action_tau": 0.05},
+            ("--action-tau", "0.05"),
+            "the residual action low-passed, time constant 50 ms (a smoothed feedforward)",
+        ),
+        Approach(
+            "history-5",
+            {"estimate_history": 5},
+            ("--estimate-history", "5"),
+            "the observer's perturbation estimate of the last 5 agent steps observed",
+        ),
     )
 }
 

@@ -227,6 +227,22 @@ def add_protocol_arguments(p: argparse.ArgumentParser) -> None:
         help="the factor on the base's lambda_d, the paper's design rule (default 1; 2: a "
         "base at twice the bandwidth, the frontier suite's 'smcspo x2')",
     )
+    p.add_argument(
+        "--action-tau",
+        type=non_negative_float,
+        default=0.0,
+        metavar="SECONDS",
+        help="low-pass the residual action, first order with this time constant (default 0: "
+        "none); the filter's state joins the observation",
+    )
+    p.add_argument(
+        "--estimate-history",
+        type=_positive_int,
+        default=None,
+        metavar="K",
+        help="add the base's perturbation estimate of the last K agent steps to the "
+        "observation (default: none)",
+    )
 
 
 def _positive_float(text: str) -> float:
@@ -313,6 +329,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 pure_rl=args.pure_rl,
                 protocol=args.protocol,
                 base_lambda_scale=args.base_lambda_scale,
+                action_tau=args.action_tau,
+                estimate_history=args.estimate_history or 0,
                 **penalty,
                 **steps,
                 **shown,

@@ -126,6 +126,10 @@ class TrainConfig:
             and ``payload_range``; ``None``: those.
         base_lambda_scale: The factor on the base's ``lambda_d`` (the paper's design rule, x1);
             ``2.0``: a base at twice the bandwidth, as the frontier suite's ``smcspo x2``.
+        action_tau: The time constant of a first-order low-pass on the residual action, s
+            (0: none; :class:`~smcspo_gym.rl.shaping.LowPassResidual`).
+        estimate_history: Earlier agent steps of the base's perturbation estimate in the
+            observation (0: none; :class:`~smcspo_gym.rl.shaping.EstimateHistory`).
 
     Raises:
         ValueError: For an unknown env or algorithm, a bad count or range, or a ``scale`` that
@@ -160,6 +164,8 @@ class TrainConfig:
     tensorboard: str | None = None
     protocol: str | None = None
     base_lambda_scale: float = 1.0
+    action_tau: float = 0.0
+    estimate_history: int = 0
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -169,6 +175,14 @@ class TrainConfig:
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
         if self.eval_freq < 0:
             raise ValueError(f"eval_freq must be >= 0, got {self.eval_freq}")
+        if not (math.isfinite(self.action_tau) and self.action_tau >= 0):
+            raise ValueError(f"action_tau must be >= 0 s, got {self.action_tau}")
+        if int(self.estimate_history) != self.estimate_history or self.estimate_history < 0:
+            raise ValueError(
+                f"estimate_history must be an integer >= 0, got {self.estimate_history}"
+            )
+        if (self.action_tau or self.estimate_history) and not self.residual:
+            raise ValueError("action_tau and estimate_history shape a residual; pure RL has none")
         if not (math.isfinite(self.base_lambda_scale) and self.base_lambda_scale > 0):
             raise ValueError(f"base_lambda_scale must be > 0, got {self.base_lambda_scale}")
         from smcspo_gym.rl.bases import check_base, lambda_scalable, needs_velocity
@@ -255,8 +269,13 @@ def residual_settings(config: TrainConfig) -> dict[str, Any] | None:
         "base": config.base,
         "base_kwargs": dict(config.base_kwargs),
     }
-    if config.base_lambda_scale != 1.0:  # only then: earlier runs' settings stay as they were
+    # only where set: earlier runs' settings stay as they were
+    if config.base_lambda_scale != 1.0:
         settings["lambda_scale"] = config.base_lambda_scale
+    if config.estimate_history:
+        settings["estimate_history"] = int(config.estimate_history)
+    if config.action_tau:
+        settings["action_tau"] = float(config.action_tau)
     return settings
 
 
@@ -272,7 +291,8 @@ def run_config(config: TrainConfig, hyper: dict[str, Any]) -> dict[str, Any]:
     data.pop("progress_bar")
     data.pop("verbose")
     data.pop("tensorboard")  # where logs go, not how the policy was trained
-    for name, default in (("protocol", None), ("base_lambda_scale", 1.0)):
+    defaults = (("protocol", None), ("base_lambda_scale", 1.0), ("action_tau", 0.0))
+    for name, default in (*defaults, ("estimate_history", 0)):
         if data[name] == default:  # a default run's config.json is as it was before them
             data.pop(name)
     return data | {

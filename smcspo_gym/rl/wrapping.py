@@ -20,8 +20,10 @@ def wrap_env(env: gym.Env, residual: Mapping[str, Any] | None) -> gym.Env:
     Args:
         env: A smcspo-gym env.
         residual: The ``residual`` entry of a ``config.json`` (``scale``, ``hold_steps``,
-            ``estimate_scales``, ``base``, ``base_kwargs``, and ``lambda_scale`` where the
-            base's ``lambda_d`` is scaled), or ``None`` for pure RL.
+            ``estimate_scales``, ``base``, ``base_kwargs``; ``lambda_scale`` where the
+            base's ``lambda_d`` is scaled, ``estimate_history`` and ``action_tau`` where the
+            observation and the action are shaped, :mod:`smcspo_gym.rl.shaping`), or ``None``
+            for pure RL.
 
     Raises:
         ValueError: For an unknown base controller (:mod:`smcspo_gym.rl.bases`).
@@ -37,13 +39,22 @@ def wrap_env(env: gym.Env, residual: Mapping[str, Any] | None) -> gym.Env:
         lambda_scale=float(residual.get("lambda_scale", 1.0)),
         **residual.get("base_kwargs", {}),
     )
-    return ResidualAction(
+    wrapped: gym.Env = ResidualAction(
         env,
         base,
         scale=residual["scale"],
         hold_steps=residual["hold_steps"],
         estimate_scales=residual["estimate_scales"],
     )
+    if residual.get("estimate_history"):
+        from smcspo_gym.rl.shaping import EstimateHistory
+
+        wrapped = EstimateHistory(wrapped, int(residual["estimate_history"]))
+    if residual.get("action_tau"):
+        from smcspo_gym.rl.shaping import LowPassResidual
+
+        wrapped = LowPassResidual(wrapped, float(residual["action_tau"]), residual["hold_steps"])
+    return wrapped
 
 
 def trained_spaces(
