@@ -14,6 +14,7 @@ pytest.importorskip("stable_baselines3")
 from smcspo_gym.benchmark import PROTOCOLS, QUICK, TRACK_V1  # noqa: E402
 from smcspo_gym.benchmark.entry import read_entry  # noqa: E402
 from smcspo_gym.benchmark.references import draw_reference  # noqa: E402
+from smcspo_gym.benchmark.runner import check_entry  # noqa: E402
 from smcspo_gym.benchmark.track_v1 import TRAINING_SEEDS  # noqa: E402
 from smcspo_gym.benchmark.training import ProtocolEpisodes, training_draw  # noqa: E402
 from smcspo_gym.cli.score import main as score_main  # noqa: E402
@@ -108,6 +109,7 @@ def test_a_tiny_protocol_run_on_each_arm_scores_with_smcspo_score_quick(
     assert budget["timesteps_trained"] == 32
     assert budget["cpu_seconds"] > 0 and budget["wall_seconds"] > 0
     assert budget["machine"]["cores"] >= 1
+    assert check_entry(entry, sample=1, seed=0) == []  # it reproduces, on its own arm
 
 
 def test_a_protocol_run_resumes_with_its_protocol_and_adds_a_budget_session(
