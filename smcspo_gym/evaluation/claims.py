@@ -574,9 +574,24 @@ def eq47_sweep(
     window starts at :data:`EQ47_WINDOW_START` (or ``window_start`` or half the episode, if
     earlier).
 
-    The points are independent episodes (:func:`eq47_point`): with a
-    :class:`~smcspo_gym.evaluation.pool.Pool` they run on its workers, with the same numbers.
+    The points are independent episodes (:func:`eq47_point`, one per task of
+    :func:`eq47_tasks`): with a :class:`~smcspo_gym.evaluation.pool.Pool` they run on its
+    workers, with the same numbers.
     """
+    tasks = eq47_tasks(tables, seed, window_start, products, seconds)
+    if pool is not None:
+        return pool.map(eq47_point, tasks, desc="smcspo-eval eq. (47)")
+    return [eq47_point(task) for task in tasks]
+
+
+def eq47_tasks(
+    tables: Sequence[Table],
+    seed: int,
+    window_start: float,
+    products: Sequence[float] = EQ47_PRODUCTS,
+    seconds: float = EQ47_SECONDS,
+) -> list[tuple[str, str, dict[str, Any], str, float, int, float]]:
+    """The tasks of :func:`eq47_sweep`, one per point in its order, each for :func:`eq47_point`."""
     tasks: list[tuple[str, str, dict[str, Any], str, float, int, float]] = []
     for env_id in (_SCARA, _PUMA):
         for table in _main_tables(tables, env_id)[:1]:
@@ -589,9 +604,7 @@ def eq47_sweep(
                     tasks.append(
                         (env_id, delay, options, str(table.nominal), product, seed, window)
                     )
-    if pool is not None:
-        return pool.map(eq47_point, tasks, desc="smcspo-eval eq. (47)")
-    return [eq47_point(task) for task in tasks]
+    return tasks
 
 
 def eq47_point(task: tuple[str, str, dict[str, Any], str, float, int, float]) -> Eq47Point:

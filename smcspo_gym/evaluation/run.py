@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -46,7 +46,14 @@ import numpy as np
 from smcspo_gym import ENV_IDS
 from smcspo_gym.agent_names import TRAINED_PREFIXES, loader, lookup  # noqa: F401 (re-export)
 from smcspo_gym.episodes import run_episode, summarise
-from smcspo_gym.evaluation.claims import claim_runs, eq47_sweep, paper_claims
+from smcspo_gym.evaluation.claims import (
+    EQ47_PRODUCT,
+    claim_runs,
+    eq47_point,
+    eq47_sweep,
+    eq47_tasks,
+    paper_claims,
+)
 from smcspo_gym.evaluation.records import (
     CLASSICAL_AGENTS,
     FACTORY_KIND,
@@ -180,7 +187,13 @@ class Runner:
             self._sensing[run] = "encoder+tachometer" if tachometer else "encoder"
         return self._predictors[run]
 
-    def execute(self, runs: Iterable[Run], progress: bool = False, pool: Any = None) -> None:
+    def execute(
+        self,
+        runs: Iterable[Run],
+        progress: bool = False,
+        pool: Any = None,
+        also: Sequence[tuple[Callable[[Any], Any], Any, bool]] = (),
+    ) -> list[Any] | None:
         """Prepare every run first (so bad input fails fast), then run the episodes.
 
         An agent that raises during an episode (a NaN or wrongly shaped action, an exception of
@@ -191,25 +204,46 @@ class Runner:
         (a run and a seed) runs in a worker, which builds the run's env and agent anew
         (:func:`run_one_episode`); the traces are the same, bit for bit, and so are the errors
         (a run's first failing seed).
-        """
-        from tqdm import tqdm
 
+        ``also`` are more independent tasks ``(fn, arg, early)`` for such a pool (``fn`` a
+        module-level function: the eq. (47) sweep's points): they go to the workers in the same
+        submission as the episodes, those with ``early`` true before the episodes and the others
+        after them, so that no worker waits for a long task left to run alone between two
+        batches, and ``[fn(arg) ...]`` is returned in their order. Without such a pool they are
+        not run, and ``None`` is returned (the caller runs them).
+        """
         todo = [r for r in dict.fromkeys(runs) if r not in self.traces and r not in self.errors]
         for run in todo:
             self.prepare(run)
         if pool is not None and pool.workers > 1:
-            tasks = [(run, seed) for run in todo for seed in self.seeds]
-            done = pool.map(run_one_episode, tasks, desc="smcspo-eval episodes")
-            for i, run in enumerate(todo):
-                mine = done[i * len(self.seeds) : (i + 1) * len(self.seeds)]
-                pairs = zip(self.seeds, mine, strict=True)
-                failed = [(seed, r) for seed, r in pairs if isinstance(r, Exception)]
-                if failed:
-                    self.errors[run] = _run_error(run, *failed[0])
-                    continue
-                self.traces[run] = mine
-                self.summaries[run] = summarise(mine, self.window_start)
-            return
+            episodes = [(run_one_episode, (run, seed)) for run in todo for seed in self.seeds]
+            early = [(fn, arg) for fn, arg, first in also if first]
+            late = [(fn, arg) for fn, arg, first in also if not first]
+            desc = "smcspo-eval episodes" + (" and eq. (47) sweep" if also else "")
+            results = pool.map(call_task, early + episodes + late, desc=desc)
+            self._collect(todo, results[len(early) : len(early) + len(episodes)])
+            firsts = iter(results[: len(early)])
+            lasts = iter(results[len(early) + len(episodes) :])
+            return [next(firsts if first else lasts) for _, _, first in also]
+        self._execute_here(todo, progress)
+        return None
+
+    def _collect(self, todo: Sequence[Run], done: Sequence[Trace | Exception]) -> None:
+        """File the pool's episodes (``len(self.seeds)`` per run of ``todo``, in order)."""
+        for i, run in enumerate(todo):
+            mine = done[i * len(self.seeds) : (i + 1) * len(self.seeds)]
+            pairs = zip(self.seeds, mine, strict=True)
+            failed = [(seed, r) for seed, r in pairs if isinstance(r, Exception)]
+            if failed:
+                self.errors[run] = _run_error(run, *failed[0])
+                continue
+            self.traces[run] = mine  # type: ignore[assignment]
+            self.summaries[run] = summarise(mine, self.window_start)  # type: ignore[arg-type]
+
+    def _execute_here(self, todo: Sequence[Run], progress: bool) -> None:
+        """Run the episodes of ``todo`` in this process, with the runs' prepared envs."""
+        from tqdm import tqdm
+
         with tqdm(
             total=len(todo) * len(self.seeds),
             disable=not progress,
@@ -245,6 +279,12 @@ class Runner:
             env.close()
         self._envs.clear()
         self._predictors.clear()
+
+
+def call_task(task: tuple[Callable[[Any], Any], Any]) -> Any:
+    """``fn(arg)`` for a task ``(fn, arg)`` of :meth:`Runner.execute` (what a pool worker runs)."""
+    fn, arg = task
+    return fn(arg)
 
 
 def run_one_episode(task: tuple[Run, int]) -> Trace | Exception:
@@ -405,7 +445,13 @@ def evaluate(
                     tables.append(Table(condition, nominal, runs))
         planned = [r for t in tables for r in t.runs]
         needed = claim_runs(tables) if claims else []
-        runner.execute(planned + needed, progress=progress, pool=pool)
+        # The eq. (47) sweep's points share the episodes' submission to a pool, the likely
+        # longest first: those from 8x eq. (47)'s product up, where SMCSPO chatters or breaks
+        # and the sliding observer integrates its nonlinear phase finely (on SCARA-v0 about 3x
+        # an 8 s episode's time, against a fifth of it for the others), which go after the runs.
+        sweep = eq47_tasks(tables, runner.seeds[0], window_start) if claims else []
+        also = [(eq47_point, t, t[4] >= 8 * EQ47_PRODUCT - 1e-12) for t in sweep]
+        points = runner.execute(planned + needed, progress=progress, pool=pool, also=also)
         if runner.errors:  # keep what finished: the tables without the failed runs
             tables = [
                 Table(t.condition, t.nominal, [r for r in t.runs if r not in runner.errors])
@@ -426,7 +472,9 @@ def evaluate(
             errors=list(runner.errors.values()),
         )
         if claims:
-            result.sweeps["eq47"] = eq47_sweep(tables, runner.seeds[0], window_start, pool=pool)
+            if points is None:  # no pool: the sweep runs here, after the runs
+                points = eq47_sweep(tables, runner.seeds[0], window_start, pool=pool)
+            result.sweeps["eq47"] = points
             result.claims = paper_claims(result)
         return result
     finally:

@@ -39,7 +39,8 @@ def test_two_workers_give_the_numbers_of_one_bit_for_bit(tmp_path, capsys) -> No
     one = evaluate(**KWARGS, workers=1)
     two = evaluate(**KWARGS, workers=2, progress=True)
     err = capsys.readouterr().err
-    assert "smcspo-eval episodes" in err and "smcspo-eval eq. (47)" in err  # progress there too
+    # progress there too: one bar, the runs' episodes and the sweep's in one submission
+    assert "smcspo-eval episodes and eq. (47) sweep" in err
     assert list(one.runner.traces) == list(two.runner.traces)
     for run, traces in one.runner.traces.items():
         for a, b in zip(traces, two.runner.traces[run], strict=True):
