@@ -125,8 +125,14 @@ def fig6(trace: Trace) -> Figure:
     return fig
 
 
-def _actual_vs_predicted(trace: Trace, key: str, title: str, ylabel: str, eq: str) -> Figure:
-    actual, predicted = transfer_function_check(trace)
+#: What :func:`~smcspo_gym.evaluation.claims.transfer_function_check` gives: actual, predicted.
+Check = tuple[dict[str, np.ndarray], dict[str, np.ndarray]]
+
+
+def _actual_vs_predicted(
+    trace: Trace, key: str, title: str, ylabel: str, eq: str, check: Check | None
+) -> Figure:
+    actual, predicted = transfer_function_check(trace) if check is None else check
     m = _first_seconds(trace, SCARA_PLOT_SECONDS)
     n = actual[key].shape[1]
     fig = Figure(figsize=(6.4, 2.4 * n + 0.6), layout="constrained")
@@ -142,16 +148,21 @@ def _actual_vs_predicted(trace: Trace, key: str, title: str, ylabel: str, eq: st
     return fig
 
 
-def fig7(trace: Trace) -> Figure:
-    """Fig. 7: actual vs predicted velocity estimation error ``x2~ = qd_hat - qd``."""
+def fig7(trace: Trace, check: Check | None = None) -> Figure:
+    """Fig. 7: actual vs predicted velocity estimation error ``x2~ = qd_hat - qd``.
+
+    ``check`` is ``transfer_function_check(trace)`` if already computed (Fig. 8 needs it too).
+    """
     return _actual_vs_predicted(
-        trace, "x2", "Fig. 7: velocity estimation error, SCARA", "x2~ (rad/s)", "45"
+        trace, "x2", "Fig. 7: velocity estimation error, SCARA", "x2~ (rad/s)", "45", check
     )
 
 
-def fig8(trace: Trace) -> Figure:
-    """Fig. 8: actual vs predicted sliding function ``s = e' + lambda_d e``."""
-    return _actual_vs_predicted(trace, "s", "Fig. 8: sliding function, SCARA", "s (rad/s)", "48")
+def fig8(trace: Trace, check: Check | None = None) -> Figure:
+    """Fig. 8: actual vs predicted sliding function ``s = e' + lambda_d e``; ``check`` as Fig. 7."""
+    return _actual_vs_predicted(
+        trace, "s", "Fig. 8: sliding function, SCARA", "s (rad/s)", "48", check
+    )
 
 
 def _mark_reversals(ax: Axes, times: Sequence[float]) -> None:
@@ -243,12 +254,10 @@ def write_figures(ev: Evaluation, out_dir: str | Path) -> tuple[list[Path], list
         skipped.append("figs. 6-8 (need smcspo on SCARA-v0)")
     else:
         trace = ev.traces(scara)[0]
-        for name, draw in (
-            ("fig6_perturbations.png", fig6),
-            ("fig7_velocity_error.png", fig7),
-            ("fig8_sliding_function.png", fig8),
-        ):
-            written.append(_save(draw(trace), out / name))
+        check = transfer_function_check(trace)  # eqs. (45) and (48) filtered once, for both
+        written.append(_save(fig6(trace), out / "fig6_perturbations.png"))
+        written.append(_save(fig7(trace, check), out / "fig7_velocity_error.png"))
+        written.append(_save(fig8(trace, check), out / "fig8_sliding_function.png"))
     for name, agent, title in _PUMA_FIGURES:
         run = ev.find("PUMA560-v0", agent)
         if run is None:
