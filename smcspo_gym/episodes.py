@@ -55,6 +55,7 @@ __all__ = [
     "Summary",
     "Trace",
     "norm_rms",
+    "predict_step",
     "rms",
     "run_episode",
     "summarise",
@@ -244,6 +245,16 @@ def summarise(traces: Sequence[Trace], window_start: float, samples: Samples = "
 
 
 # ---------------------------------------------------------------------------------- the loop
+def predict_step(predictor: Any, obs: Any, state: Any, start: bool) -> tuple[Any, Any]:
+    """One call of ``predict``, exactly as :func:`run_episode` makes it at every step.
+
+    ``predictor.predict(obs, state=state, episode_start=np.array([start]), deterministic=True)``
+    (SB3's protocol; ``start`` true at an episode's first step). ``smcspo-bench`` times
+    ``predict`` through this function too, so it times the call the evaluation makes.
+    """
+    return predictor.predict(obs, state=state, episode_start=np.array([start]), deterministic=True)
+
+
 def run_episode(env: gym.Env, predictor: Any, seed: int) -> Trace:
     """Run one episode of ``predictor`` (SB3's ``predict`` protocol) on ``env`` from ``seed``.
 
@@ -261,9 +272,7 @@ def run_episode(env: gym.Env, predictor: Any, seed: int) -> Trace:
     s_hat: list[np.ndarray] = []
     state, start, failure = None, True, None
     while True:
-        action, state = predictor.predict(
-            obs, state=state, episode_start=np.array([start]), deterministic=True
-        )
+        action, state = predict_step(predictor, obs, state, start)
         start = False
         estimate = getattr(predictor, "estimate", None)
         if estimate is not None:

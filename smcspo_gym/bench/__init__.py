@@ -42,8 +42,10 @@ are made (so a test can replace one by setting it on this package).
 from __future__ import annotations
 
 import functools
+import os
 import time
 from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -61,6 +63,7 @@ from smcspo_gym.bench.config import (
 from smcspo_gym.bench.evaluation import eval_rows
 from smcspo_gym.bench.machine import _package_version as _package_version
 from smcspo_gym.bench.machine import cpu_model, machine_info
+from smcspo_gym.bench.mujoco_floor import mujoco_available, mujoco_rate
 from smcspo_gym.bench.raw_loop import _reference_start as _reference_start
 from smcspo_gym.bench.raw_loop import _substeps, raw_pybullet_rate
 from smcspo_gym.bench.report import _format_value as _format_value
@@ -71,10 +74,14 @@ from smcspo_gym.bench.scaling import process_rate, vector_rate
 from smcspo_gym.bench.sweeps import SWEEP_ENV, sweep_cells, sweep_rows
 from smcspo_gym.bench.sweeps import _time_backend as _time_backend
 from smcspo_gym.bench.timing import (
+    EvalLoop,
     Recording,
     closed_loop,
+    eval_loop,
+    observer_in_loop,
     predict_timing,
     replay_rate,
+    time_calls,
     update_timing,
 )
 from smcspo_gym.envs.robots import ROBOTS
@@ -89,16 +96,25 @@ __all__ = [
     "EXTRAS_OFF",
     "SCHEMA",
     "SWEEP_ENV",
+    "TARGETS",
     "WORKERS",
     "BenchConfig",
     "BenchResult",
+    "EvalLoop",
+    "LOOP_AGENTS",
+    "loop_agent",
+    "NO_MUJOCO",
     "Recording",
     "Row",
     "closed_loop",
     "cpu_model",
+    "eval_loop",
     "eval_rows",
     "format_table",
     "machine_info",
+    "mujoco_available",
+    "mujoco_rate",
+    "observer_in_loop",
     "predict_timing",
     "process_rate",
     "raw_pybullet_rate",
@@ -106,18 +122,43 @@ __all__ = [
     "run",
     "sweep_cells",
     "sweep_rows",
+    "time_calls",
     "to_json",
     "update_timing",
     "vector_rate",
 ]
 
 
-def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> list[Row]:
-    spec = ROBOTS[ENV_ROBOTS[env_id]]
-    steps, repeats = config.steps, config.repeats
-    rows: list[Row] = []
+#: The issue's targets (issue 24), printed beside their rows.
+TARGETS: dict[str, str] = {
+    "env_step_default": ">= 0.8 raw loop",
+    "smcspo_predict_mean": "<= 8 us",
+    "eval_loop_predict_mean": "<= 8 us",
+    "eval_loop_smcspo": ">= 0.6 raw loop",
+    "eval_loop_smcspo_rtf": ">= 10",
+    **{f"observer_{name}_update": "<= 1.5 SMCSPO.predict" for name in observers.NAMES},
+    **{f"eval_loop_update_{name}": "<= 1.5 SMCSPO.predict" for name in observers.NAMES},
+}
+#: The agent whose observer's ``update`` the evaluation loop rows time, per observer: the
+#: eval's own SMCSPO for the SPO, SMCSPO on the SO (``smcspo-so``), else CTM on the observer.
+LOOP_AGENTS: dict[str, tuple[type, dict[str, Any]]] = {
+    "spo": (SMCSPO, {}),
+    "so": (SMCSPO, {"observer": "so"}),
+    **{n: (CTM, {"observer": n}) for n in observers.NAMES if n not in ("spo", "so")},
+}
+#: The note under the table when the MuJoCo row cannot be measured.
+NO_MUJOCO = 'MuJoCo row left out: mujoco is not installed (pip install "smcspo-gym[bench]")'
+
+
+class _Rows(list):
+    """One env's rows, added in table order."""
+
+    def __init__(self, env_id: str) -> None:
+        super().__init__()
+        self.env_id = env_id
 
     def add(
+        self,
         section: int,
         key: str,
         label: str,
@@ -127,62 +168,44 @@ def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> l
         ratio_to: str = "",
     ) -> None:
         ratio = None if ref is None else value / ref
-        rows.append(Row(section, key, label, env_id, value, unit, ratio, ratio_to))
+        target = TARGETS.get(key, "")
+        self.append(Row(section, key, label, self.env_id, value, unit, ratio, ratio_to, target))
 
-    log(f"{env_id}: closed loop env + SMCSPO, friction/armature/encoder off")
-    loop_off = closed_loop(env_id, SMCSPO, steps, 1, **EXTRAS_OFF)
-    log(f"{env_id}: raw PyBullet loop")
-    raw, _ = raw_pybullet_rate(spec, loop_off.actions, steps, repeats)
-    add(
-        1,
-        "raw_pybullet",
-        f"raw PyBullet loop, {_substeps(spec)} substeps",
-        raw,
-        "steps/s",
-        raw,
-        "raw loop",
-    )
+    def value(self, key: str) -> float:
+        return next(r.value for r in self if r.key == key)
 
-    log(f"{env_id}: closed loop env + SMCSPO")
-    loop = closed_loop(env_id, SMCSPO, steps, repeats)
-    log(f"{env_id}: env.step, default options")
-    add(
-        2,
-        "env_step_default",
-        "env.step, default options",
-        replay_rate(env_id, loop.actions, steps, repeats),
-        "steps/s",
-        raw,
-        "raw loop",
-    )
-    log(f"{env_id}: env.step, extras off")
-    add(
-        2,
-        "env_step_extras_off",
-        "env.step, friction/armature/encoder off",
-        replay_rate(env_id, loop_off.actions, steps, repeats, **EXTRAS_OFF),
-        "steps/s",
-        raw,
-        "raw loop",
-    )
 
+def loop_agent(name: str, env: gym.Env) -> Any:
+    """The agent of :data:`LOOP_AGENTS` that runs observer ``name`` on ``env``."""
+    from smcspo_gym.evaluation.observers import observer_kwargs
+
+    cls, kwargs = LOOP_AGENTS[name]
+    extra = observer_kwargs(name, env)  # the Kalman filter's resolution
+    return cls.from_env(env, **kwargs, **({"observer_kwargs": extra} if extra else {}))
+
+
+def _predict_rows(
+    rows: _Rows, env_id: str, config: BenchConfig, loop: Recording, log: Callable[[str], None]
+) -> None:
+    """Section 3: the agents' ``predict`` and each observer's ``update`` on recorded streams."""
+    steps, repeats = config.steps, config.repeats
     log(f"{env_id}: predict timings")
     with _quiet_stdout():
         probe = gym.make(env_id)
         probe_vel = gym.make(env_id, velocity_sensor=True)
     try:
         mean, p99 = predict_timing(lambda: SMCSPO.from_env(probe), loop.observations, repeats)
-        add(3, "smcspo_predict_mean", "SMCSPO.predict, mean", mean, "us")
-        add(3, "smcspo_predict_p99", "SMCSPO.predict, p99", p99, "us")
+        rows.add(3, "smcspo_predict_mean", "SMCSPO.predict, mean", mean, "us")
+        rows.add(3, "smcspo_predict_p99", "SMCSPO.predict, p99", p99, "us")
         for cls in (SMC, CTM):
             obs = closed_loop(env_id, cls, steps, 1, velocity_sensor=True).observations
             mean, p99 = predict_timing(functools.partial(cls.from_env, probe_vel), obs, repeats)
             name = cls.__name__
-            add(3, f"{name.lower()}_predict_mean", f"{name}.predict, mean", mean, "us")
-            add(3, f"{name.lower()}_predict_p99", f"{name}.predict, p99", p99, "us")
+            rows.add(3, f"{name.lower()}_predict_mean", f"{name}.predict, mean", mean, "us")
+            rows.add(3, f"{name.lower()}_predict_p99", f"{name}.predict, p99", p99, "us")
         # Issue 13: each observer's update against a whole SMCSPO.predict, in the same run, on
         # the SMCSPO loop's (q_meas, u) stream.
-        smcspo_mean = next(r.value for r in rows if r.key == "smcspo_predict_mean")
+        smcspo_mean = rows.value("smcspo_predict_mean")
         base = probe.unwrapped
         n_joints = base.nominal_model.n_joints
         positions = [np.array(o[:n_joints], dtype=float) for o in loop.observations]
@@ -199,7 +222,7 @@ def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> l
                 SMCSPO.from_env(probe).lambda_d,
                 **kwargs,
             )
-            add(
+            rows.add(
                 3,
                 f"observer_{name}_update",
                 f"observers '{name}' update, mean",
@@ -212,6 +235,72 @@ def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> l
         probe.close()
         probe_vel.close()
 
+
+def _eval_loop_rows(
+    rows: _Rows, env_id: str, config: BenchConfig, raw: float, log: Callable[[str], None]
+) -> None:
+    """Section 4: ``run_episode`` with SMCSPO, and ``predict`` and ``update`` as it calls them."""
+    log(f"{env_id}: run_episode + SMCSPO (the evaluation loop)")
+    timed = eval_loop(env_id, functools.partial(loop_agent, "spo"), config.steps, config.repeats)
+    rate = timed.steps / timed.seconds
+    label = "run_episode + SMCSPO (the evaluation loop)"
+    rows.add(4, "eval_loop_smcspo", label, rate, "steps/s", raw, "raw loop")
+    rows.add(
+        4, "eval_loop_smcspo_rtf", f"{label}, real-time factor", rate * timed.dt, "sim s/wall s"
+    )
+    mean, p99 = float(np.mean(timed.predict_us)), float(np.percentile(timed.predict_us, 99))
+    rows.add(4, "eval_loop_predict_mean", "SMCSPO.predict in run_episode, mean", mean, "us")
+    rows.add(4, "eval_loop_predict_p99", "SMCSPO.predict in run_episode, p99", p99, "us")
+    for name in observers.NAMES:
+        log(f"{env_id}: observer '{name}' in run_episode")
+        agent = LOOP_AGENTS[name][0].__name__
+        rows.add(
+            4,
+            f"eval_loop_update_{name}",
+            f"observer '{name}' update in run_episode ({agent}), mean",
+            observer_in_loop(
+                env_id, functools.partial(loop_agent, name), config.steps, config.repeats
+            ),
+            "us",
+            mean,
+            "SMCSPO.predict",
+        )
+
+
+def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> list[Row]:
+    spec = ROBOTS[ENV_ROBOTS[env_id]]
+    steps, repeats = config.steps, config.repeats
+    rows = _Rows(env_id)
+    add = rows.add
+
+    log(f"{env_id}: closed loop env + SMCSPO, friction/armature/encoder off")
+    loop_off = closed_loop(env_id, SMCSPO, steps, 1, **EXTRAS_OFF)
+    log(f"{env_id}: raw PyBullet loop")
+    raw, _ = raw_pybullet_rate(spec, loop_off.actions, steps, repeats)
+    n = _substeps(spec)
+    add(1, "raw_pybullet", f"raw PyBullet loop, {n} substeps", raw, "steps/s", raw, "raw loop")
+    log(f"{env_id}: MuJoCo on the same URDF")
+    floor = mujoco_rate(spec, loop_off.actions, steps, repeats)
+    if floor is not None:
+        add(1, "mujoco", f"MuJoCo, the same URDF, {n} substeps", floor, "steps/s", raw, "raw loop")
+
+    log(f"{env_id}: closed loop env + SMCSPO")
+    loop = closed_loop(env_id, SMCSPO, steps, repeats)
+    log(f"{env_id}: env.step, default options")
+    default = replay_rate(env_id, loop.actions, steps, repeats)
+    add(2, "env_step_default", "env.step, default options", default, "steps/s", raw, "raw loop")
+    log(f"{env_id}: env.step, extras off")
+    add(
+        2,
+        "env_step_extras_off",
+        "env.step, friction/armature/encoder off",
+        replay_rate(env_id, loop_off.actions, steps, repeats, **EXTRAS_OFF),
+        "steps/s",
+        raw,
+        "raw loop",
+    )
+    _predict_rows(rows, env_id, config, loop, log)
+
     closed_rate = loop.steps / loop.seconds
     add(
         4, "closed_loop_smcspo", "env + SMCSPO closed loop", closed_rate, "steps/s", raw, "raw loop"
@@ -223,6 +312,7 @@ def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> l
         closed_rate * loop.dt,
         "sim s/wall s",
     )
+    _eval_loop_rows(rows, env_id, config, raw, log)
 
     scaling = (
         ("async_vector", vector_rate, ("worker", "workers"), "AsyncVectorEnv, {}"),
@@ -236,7 +326,7 @@ def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> l
             rate = measure(env_id, workers, loop.actions, steps, repeats)
             reference = reference or (rate, name)
             add(5, f"{prefix}_{workers}", label.format(name), rate, "steps/s", *reference)
-    return rows
+    return list(rows)
 
 
 def run(config: BenchConfig | None = None, log: Callable[[str], None] | None = None) -> BenchResult:
@@ -260,5 +350,11 @@ def run(config: BenchConfig | None = None, log: Callable[[str], None] | None = N
     if config.eval_workers:
         result.rows.extend(eval_rows(config.eval_workers, config.quick, log))
     result.rows.sort(key=lambda row: row.section)  # stable: env order kept within a section
+    if not mujoco_available():
+        result.notes.append(NO_MUJOCO)
     result.seconds = time.perf_counter() - start
+    try:
+        result.load_at_end = [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        result.load_at_end = []
     return result

@@ -38,8 +38,8 @@ EXTRAS_OFF: dict[str, Any] = {
 #: Vector-env worker counts of section 5.
 WORKERS: tuple[int, ...] = (1, 2)
 
-#: Schema version of the JSON output.
-SCHEMA = 1
+#: Schema version of the JSON output (2: each row has a ``target``).
+SCHEMA = 2
 
 
 @dataclass(frozen=True)
@@ -91,7 +91,7 @@ class Row:
     """One figure of the table.
 
     Attributes:
-        section: The issue's item number, 1 to 5.
+        section: The issue's item number, 1 to 7.
         key: A stable machine-readable name, e.g. ``"env_step_default"``.
         label: The human-readable measurement.
         env: The env id.
@@ -99,6 +99,8 @@ class Row:
         unit: Its unit.
         ratio: ``value`` over the reference named by ``ratio_to``, or ``None``.
         ratio_to: ``"raw loop"``, ``"1 worker"``, ``"SMCSPO.predict"`` or ``""``.
+        target: The issue's target for the figure, printed beside it (e.g. ``">= 0.8 raw
+            loop"``), or ``""``.
     """
 
     section: int
@@ -109,13 +111,18 @@ class Row:
     unit: str
     ratio: float | None = None
     ratio_to: str = ""
+    target: str = ""
 
 
 @dataclass
 class BenchResult:
-    """A whole benchmark run: the machine, the settings and the rows."""
+    """A whole benchmark run: the machine, the settings, the rows and the notes under them."""
 
     machine: dict[str, Any]
     config: BenchConfig
     rows: list[Row] = field(default_factory=list)
     seconds: float = 0.0
+    #: The one-, five- and fifteen-minute load average when the run ended.
+    load_at_end: list[float] = field(default_factory=list)
+    #: Lines printed under the table (a row that could not be measured, and why).
+    notes: list[str] = field(default_factory=list)

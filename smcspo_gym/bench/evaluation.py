@@ -19,6 +19,8 @@ from smcspo_gym.bench.config import Row
 
 #: The env column of these rows: the run covers every env.
 EVAL_ENV = "all"
+#: The default ``smcspo-eval``'s wall time target on every core (issue 24, item 6).
+EVAL_TARGET = "< 12 s"
 #: ``--quick``: one short SCARA episode without the claims (a smoke test, not a measurement).
 QUICK_EVAL: dict[str, Any] = {
     "env_ids": ["SCARA-v0"],
@@ -70,6 +72,7 @@ def eval_rows(
                 "s",
                 wall / reference[0],
                 reference[1],
+                target=EVAL_TARGET if count == max(workers) and not quick else "",
             )
         )
         rows.append(Row(7, f"eval_cpu_{count}", f"{label}, {name}: CPU time", EVAL_ENV, cpu, "s"))

@@ -35,7 +35,7 @@ def format_table(result: BenchResult) -> str:
         f"smcspo-gym {m['smcspo_gym']}, physics substeps in {m['physics_loop']}",
         "",
     ]
-    header = ("#", "measurement", "env", "value", "unit", "ratio", "ratio to")
+    header = ("#", "measurement", "env", "value", "unit", "ratio", "ratio to", "target")
     body = [
         (
             str(r.section),
@@ -45,6 +45,7 @@ def format_table(result: BenchResult) -> str:
             r.unit,
             "" if r.ratio is None else f"{r.ratio:.2f}",
             r.ratio_to,
+            r.target,
         )
         for r in result.rows
     ]
@@ -67,9 +68,11 @@ def format_table(result: BenchResult) -> str:
     c = result.config
     lines.append("")
     lines.append(
-        f"{c.steps} control steps per loop, best of {c.repeats} repeat(s), resets excluded; "
-        f"total {result.seconds:.1f} s"
+        f"{c.steps} control steps per loop, best of {c.repeats} repeat(s), resets excluded "
+        f"(but for run_episode, which resets); total {result.seconds:.1f} s; load average at "
+        f"the end {' '.join(map(str, result.load_at_end)) or 'n/a'}"
     )
+    lines.extend(result.notes)
     if quick:
         lines.append(f"QUICK RUN (--quick): {QUICK_NOTE}")
     return "\n".join(lines)
@@ -89,5 +92,7 @@ def to_json(result: BenchResult) -> dict[str, Any]:
             "quick": result.config.quick,
         },
         "seconds": result.seconds,
+        "load_average_at_end": list(result.load_at_end),
+        "notes": list(result.notes),
         "rows": [asdict(row) for row in result.rows],
     }

@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents import CTM, SMC, SMCSPO
+from smcspo_gym.episodes import predict_step, run_episode
 from smcspo_gym.sim.simulator import quiet_stdout as _quiet_stdout
 
 
@@ -144,8 +145,10 @@ def predict_timing(
 ) -> tuple[float, float]:
     """Mean and p99 time of ``predict`` over recorded observations, us.
 
-    Each repeat builds a fresh agent and replays every observation; the repeat with the lowest
-    mean is reported.
+    Each repeat builds a fresh agent and replays every observation, each ``predict`` called as
+    the evaluation loop calls it (:func:`smcspo_gym.episodes.predict_step`: ``episode_start``
+    true at the first observation, false after, ``deterministic=True``, the state passed back);
+    the repeat with the lowest mean is reported.
 
     Args:
         make_agent: Builds the agent.
@@ -159,11 +162,11 @@ def predict_timing(
     clock = time.perf_counter_ns
     for _ in range(repeats):
         agent = make_agent()
-        predict = agent.predict
         samples = np.empty(len(observations))
+        state = None
         for i, obs in enumerate(observations):
             start = clock()
-            predict(obs)
+            _, state = predict_step(agent, obs, state, i == 0)
             samples[i] = clock() - start
         mean = float(np.mean(samples)) / 1e3
         if mean < best[0]:
@@ -198,3 +201,115 @@ def update_timing(
             samples[k - 1] = clock() - start
         best = min(best, float(np.mean(samples)) / 1e3)
     return best
+
+
+@dataclass
+class EvalLoop:
+    """The evaluation loop timed: ``run_episode`` with an agent, and the calls inside it.
+
+    Attributes:
+        seconds: Wall time of the fastest ``run_episode`` (reset and recording included), s.
+        steps: Control steps of that episode.
+        dt: Control period, s.
+        predict_us: Every ``predict`` call of one more episode, us (timed as ``run_episode``
+            makes it: the agent's own ``predict`` wrapped by a timer).
+    """
+
+    seconds: float
+    steps: int
+    dt: float
+    predict_us: np.ndarray
+
+
+class _Timed:
+    """Wraps a bound method: times each outermost call (nested calls count once), in ns."""
+
+    def __init__(self, method: Callable[..., Any], samples: list[int], depth: list[int]) -> None:
+        self.method, self.samples, self.depth = method, samples, depth
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        if self.depth[0]:
+            return self.method(*args, **kwargs)
+        self.depth[0] = 1
+        start = time.perf_counter_ns()
+        try:
+            return self.method(*args, **kwargs)
+        finally:
+            self.samples.append(time.perf_counter_ns() - start)
+            self.depth[0] = 0
+
+
+def time_calls(obj: Any, names: Sequence[str], run: Callable[[], Any]) -> np.ndarray:
+    """The time of every call of ``obj``'s methods ``names`` made while ``run()`` runs, us.
+
+    The methods are wrapped on the instance (so the caller's own calls are timed, with the
+    arguments it passes) and restored after; a call of one inside another counts once.
+    """
+    samples: list[int] = []
+    depth = [0]
+    wrapped = [n for n in names if callable(getattr(obj, n, None))]
+    for name in wrapped:
+        setattr(obj, name, _Timed(getattr(obj, name), samples, depth))
+    try:
+        run()
+    finally:
+        for name in wrapped:
+            delattr(obj, name)
+    return np.asarray(samples, dtype=float) / 1e3
+
+
+def _episode_env(env_id: str, steps: int, **env_kwargs: Any) -> gym.Env:
+    """``gym.make(env_id)`` with episodes of ``steps`` control steps, default options else."""
+    with _quiet_stdout():
+        probe = gym.make(env_id)
+        hz = float(probe.unwrapped.control_hz)
+        probe.close()
+        return gym.make(env_id, episode_seconds=steps / hz, **env_kwargs)
+
+
+def eval_loop(
+    env_id: str, make_agent: Callable[[gym.Env], Any], steps: int, repeats: int
+) -> EvalLoop:
+    """Time ``run_episode`` (the evaluation loop, every step recorded) with an agent.
+
+    The env has its default options and episodes of ``steps`` control steps; each repeat is one
+    ``run_episode(env, agent, seed=0)``, the fastest is reported; one more episode times every
+    ``predict`` call inside it.
+    """
+    env = _episode_env(env_id, steps)
+    try:
+        agent = make_agent(env)
+        best, count = math.inf, 0
+        for _ in range(repeats):
+            start = time.perf_counter()
+            trace = run_episode(env, agent, 0)
+            best = min(best, time.perf_counter() - start)
+            count = trace.steps
+        predict = time_calls(agent, ("predict",), lambda: run_episode(env, agent, 0))
+        return EvalLoop(best, count, float(env.unwrapped.dt), predict)
+    finally:
+        env.close()
+
+
+def observer_in_loop(
+    env_id: str, make_agent: Callable[[gym.Env], Any], steps: int, repeats: int
+) -> float:
+    """Mean time of the agent's observer's ``update`` as the agent calls it in ``run_episode``, us.
+
+    The observer's ``update_accel`` and ``update`` (whichever the law calls, with the arguments
+    it passes) are timed over one episode per repeat; the repeat with the lowest mean is
+    reported.
+    """
+    env = _episode_env(env_id, steps)
+    try:
+        agent = make_agent(env)
+        best = math.inf
+        for _ in range(repeats):
+            samples = time_calls(
+                agent.observer, ("update", "update_accel"), lambda: run_episode(env, agent, 0)
+            )
+            if len(samples):
+                best = min(best, float(np.mean(samples)))
+        return best
+    finally:
+        env.close()

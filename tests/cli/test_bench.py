@@ -49,7 +49,25 @@ SECTIONS = dict(zip(KEYS, [1, 2, 2, 3, 3, 3, 3, 3, 3, 4, 4, 5, 5, 5, 5], strict=
 OBSERVER_KEYS = [f"observer_{name}_update" for name in observers.NAMES]
 KEYS += OBSERVER_KEYS
 SECTIONS.update(dict.fromkeys(OBSERVER_KEYS, 3))
+#: Issue 24: the evaluation loop (run_episode with SMCSPO) and predict/update as it calls them.
+LOOP_UPDATE_KEYS = [f"eval_loop_update_{name}" for name in observers.NAMES]
+LOOP_KEYS = [
+    "eval_loop_smcspo",
+    "eval_loop_smcspo_rtf",
+    "eval_loop_predict_mean",
+    "eval_loop_predict_p99",
+    *LOOP_UPDATE_KEYS,
+]
+KEYS += LOOP_KEYS
+SECTIONS.update(dict.fromkeys(LOOP_KEYS, 4))
+#: The MuJoCo floor (section 1) is measured where the [bench] extra is installed.
+if bench.mujoco_available():
+    KEYS.append("mujoco")
+    SECTIONS["mujoco"] = 1
 RATIO_TO = {
+    "mujoco": "raw loop",
+    "eval_loop_smcspo": "raw loop",
+    **dict.fromkeys(LOOP_UPDATE_KEYS, "SMCSPO.predict"),
     "raw_pybullet": "raw loop",
     "env_step_default": "raw loop",
     "env_step_extras_off": "raw loop",
@@ -119,6 +137,13 @@ def test_ratios_and_real_time_factor_are_consistent(quick_run: Any) -> None:
         predict = rows[env, "smcspo_predict_mean"]["value"]
         for key in OBSERVER_KEYS:
             assert rows[env, key]["ratio"] == pytest.approx(rows[env, key]["value"] / predict)
+        loop = rows[env, "eval_loop_smcspo"]["value"]
+        assert rows[env, "eval_loop_smcspo"]["ratio"] == pytest.approx(loop / raw)
+        assert rows[env, "eval_loop_smcspo_rtf"]["value"] == pytest.approx(loop * dt[env])
+        predict = rows[env, "eval_loop_predict_mean"]["value"]
+        assert rows[env, "eval_loop_predict_p99"]["value"] >= predict * 0  # a time, >= 0
+        for key in LOOP_UPDATE_KEYS:
+            assert rows[env, key]["ratio"] == pytest.approx(rows[env, key]["value"] / predict)
         for prefix in ("async_vector", "processes"):
             one = rows[env, f"{prefix}_1"]["value"]
             assert rows[env, f"{prefix}_2"]["ratio"] == pytest.approx(
@@ -132,6 +157,9 @@ VECTOR = {1: 300.0, 2: 540.0}
 PROCESSES = {1: 350.0, 2: 700.0}
 PREDICT = {"SMCSPO": (12.0, 30.0), "SMC": (5.0, 9.0), "CTM": (7.0, 11.0)}
 UPDATE = {name: 2.0 + i for i, name in enumerate(observers.NAMES)}
+MUJOCO, EVAL_LOOP = 4000.0, 200.0
+LOOP_PREDICT = [3.0, 4.0, 5.0, 9.0]
+LOOP_UPDATE = {name: 1.5 + i for i, name in enumerate(observers.NAMES)}
 
 
 def test_each_ratio_is_its_value_over_the_named_reference_with_known_figures(
@@ -162,6 +190,16 @@ def test_each_ratio_is_its_value_over_the_named_reference_with_known_figures(
 
     monkeypatch.setattr(bench, "predict_timing", timing)
     monkeypatch.setattr(bench, "update_timing", update)
+
+    def eval_loop(env_id: str, make_agent: Any, n: int, repeats: int) -> Any:
+        return bench.EvalLoop(n / EVAL_LOOP, n, dt, np.array(LOOP_PREDICT))
+
+    def in_loop(env_id: str, make_agent: Any, n: int, repeats: int) -> float:
+        return LOOP_UPDATE[make_agent.args[0]]
+
+    monkeypatch.setattr(bench, "eval_loop", eval_loop)
+    monkeypatch.setattr(bench, "observer_in_loop", in_loop)
+    monkeypatch.setattr(bench, "mujoco_rate", lambda spec, actions, n, repeats: MUJOCO)
     monkeypatch.setattr(bench, "vector_rate", lambda env_id, w, *_: VECTOR[w])
     monkeypatch.setattr(bench, "process_rate", lambda env_id, w, *_: PROCESSES[w])
     config = bench.BenchConfig(steps=steps, repeats=1, env_ids=("PUMA560-v0",))
@@ -172,6 +210,11 @@ def test_each_ratio_is_its_value_over_the_named_reference_with_known_figures(
         "env_step_extras_off": (REPLAY_OFF, 0.8),
         "closed_loop_smcspo": (CLOSED_LOOP, 0.25),
         "closed_loop_smcspo_rtf": (CLOSED_LOOP * dt, None),
+        "mujoco": (MUJOCO, MUJOCO / RAW),
+        "eval_loop_smcspo": (EVAL_LOOP, EVAL_LOOP / RAW),
+        "eval_loop_smcspo_rtf": (EVAL_LOOP * dt, None),
+        "eval_loop_predict_mean": (np.mean(LOOP_PREDICT), None),
+        "eval_loop_predict_p99": (np.percentile(LOOP_PREDICT, 99), None),
         "async_vector_1": (VECTOR[1], 1.0),
         "async_vector_2": (VECTOR[2], 1.8),
         "processes_1": (PROCESSES[1], 1.0),
@@ -182,7 +225,9 @@ def test_each_ratio_is_its_value_over_the_named_reference_with_known_figures(
         expected[f"{name.lower()}_predict_p99"] = (p99, None)
     for name, mean in UPDATE.items():
         expected[f"observer_{name}_update"] = (mean, mean / PREDICT["SMCSPO"][0])
-    assert set(rows) == set(KEYS) == set(expected)
+    for name, mean in LOOP_UPDATE.items():
+        expected[f"eval_loop_update_{name}"] = (mean, mean / np.mean(LOOP_PREDICT))
+    assert set(rows) == set(KEYS) | {"mujoco"} == set(expected)
     for key, (value, ratio) in expected.items():
         assert rows[key].value == pytest.approx(value, rel=1e-12), key
         if ratio is None:
@@ -383,3 +428,94 @@ def test_a_reader_closing_stdout_early_ends_quietly_and_the_json_is_written(
     assert proc.wait(timeout=300) == 0, stderr
     assert stderr == ""  # no BrokenPipeError traceback, no "Exception ignored" note
     assert len(json.loads(path.read_text())["rows"]) == 500
+
+
+def test_every_row_prints_its_target_beside_it(quick_run: Any) -> None:
+    _, out, data, _ = quick_run
+    targets = {row["key"]: row["target"] for row in data["rows"]}
+    for row in data["rows"]:
+        assert row["target"] == bench.TARGETS.get(row["key"], ""), row["key"]
+    # the issue's targets are there, for every env
+    for key in ("env_step_default", "eval_loop_smcspo", "eval_loop_smcspo_rtf"):
+        assert targets[key]
+    assert all(targets[f"eval_loop_update_{name}"] for name in observers.NAMES)
+    lines = [line for line in out.splitlines() if line[:1].isdigit() and " | " in line]
+    for line, row in zip(lines, data["rows"], strict=True):
+        cells = [cell.strip() for cell in (line + " ").split(" | ")]  # an empty last cell too
+        assert len(cells) == 8 and cells[-1] == row["target"]
+    assert "load average at the end" in out and len(data["load_average_at_end"]) == 3
+
+
+class _Spy:
+    """A predictor that records how ``predict`` is called: positional args and kwargs' types."""
+
+    lambda_d = None
+
+    def __init__(self, n: int) -> None:
+        self.n, self.calls = n, []
+
+    def predict(self, *args: Any, **kwargs: Any) -> tuple[np.ndarray, Any]:
+        start = kwargs.get("episode_start")
+        self.calls.append(
+            (
+                len(args),
+                {k: type(v).__name__ for k, v in kwargs.items()},
+                None if start is None else (start.shape, start.dtype.name, bool(start[0])),
+                kwargs.get("deterministic"),
+            )
+        )
+        return np.zeros(self.n), kwargs.get("state")
+
+
+def test_the_bench_calls_predict_as_the_evaluation_loop_does() -> None:
+    """Issue 24 item 4: the same call (episode_start at every step, deterministic, the state)."""
+    from smcspo_gym.episodes import run_episode
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        env = gym.make("SCARA-v0", episode_seconds=0.005)
+    try:
+        loop = _Spy(2)
+        run_episode(env, loop, 0)
+        observations = [env.reset(seed=0)[0]] * len(loop.calls)
+    finally:
+        env.close()
+    timed = _Spy(2)
+    bench.predict_timing(lambda: timed, observations, 1)
+    assert len(loop.calls) == len(timed.calls) == 5
+    assert loop.calls == timed.calls
+    assert loop.calls[0][2] == ((1,), "bool", True) and loop.calls[1][2][2] is False
+    # the in-loop timer wraps the agent's own predict: run_episode's call passes through as is
+    inner = _Spy(2)
+    with contextlib.redirect_stdout(io.StringIO()):
+        env = gym.make("SCARA-v0", episode_seconds=0.005)
+    try:
+        samples = bench.time_calls(inner, ("predict",), lambda: run_episode(env, inner, 0))
+    finally:
+        env.close()
+    assert inner.calls == loop.calls and len(samples) == 5 and np.all(samples >= 0)
+    assert "predict" not in vars(inner)  # the wrapper is taken off again
+
+
+def test_a_run_without_mujoco_says_so_under_the_table(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(bench, "_env_rows", lambda env_id, config, log: [])
+    monkeypatch.setattr(bench, "mujoco_available", lambda: False)
+    result = bench.run(bench.BenchConfig(env_ids=("SCARA-v0",)))
+    assert result.notes == [bench.NO_MUJOCO]
+    assert bench.NO_MUJOCO in bench.format_table(result)
+    assert bench.to_json(result)["notes"] == [bench.NO_MUJOCO]
+
+
+@pytest.mark.parametrize("env_id", list(bench.ENV_ROBOTS))
+def test_mujoco_steps_the_arms_urdf_with_its_joints_or_is_reported_missing(env_id: str) -> None:
+    spec = ROBOTS[bench.ENV_ROBOTS[env_id]]
+    actions = [np.zeros(spec.n_joints)] * 3
+    rate = bench.mujoco_rate(spec, actions, 3, 1)
+    if not bench.mujoco_available():
+        assert rate is None
+        return
+    from smcspo_gym.bench.mujoco_floor import mujoco_model
+
+    model, qadr, vadr = mujoco_model(spec)
+    assert len(qadr) == len(vadr) == spec.n_joints == len(set(qadr))
+    assert model.opt.timestep == pytest.approx(1.0 / spec.physics_hz, rel=1e-15)
+    assert rate is not None and math.isfinite(rate) and rate > 0
