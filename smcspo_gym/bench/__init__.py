@@ -6,21 +6,27 @@ One :func:`run` measures, on one machine and in one process (plus its vector-env
    joint read at every substep and no Gymnasium: control steps/s, the floor. It replays the
    torques of the env's closed loop with friction, armature and encoders off, so the arm makes
    exactly the env's motion (a moving arm costs PyBullet about 13 % more per step than one held
-   still);
+   still); and the same URDF, substeps and torques stepped by MuJoCo
+   (:mod:`~smcspo_gym.bench.mujoco_floor`, the ``[bench]`` extra), the fastest CPU engine's floor;
 2. ``gym.make(env_id).step`` with default options, and with friction (viscous and Coulomb),
    armature and encoders off: steps/s and the ratio to (1);
 3. the mean and p99 time of ``SMCSPO.predict``, ``SMC.predict`` and ``CTM.predict``, in us,
+   each called as ``run_episode`` calls it (:func:`smcspo_gym.episodes.predict_step`),
    and the mean time of each observer's ``update`` (:data:`agents.observers.NAMES`, issue 13)
    on the SMCSPO loop's ``(q_meas, u)`` stream, with its ratio to ``SMCSPO.predict``;
 4. the closed loop, env + SMCSPO: steps/s, ratio to (1), and real-time factor (simulated
-   seconds per wall second);
+   seconds per wall second); and the evaluation loop itself, ``run_episode`` with SMCSPO (every
+   step recorded, the reset included): the same three figures, the time of each
+   ``SMCSPO.predict`` call inside it, and of each observer's ``update`` as its law calls it
+   inside ``run_episode`` (:data:`LOOP_AGENTS`), with its ratio to that ``predict``;
 5. ``gymnasium.vector.AsyncVectorEnv`` with 1 and 2 workers: env steps/s in total; and, for
    comparison, 1 and 2 processes that each step an env of their own with no inter-process
    traffic per step: how the env itself scales, apart from the vector env's pipes;
 6. (``--sweep``) what a sweep costs; 7. (``--eval``) the default ``smcspo-eval`` run on 1 and
    on every available core, with its CPU time and the load average.
 
-Every timed loop runs ``repeats`` times and the best (fastest) repeat is reported, which is the
+Each row carries its target of issue 24 (:data:`TARGETS`), printed beside it. Every timed loop
+runs ``repeats`` times and the best (fastest) repeat is reported, which is the
 usual way to read throughput on a shared machine. Env resets are excluded from the timings.
 The env loops replay the torques of an SMCSPO closed loop recorded beforehand, so the arm
 follows the paper's motion and never leaves its limits.

@@ -340,6 +340,104 @@ def _env_info(env: gym.Env, condition: Condition) -> dict[str, Any]:
     }
 
 
+def _checked_specs(
+    env_ids: Sequence[str],
+    agents: Sequence[str],
+    options: Mapping[str, Any] | None,
+    seeds: Sequence[int],
+    window_start: float,
+) -> list[AgentSpec]:
+    """The agents' specs, once every input of :func:`evaluate` is checked (its ``Raises``)."""
+    from smcspo_gym.envs.options import EnvOptions, env_option_names, unknown_option_message
+    from smcspo_gym.envs.robots import ROBOTS
+
+    unknown = sorted(set(options or {}) - set(env_option_names()))
+    if unknown:
+        raise ValueError(unknown_option_message(unknown[0]))
+    specs = [parse_agent(a) for a in agents]
+    if not specs:
+        raise ValueError("no agents given")
+    if not env_ids:
+        raise ValueError("no envs given")
+    if not seeds:
+        raise ValueError("no seeds given")
+    bad_seed = next(
+        (s for s in seeds if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0),
+        None,
+    )
+    if bad_seed is not None:
+        raise ValueError(f"seeds must be integers >= 0, got {bad_seed!r}")
+    if not isinstance(window_start, numbers.Real) or not math.isfinite(window_start):
+        raise ValueError(f"the metrics window start must be a finite number, got {window_start!r}")
+    if window_start < 0:
+        raise ValueError(f"the metrics window start must be >= 0 s, got {window_start:g}")
+    for env_id in env_ids:
+        condition = Condition.of(env_id, options)  # an unknown env id fails before anything runs
+        try:  # a bad value is named here, not by gym.make with its whole kwargs dict
+            EnvOptions.create(ROBOTS[gym.spec(env_id).kwargs["robot"]], **condition.kwargs)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{env_id}: {exc}") from None
+    return specs
+
+
+def _env_tables(
+    runner: Runner,
+    env_id: str,
+    options: Mapping[str, Any] | None,
+    specs: Sequence[AgentSpec],
+    nominals: Sequence[str] | None,
+    window_start: float,
+) -> tuple[dict[str, Any], list[Table]]:
+    """One env's info and tables (one per nominal model), its window and models checked."""
+    tables: list[Table] = []
+    condition = Condition.of(env_id, options)
+    env = runner.env(condition)
+    info = _env_info(env, condition)
+    if window_start >= info["episode_seconds"]:
+        raise ValueError(
+            f"the metrics window starts at {window_start:g} s but {env_id} episodes last "
+            f"{info['episode_seconds']:g} s; pass a smaller window start"
+        )
+    # The samples are at t_k = k dt, k < episode_seconds / dt: the last one is one control
+    # period before the end, and a window after it would hold no sample (NaN metrics).
+    steps = max(1, round(info["episode_seconds"] * info["control_hz"]))
+    last = (steps - 1) / info["control_hz"]
+    if window_start > last + 1e-9:  # the tolerance of records.window_mask
+        raise ValueError(
+            f"the metrics window starts at {window_start:g} s, after the last control "
+            f"step of {env_id} at {last:g} s (episodes of {info['episode_seconds']:g} s "
+            f"at {info['control_hz']:g} Hz); pass a smaller window start"
+        )
+    available = info["nominal_models"]
+    chosen = [n for n in (nominals or available) if n in available]
+    if not chosen:
+        raise ValueError(
+            f"{env_id} has none of the nominal models {list(nominals or [])}; "
+            f"it has: {', '.join(available)}"
+        )
+    for i, nominal in enumerate(chosen):
+        runs = [Run(condition, s, nominal) for s in specs if s.classical]
+        if i == 0:
+            runs += [Run(condition, s, None) for s in specs if not s.classical]
+        if runs:
+            tables.append(Table(condition, nominal, runs))
+    return info, tables
+
+
+def _sweep_tasks(
+    tables: Sequence[Table], seed: int, window_start: float
+) -> list[tuple[Callable[[Any], Any], Any, bool]]:
+    """The eq. (47) sweep's points as :meth:`Runner.execute`'s ``also``, the likely longest early.
+
+    The points from 8x eq. (47)'s product up, where SMCSPO chatters or breaks and the sliding
+    observer integrates its nonlinear phase finely (on SCARA-v0 about 3x an 8 s run's episode,
+    against a fifth of one for the others), go to the workers before the runs' episodes; the
+    others after them.
+    """
+    tasks = eq47_tasks(tables, seed, window_start)
+    return [(eq47_point, t, t[4] >= 8 * EQ47_PRODUCT - 1e-12) for t in tasks]
+
+
 def evaluate(
     env_ids: Sequence[str] = ENV_IDS,
     agents: Sequence[str] = tuple(CLASSICAL_AGENTS),
@@ -374,35 +472,7 @@ def evaluate(
             after the episodes' end, or fewer than one worker.
         FileNotFoundError: For a missing model file.
     """
-    from smcspo_gym.envs.options import EnvOptions, env_option_names, unknown_option_message
-    from smcspo_gym.envs.robots import ROBOTS
-
-    unknown = sorted(set(options or {}) - set(env_option_names()))
-    if unknown:
-        raise ValueError(unknown_option_message(unknown[0]))
-    specs = [parse_agent(a) for a in agents]
-    if not specs:
-        raise ValueError("no agents given")
-    if not env_ids:
-        raise ValueError("no envs given")
-    if not seeds:
-        raise ValueError("no seeds given")
-    bad_seed = next(
-        (s for s in seeds if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0),
-        None,
-    )
-    if bad_seed is not None:
-        raise ValueError(f"seeds must be integers >= 0, got {bad_seed!r}")
-    if not isinstance(window_start, numbers.Real) or not math.isfinite(window_start):
-        raise ValueError(f"the metrics window start must be a finite number, got {window_start!r}")
-    if window_start < 0:
-        raise ValueError(f"the metrics window start must be >= 0 s, got {window_start:g}")
-    for env_id in env_ids:
-        condition = Condition.of(env_id, options)  # an unknown env id fails before anything runs
-        try:  # a bad value is named here, not by gym.make with its whole kwargs dict
-            EnvOptions.create(ROBOTS[gym.spec(env_id).kwargs["robot"]], **condition.kwargs)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{env_id}: {exc}") from None
+    specs = _checked_specs(env_ids, agents, options, seeds, window_start)
     from smcspo_gym.evaluation.pool import Pool
 
     pool = Pool(workers, progress=progress)
@@ -411,46 +481,12 @@ def evaluate(
         tables: list[Table] = []
         env_info: dict[str, dict[str, Any]] = {}
         for env_id in dict.fromkeys(env_ids):
-            condition = Condition.of(env_id, options)
-            env = runner.env(condition)
-            info = _env_info(env, condition)
-            if window_start >= info["episode_seconds"]:
-                raise ValueError(
-                    f"the metrics window starts at {window_start:g} s but {env_id} episodes last "
-                    f"{info['episode_seconds']:g} s; pass a smaller window start"
-                )
-            # The samples are at t_k = k dt, k < episode_seconds / dt: the last one is one control
-            # period before the end, and a window after it would hold no sample (NaN metrics).
-            steps = max(1, round(info["episode_seconds"] * info["control_hz"]))
-            last = (steps - 1) / info["control_hz"]
-            if window_start > last + 1e-9:  # the tolerance of records.window_mask
-                raise ValueError(
-                    f"the metrics window starts at {window_start:g} s, after the last control "
-                    f"step of {env_id} at {last:g} s (episodes of {info['episode_seconds']:g} s "
-                    f"at {info['control_hz']:g} Hz); pass a smaller window start"
-                )
+            info, env_tables = _env_tables(runner, env_id, options, specs, nominals, window_start)
             env_info[env_id] = info
-            available = info["nominal_models"]
-            chosen = [n for n in (nominals or available) if n in available]
-            if not chosen:
-                raise ValueError(
-                    f"{env_id} has none of the nominal models {list(nominals or [])}; "
-                    f"it has: {', '.join(available)}"
-                )
-            for i, nominal in enumerate(chosen):
-                runs = [Run(condition, s, nominal) for s in specs if s.classical]
-                if i == 0:
-                    runs += [Run(condition, s, None) for s in specs if not s.classical]
-                if runs:
-                    tables.append(Table(condition, nominal, runs))
+            tables += env_tables
         planned = [r for t in tables for r in t.runs]
         needed = claim_runs(tables) if claims else []
-        # The eq. (47) sweep's points share the episodes' submission to a pool, the likely
-        # longest first: those from 8x eq. (47)'s product up, where SMCSPO chatters or breaks
-        # and the sliding observer integrates its nonlinear phase finely (on SCARA-v0 about 3x
-        # an 8 s episode's time, against a fifth of it for the others), which go after the runs.
-        sweep = eq47_tasks(tables, runner.seeds[0], window_start) if claims else []
-        also = [(eq47_point, t, t[4] >= 8 * EQ47_PRODUCT - 1e-12) for t in sweep]
+        also = _sweep_tasks(tables, runner.seeds[0], window_start) if claims else []
         points = runner.execute(planned + needed, progress=progress, pool=pool, also=also)
         if runner.errors:  # keep what finished: the tables without the failed runs
             tables = [
