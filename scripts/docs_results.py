@@ -4,6 +4,8 @@
     python scripts/docs_results.py baselines   # smcspo-ff and the oracle -> docs/baselines.md
     python scripts/docs_results.py observers   # --suite observers -> docs/observer-benchmark.md
     python scripts/docs_results.py bench       # smcspo-bench --sweep -> docs/performance.md
+    python scripts/docs_results.py speed       # issue 24's rows (--eval) -> docs/performance.md
+    python scripts/docs_results.py substeps    # scripts/substeps_study.py -> docs/performance.md
     python scripts/docs_results.py all
 
 Each target runs its command (the installed entry points, in a temporary folder), and writes what
@@ -195,11 +197,30 @@ def target_bench(tmp: Path) -> None:
     replace_block(DOCS / "performance.md", "bench", stamp(shown, wall) + f"```\n{stdout}```\n")
 
 
+#: Issue 24's speed rows, in one run (the closing note's command).
+SPEED = "smcspo-bench --env Panda-v0 --env PUMA560-v0 --eval"
+#: Issue 24 item 7: the substeps study (CPU-heavy: about 200 s of CPU on a quiet machine).
+SUBSTEPS = "python scripts/substeps_study.py"
+
+
+def target_speed(tmp: Path) -> None:
+    stdout, wall = run(SPEED.split(), tmp)
+    replace_block(DOCS / "performance.md", "speed", stamp(SPEED, wall) + f"```\n{stdout}```\n")
+
+
+def target_substeps(tmp: Path) -> None:
+    command = [sys.executable, str(ROOT / "scripts" / "substeps_study.py")]
+    stdout, wall = run(command, tmp)
+    replace_block(DOCS / "performance.md", "substeps", stamp(SUBSTEPS, wall) + stdout)
+
+
 TARGETS = {
     "eval": target_eval,
     "baselines": target_baselines,
     "observers": target_observers,
     "bench": target_bench,
+    "speed": target_speed,
+    "substeps": target_substeps,
 }
 
 
