@@ -1,6 +1,7 @@
 """The drive model: what a PUMA-like drive adds to PyBullet's rigid bodies, per physics step.
 
-PyBullet has no joint friction and no rotor inertia (REFERENCE.md, section 2); this module adds
+PyBullet has no joint friction and no rotor inertia (its URDF ``friction`` attribute has no
+effect on the motion, and it models no armature); this module adds
 them, exactly. It is the contract that ``_substeps.c`` mirrors operation for operation: a change
 here must be made there too, and ``tests/sim/test_native_substeps.py`` asserts that the two
 agree bit for bit.
@@ -366,7 +367,10 @@ def joint_torque(
     m = mass_matrix(q)
     if h is None:
         h = bias_torque(q, qd)
-    m_inv = linalg.inv(m, arm)  # (M + A)^-1, the diagonal added inside the closed form
+    # (M + A)^-1: the diagonal added inside the closed form (n <= 3) or the Cholesky factor.
+    m_inv = linalg.inv_spd(
+        m, arm, name="the mass matrix M(q) + A" if arm is not None else "the mass matrix M(q)"
+    )
     qdd = linalg.matvec(m_inv, [a - b for a, b in zip(net, h)])
     if hi is not None:
         v_free = [v + dt * a for v, a in zip(qd, qdd)]
