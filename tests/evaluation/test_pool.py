@@ -65,3 +65,51 @@ def test_a_pool_keeps_the_order_of_its_tasks_and_refuses_no_workers() -> None:
     assert available_cores() >= 1 and Pool().workers == available_cores()
     with pytest.raises(ValueError, match="workers must be >= 1"):
         Pool(0)
+
+
+def _double(x: int) -> int:
+    return 2 * x
+
+
+class _RecordingPool:
+    """A pool of "two workers" that runs nothing: it records the tasks it is given in order."""
+
+    workers = 2
+
+    def __init__(self) -> None:
+        self.tasks: list = []
+        self.desc = ""
+
+    def map(self, fn, tasks, desc=""):
+        from smcspo_gym.evaluation.run import run_one_episode
+
+        self.tasks, self.desc = list(tasks), desc
+        return [
+            RuntimeError("not run") if task_fn is run_one_episode else fn((task_fn, arg))
+            for task_fn, arg in self.tasks
+        ]
+
+
+def test_the_sweep_shares_the_runs_batch_early_points_first_results_in_their_order() -> None:
+    from smcspo_gym.evaluation.records import AgentSpec, Condition, Run
+    from smcspo_gym.evaluation.run import Runner, run_one_episode
+
+    runner = Runner([0, 1], 1.0)
+    run = Run(Condition.of("SCARA-v0", {"episode_seconds": 0.01}), AgentSpec("smcspo"), "paper")
+    pool = _RecordingPool()
+    also = [(_double, 1, False), (_double, 2, True), (_double, 3, False), (_double, 4, True)]
+    try:
+        points = runner.execute([run], pool=pool, also=also)
+    finally:
+        runner.close()
+    kinds = [(fn.__name__, arg if fn is _double else arg[1]) for fn, arg in pool.tasks]
+    assert kinds == [
+        ("_double", 2),
+        ("_double", 4),
+        (run_one_episode.__name__, 0),
+        (run_one_episode.__name__, 1),
+        ("_double", 1),
+        ("_double", 3),
+    ]
+    assert points == [2, 4, 6, 8]  # in the order of `also`, not of the batch
+    assert "eq. (47)" in pool.desc and run in runner.errors  # the episodes' results filed too
