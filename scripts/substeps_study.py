@@ -74,12 +74,32 @@ def _relative(x: float, ref: float) -> float:
     return abs(x - ref) / abs(ref) if ref != 0 else math.inf
 
 
-def compare(results: list[dict[str, Any]], reference: int) -> list[dict[str, Any]]:
-    """Per arm and substeps: the largest relative change of each metric vs ``reference``."""
+def _failing(results: list[dict[str, Any]], env_id: str) -> set[str]:
+    """The rows of ``env_id`` that end early at some substeps count."""
+    return {
+        key
+        for r in results
+        if r["env"] == env_id
+        for key, metrics in r["rows"].items()
+        if metrics["failures"]
+    }
+
+
+def compare(
+    results: list[dict[str, Any]], reference: int, whole_only: bool = False
+) -> list[dict[str, Any]]:
+    """Per arm and substeps: the largest relative change of each metric vs ``reference``.
+
+    ``whole_only``: only the rows (agent and model) that run the whole episode at every
+    substeps count (an episode that ends early ends at another step for another count, and its
+    metrics then compare different windows).
+    """
     by = {(r["env"], r["substeps"]): r for r in results}
     out = []
     for env_id in dict.fromkeys(r["env"] for r in results):
         ref = by[(env_id, reference)]["rows"]
+        if whole_only:
+            ref = {k: v for k, v in ref.items() if k not in _failing(results, env_id)}
         for n in sorted({r["substeps"] for r in results if r["env"] == env_id}, reverse=True):
             rows = by[(env_id, n)]["rows"]
             worst: dict[str, float] = {}
@@ -93,7 +113,7 @@ def compare(results: list[dict[str, Any]], reference: int) -> list[dict[str, Any
                             absolute_mean = max(absolute_mean, abs(x - x0))
                         if change > worst.get(m, -1.0):
                             worst[m], where[m] = change, f"{key}, joint {j + 1}"
-            failures = sorted({f for rowm in rows.values() for f in rowm["failures"]})
+            failures = sorted({f for k in ref for f in rows[k]["failures"]})
             out.append(
                 {
                     "env": env_id,
@@ -103,6 +123,8 @@ def compare(results: list[dict[str, Any]], reference: int) -> list[dict[str, Any
                     "mean_error_max_abs_change_rad": absolute_mean,
                     "within_1_percent": all(worst[m] <= 0.01 for m in COUNTED) and not failures,
                     "failures": failures,
+                    "rows": len(ref),
+                    "rows_in_all": len(by[(env_id, reference)]["rows"]),
                     "seconds": by[(env_id, n)]["seconds"],
                 }
             )
@@ -115,10 +137,10 @@ def markdown(rows: list[dict[str, Any]], reference: int) -> str:
     def pct(x: float) -> str:
         return "inf" if math.isinf(x) else f"{100 * x:.3g} %"
 
-    head = ["arm", "substeps", *METRICS, f"all but mean_error within 1 % of {reference}"]
+    head = ["arm", "rows", "substeps", *METRICS, f"all but mean_error within 1 % of {reference}"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
-        cells = [r["env"], str(r["substeps"])]
+        cells = [r["env"], f"{r['rows']} of {r['rows_in_all']}", str(r["substeps"])]
         cells += [pct(r["max_relative_change"][m]) for m in METRICS]
         verdict = "yes" if r["within_1_percent"] else "no"
         if r["failures"]:
@@ -133,25 +155,44 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--env", nargs="+", default=list(ARMS))
     p.add_argument("--substeps", nargs="+", type=int, default=list(SUBSTEPS))
     p.add_argument("--workers", type=int, default=len(os.sched_getaffinity(0)))
-    p.add_argument("--json", default=None)
-    args = p.parse_args(argv)
-    reference = max(args.substeps)
-    tasks = sorted(((e, n) for e in args.env for n in args.substeps), key=lambda t: -t[1])
-    start, load = time.perf_counter(), os.getloadavg()
-    with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
-        results = list(pool.map(run_one, tasks))
-    rows = compare(results, reference)
-    wall = time.perf_counter() - start
-    print(markdown(rows, reference))
-    print(
-        f"\n{len(tasks)} default evaluations (no claims) on {args.workers} workers in "
-        f"{wall:.0f} s; load average at start {' '.join(f'{x:.2f}' for x in load)}, at end "
-        f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}"
+    p.add_argument("--json", default=None, help="also write the results and tables here")
+    p.add_argument(
+        "--from-json",
+        default=None,
+        metavar="PATH",
+        help="print the tables of a run's --json file instead of running the study",
     )
+    args = p.parse_args(argv)
+    if args.from_json:
+        import json
+        from pathlib import Path
+
+        doc = json.loads(Path(args.from_json).read_text())
+        results, run_line = doc["results"], doc["run"]
+    else:
+        tasks = sorted(((e, n) for e in args.env for n in args.substeps), key=lambda t: -t[1])
+        start, load = time.perf_counter(), os.getloadavg()
+        with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
+            results = list(pool.map(run_one, tasks))
+        run_line = (
+            f"{len(tasks)} default evaluations (no claims) on {args.workers} workers in "
+            f"{time.perf_counter() - start:.0f} s; load average at start "
+            f"{' '.join(f'{x:.2f}' for x in load)}, at end "
+            f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}"
+        )
+    reference = max(r["substeps"] for r in results)
+    rows = compare(results, reference)
+    whole = compare(results, reference, whole_only=True)
+    print("Every row of the default tables:\n")
+    print(markdown(rows, reference))
+    print("\nThe rows that run the whole episode at every substeps count:\n")
+    print(markdown(whole, reference))
+    print(f"\n{run_line}")
     if args.json:
         from smcspo_gym.io import write_json
 
-        write_json(args.json, {"reference_substeps": reference, "rows": rows, "results": results})
+        document = {"reference_substeps": reference, "run": run_line, "rows": rows}
+        write_json(args.json, {**document, "whole_rows": whole, "results": results})
     return 0
 
 
