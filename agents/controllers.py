@@ -8,89 +8,79 @@ Agents are built from a nominal model (anything with ``n_joints`` and ``inertia(
 control period; they know nothing of the simulator. The observation layout they read is the
 smcspo-gym one: ``[q_measured, q_ref, qd_ref, qdd_ref]`` (``4n``), plus ``qd_measured`` with a
 velocity sensor (``5n``). Torques are ``u = I(q_measured) @ a`` for a commanded acceleration
-``a`` (eqs. (12), (52)).
+``a`` (eqs. (12), (52)). What the agents share (observation checks, batches, episode starts,
+``from_env``) is :class:`agents.policy.AgentBase`.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from typing import Any, Protocol, Self
+from typing import Any
 
 import numpy as np
 
 from agents import observers as _observers
-from agents.design import Gains, design, model_gains, per_joint_gain
+from agents.design import Gains, design
 from agents.observers import Estimate, Observer, SlidingObserver, SlidingPerturbationObserver
 from agents.observers.base import check_sampling
+from agents.policy import AgentBase, NominalModel, paper_defaults
 
 
-class NominalModel(Protocol):
-    """What an agent may know of the plant: the inertia matrix ``I(q)``."""
+def smcspo_law_py(
+    z: list[list[float]],
+    y: list[float],
+    psi: list[float],
+    values: list[float],
+    n: int,
+    gains: list[tuple[float, ...]],
+) -> tuple[list[float], list[float]]:
+    """SMCSPO's law per joint on the SPO state: eq. (37)'s ``alpha3 u_bar``, eq. (31)'s ``s^``.
 
-    n_joints: int
+    The Python twin of the compiled ``agents._laws.smcspo_law`` (the same operations in the same
+    order, bit for bit), which serves when it is built.
 
-    def inertia(self, q: np.ndarray) -> np.ndarray:
-        """Inertia matrix at ``q``, shape (n, n)."""
-        ...
+    Args:
+        z: The observer state per joint (``x1^``, ``x2^``, ...).
+        y: The last measured positions, rad.
+        psi: ``Psi^`` per joint, rad/s^2.
+        values: The observation, ``[q, q_ref, qd_ref, qdd_ref, ...]``.
+        n: Number of joints.
+        gains: Per joint ``(k1, eps_o, K, eps_c, c, x1_gain, k2 + c k1)`` (see :class:`SMCSPO`).
+
+    Returns:
+        ``v`` (rad/s^2) and ``s^`` (rad/s), one float per joint.
+    """
+    v = []
+    s_hat = []
+    for zj, yj, ps, q_ref, qd_ref, qdd_ref, g in zip(
+        z, y, psi, values[n : 2 * n], values[2 * n : 3 * n], values[3 * n : 4 * n], gains
+    ):
+        k1, eps_o, big_k, eps_c, c, x1_gain, sat_gain = g
+        x1, x2 = zj[0], zj[1]
+        x1_err = x1 - yj
+        # sat() of eq. (27), written out as _sat() is (this is the hot path).
+        r = x1_err / eps_o
+        sat_o = -1.0 if r < -1.0 else 1.0 if r > 1.0 else r
+        correction = x1_gain * x1_err if abs(x1_err) <= eps_o else sat_gain * sat_o
+        # eq. (31) with the observer-consistent derivative (see the SMCSPO class docstring).
+        s = x2 - k1 * sat_o - qd_ref + c * (x1 - q_ref)
+        r = s / eps_c
+        sat_s = -1.0 if r < -1.0 else 1.0 if r > 1.0 else r
+        # eq. (37), times alpha3.
+        v.append(-big_k * sat_s + correction + qdd_ref - c * (x2 - qd_ref) - ps)
+        s_hat.append(s)
+    return v, s_hat
 
 
-_FLOAT64 = np.dtype(np.float64)
+try:  # the compiled twin, when built (pyproject.toml's agents._laws)
+    from agents._laws import smcspo_law
+except ImportError:
+    smcspo_law = smcspo_law_py
 
 
 def _sat(x: float) -> float:
     """The saturation of eq. (27): ``x`` clipped to ``[-1, 1]``, as ``min(max(x, -1.0), 1.0)``."""
     return -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
-
-
-def _paper_defaults(model: Any, lambda_d: Any, robust_gain: Any) -> tuple[Any, Any]:
-    robot = getattr(model, "robot", None)
-    paper = model_gains(model)  # the paper's, or those a URDF arm's model carries
-    if lambda_d is None:
-        lambda_d = paper.get("lambda_d")
-    if robust_gain is None:
-        robust_gain = paper.get("robust_gain")
-    if lambda_d is None or robust_gain is None:
-        raise ValueError(
-            f"no paper defaults for robot {robot!r}: pass lambda_d and robust_gain explicitly"
-        )
-    n = int(model.n_joints)
-    return per_joint_gain("lambda_d", lambda_d, n), per_joint_gain("robust_gain", robust_gain, n)
-
-
-def _check_single_env(env: Any, agent: str) -> None:
-    """A TypeError if ``env`` is a vector env (gymnasium or SB3): one agent serves one env."""
-    num_envs = getattr(env, "num_envs", None)
-    if num_envs is None:
-        return
-    raise TypeError(
-        f"{agent} serves one env, but got the vector env {type(env).__name__} of {num_envs} "
-        f"sub-env(s): an agent is stateful (its observer follows one arm), so build one agent per "
-        f"sub-env, e.g. [{agent}.from_env(e) for e in vec.envs] for a gymnasium SyncVectorEnv or "
-        f"an SB3 DummyVecEnv, or [{agent}.from_env(gym.make(env_id)) for _ in range(n)]"
-    )
-
-
-def _env_parts(
-    env: Any, nominal: str | NominalModel | None, agent: str = "agent"
-) -> tuple[NominalModel, float, int]:
-    """Read the nominal model, control period and observation size of an env, by name only.
-
-    ``nominal=None`` is the env's default model, ``env.unwrapped.nominal_model`` (the paper's
-    on its arms, ``"rigid"`` on an arm from a URDF).
-    """
-    _check_single_env(env, agent)
-    base = env.unwrapped
-    if nominal is None:
-        nominal = base.nominal_model
-    if isinstance(nominal, str):
-        models = getattr(base, "nominal_models", {"paper": base.nominal_model})
-        if nominal not in models:
-            raise ValueError(f"nominal must be one of {sorted(models)}, got {nominal!r}")
-        model = models[nominal]
-    else:
-        model = nominal
-    return model, float(base.dt), int(np.prod(env.observation_space.shape))
 
 
 def _law_observer(
@@ -105,15 +95,13 @@ def _law_observer(
     """The observer a law runs on: built by :func:`agents.observers.make`, or the one given.
 
     ``observer_kwargs`` go to ``make`` (``lambda_d`` there overrides the law's); a robust gain of
-    the law is handed on as the SO/SPO's ``robust_gain``, the HGO's ``psi_max`` and Levant's
-    ``psi_bound`` unless ``observer_kwargs`` sets them.
+    the law is handed on as the observer's ``bound_option`` (the SO/SPO's ``robust_gain``, the
+    HGO's ``psi_max``, Levant's ``psi_bound``) unless ``observer_kwargs`` sets it.
     """
     if isinstance(observer, str):
         kwargs = dict(observer_kwargs or {})
         obs_lambda = kwargs.pop("lambda_d", lambda_d)
-        bound_key = {"so": "robust_gain", "spo": "robust_gain", "hgo": "psi_max"}.get(
-            observer, "psi_bound" if observer == "levant" else None
-        )
+        bound_key = _observers.observer_class(observer).bound_option
         if robust_gain is not None and bound_key is not None and bound_key not in kwargs:
             kwargs[bound_key] = robust_gain
         return _observers.make(observer, nominal_model, dt, obs_lambda, **kwargs)
@@ -130,133 +118,7 @@ def _law_observer(
     return observer
 
 
-class _Agent:
-    """Observation parsing, batching and reset handling shared by the three controllers."""
-
-    needs_velocity = False
-
-    def __init__(self, nominal_model: NominalModel, dt: float) -> None:
-        if not (np.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a positive control period in seconds, got {dt!r}")
-        self.nominal_model = nominal_model
-        self.dt = float(dt)
-        self.n = int(nominal_model.n_joints)
-        self._needs_reset = True
-        n = self.n
-        self._sizes = (5 * n,) if self.needs_velocity else (4 * n, 5 * n)
-        self._shapes = tuple((size,) for size in self._sizes)
-
-    @classmethod
-    def from_env(cls, env: Any, nominal: str | NominalModel | None = None, **kwargs: Any) -> Self:
-        """Build from ``env.unwrapped.nominal_model`` (or ``nominal_models[nominal]``) and ``dt``.
-
-        Args:
-            env: A smcspo-gym env (or any env exposing those attributes).
-            nominal: ``None`` (default): the env's default model (``"paper"`` on the paper's
-                arms, ``"rigid"`` on an arm from a URDF such as the Panda); or a name of
-                ``env.unwrapped.nominal_models`` (``"paper"``, ``"paper+motor"`` (PUMA: plus
-                reflected rotor inertia), ``"rigid"``, ``"diagonal"``), or a nominal model.
-            **kwargs: Passed to the constructor (``lambda_d``, ``robust_gain``, ...).
-
-        Raises:
-            ValueError: If the env's observation does not suit the agent, e.g. SMC or CTM on a
-                position-only env.
-        """
-        model, dt, size = _env_parts(env, nominal, cls.__name__)
-        agent = cls(model, dt, **kwargs)
-        agent._check_obs_size(size)
-        return agent
-
-    def _check_obs_size(self, size: int) -> None:
-        n = self.n
-        allowed = self._sizes
-        if size in allowed:
-            return
-        name = type(self).__name__
-        if self.needs_velocity and size == 4 * n:
-            raise ValueError(
-                f"{name} uses measured joint velocity (eq. (53)/(54), the paper's tachometers), "
-                f"but the observation has only {size} = 4n entries (position-only): make the env "
-                f"with velocity_sensor=True, e.g. gym.make(env_id, velocity_sensor=True), or run "
-                f"the law on an observer, e.g. {name}.from_env(env, observer='eso')"
-            )
-        raise ValueError(
-            f"{name} expects an observation of {' or '.join(map(str, allowed))} entries "
-            f"([q, q_ref, qd_ref, qdd_ref{', qd_measured' if self.needs_velocity else ''}] with "
-            f"n = {n} joints), got {size}"
-        )
-
-    def reset(self) -> None:
-        """Clear all internal state; the next ``predict`` starts a new episode."""
-        self._needs_reset = True
-
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        """Joint torques (N*m) for an observation, SB3 ``PolicyPredictor`` style.
-
-        A batch of one observation (shape ``(1, d)``, as from a one-env VecEnv) gives a batch of
-        one action. ``episode_start[0]`` true resets the agent first; so does the first call.
-
-        ``predict`` before :meth:`reset` is therefore safe, and not refused as an observer's
-        ``update`` before ``reset(q0)`` is: an observer cannot start without the first measured
-        position, which ``update`` is not given, while an agent takes it from its first
-        observation and starts its observer there, exactly as after ``reset()`` (bit for bit;
-        ``tests/controllers/test_agent_api.py``). SB3's ``evaluate_policy`` relies on this: it
-        calls ``predict`` with ``episode_start`` and never ``reset``. What is not safe is a new
-        episode without either: call ``reset()`` or pass ``episode_start`` at its first step.
-
-        Args:
-            observation: The env's observation, shape ``(d,)`` or ``(1, d)``.
-            state: Unused (the agent keeps its own state); returned as given.
-            episode_start: Optional array of one bool.
-            deterministic: Unused: the controllers are deterministic.
-
-        Returns:
-            The torques and ``state``.
-
-        Raises:
-            ValueError: For an observation of the wrong size, a non-finite one, or a batch of
-                more than one (an agent holds one observer: use one agent per env).
-        """
-        if (
-            episode_start is None
-            and type(observation) is np.ndarray
-            and observation.shape in self._shapes
-            and observation.dtype is _FLOAT64  # (another equal dtype object: the general path)
-        ):
-            values = observation.tolist()
-            if math.isfinite(sum(values)):
-                return self._act(observation, values), state  # fast path: one valid observation
-        obs = np.asarray(observation, dtype=float)
-        batched = obs.ndim == 2
-        if batched:
-            if obs.shape[0] != 1:
-                raise ValueError(
-                    f"{type(self).__name__} is stateful and serves one env; got a batch of "
-                    f"{obs.shape[0]} observations: use one agent per env"
-                )
-            obs = obs[0]
-        if obs.ndim != 1:
-            raise ValueError(f"observation must be 1-D (or a batch of one), got shape {obs.shape}")
-        self._check_obs_size(obs.size)
-        if not np.all(np.isfinite(obs)):
-            raise ValueError(f"observation has non-finite entries: {obs}")
-        if episode_start is not None and bool(np.asarray(episode_start).ravel()[0]):
-            self._needs_reset = True
-        action = self._act(obs, obs.tolist())
-        return (action[None, :] if batched else action), state
-
-    def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
-        """Torques for one valid observation, given also as plain floats (``obs.tolist()``)."""
-        raise NotImplementedError
-
-
-class SMCSPO(_Agent):
+class SMCSPO(AgentBase):
     """Sliding Mode Control with Sliding Perturbation Observer, eqs. (21)-(22) and (31)-(37).
 
     Uses measured positions only. Per joint, with the SPO's estimates (``x1^``, ``x2^``, ``Psi^``)
@@ -292,7 +154,7 @@ class SMCSPO(_Agent):
         discretisation: str = "foh",
     ) -> None:
         super().__init__(nominal_model, dt)
-        lambda_d, robust_gain = _paper_defaults(nominal_model, lambda_d, robust_gain)
+        lambda_d, robust_gain = paper_defaults(nominal_model, lambda_d, robust_gain)
         gains = design(
             np.broadcast_to(lambda_d, (self.n,)), np.broadcast_to(robust_gain, (self.n,))
         )
@@ -346,38 +208,18 @@ class SMCSPO(_Agent):
             self._needs_reset = False
         else:
             ob.update(q, self._v)
-        v = []
-        s_hat = []
-        for zj, y, psi, q_ref, qd_ref, qdd_ref, gains in zip(
-            ob._z,
-            ob._y,
-            ob.psi_list(),
-            values[n : 2 * n],
-            values[2 * n : 3 * n],
-            values[3 * n : 4 * n],
-            self._joint_gains,
-        ):
-            k1, eps_o, big_k, eps_c, c, x1_gain, sat_gain = gains
-            x1, x2 = zj[0], zj[1]
-            x1_err = x1 - y
-            # sat() of eq. (27), written out as _sat() is (this is the hot path).
-            r = x1_err / eps_o
-            sat_o = -1.0 if r < -1.0 else 1.0 if r > 1.0 else r
-            correction = x1_gain * x1_err if abs(x1_err) <= eps_o else sat_gain * sat_o
-            # eq. (31) with the observer-consistent derivative (see the class docstring).
-            s = x2 - k1 * sat_o - qd_ref + c * (x1 - q_ref)
-            r = s / eps_c
-            sat_s = -1.0 if r < -1.0 else 1.0 if r > 1.0 else r
-            # eq. (37), times alpha3.
-            v.append(-big_k * sat_s + correction + qdd_ref - c * (x2 - qd_ref) - psi)
-            s_hat.append(s)
+        z_rows, y_meas = ob.plain_state()
+        v, s_hat = smcspo_law(z_rows, y_meas, ob.psi_list(), values, n, self._joint_gains)
         self._s_hat = s_hat
         self._v = v
-        # eq. (12) with B = I^-1: u = I(q) (alpha3 u_bar). ``dot`` is the same BLAS product as @.
-        return self.nominal_model.inertia(q).dot(v)
+        return self._torque_of(q, v, values)
+
+    def _torque_of(self, q: np.ndarray, v: list[float], values: list[float]) -> np.ndarray:
+        """Eq. (12) with ``B = I^-1``: ``u = I(q) (alpha3 u_bar)``, on the cached ``I(q)``."""
+        return self._solver.product(q, v)
 
 
-class _ObserverLaw(_Agent):
+class _ObserverLaw(AgentBase):
     """A law that runs either on measured velocity (no observer) or on any observer's estimates.
 
     With ``observer=`` the agent needs positions only: each sample the observer is advanced to
@@ -437,22 +279,29 @@ class _ObserverLaw(_Agent):
                 "estimate"
             )
         est = self.observer.estimate
-        return Estimate(est.q_hat, est.qd_hat, est.perturbation_hat, getattr(self, "_s_hat", None))
+        s_hat = getattr(self, "_s_hat", None)
+        s_hat = None if s_hat is None else np.array(s_hat)
+        return Estimate(est.q_hat, est.qd_hat, est.perturbation_hat, s_hat)
 
-    def _observe(self, q: np.ndarray) -> Estimate:
+    def _observe(self, q: np.ndarray) -> tuple[list[float], list[float], list[float]]:
+        """Advance the observer to ``q``; its ``q_hat``, ``qd_hat``, ``Psi^`` as plain floats."""
         ob = self.observer
         assert ob is not None
         if self._needs_reset:
             self._needs_reset = False
-            return ob.reset(q)
-        update_accel = getattr(ob, "update_accel", None)
-        if callable(update_accel):
-            return update_accel(q, self._accel)
-        return ob.update(q, self._torque)
+            est = ob.reset(q)
+        elif callable(getattr(ob, "advance_accel", None)):
+            ob.advance_accel(q, self._accel)  # v itself: no solve, no Estimate built
+            return ob.estimate_lists()
+        elif callable(getattr(ob, "update_accel", None)):
+            est = ob.update_accel(q, self._accel)
+        else:
+            est = ob.update(q, self._torque)
+        return est.q_hat.tolist(), est.qd_hat.tolist(), est.perturbation_hat.tolist()
 
     def _finish(self, q: np.ndarray, a: list[float]) -> np.ndarray:
         self._accel = a
-        self._torque = self.nominal_model.inertia(q).dot(a)
+        self._torque = self._solver.product(q, a)
         return self._torque
 
 
@@ -499,7 +348,7 @@ class SMC(_ObserverLaw):
     ) -> None:
         self.needs_velocity = observer is None
         super().__init__(nominal_model, dt)
-        lambda_d, robust_gain = _paper_defaults(nominal_model, lambda_d, robust_gain)
+        lambda_d, robust_gain = paper_defaults(nominal_model, lambda_d, robust_gain)
         lam, k = np.broadcast_arrays(
             np.broadcast_to(np.asarray(lambda_d, float), (self.n,)),
             np.broadcast_to(np.asarray(robust_gain, float), (self.n,)),
@@ -508,44 +357,40 @@ class SMC(_ObserverLaw):
             raise ValueError("lambda_d and robust_gain must be positive")
         self.lambda_d = lam.copy()
         self.gains = {"K": k.copy(), "eps": k / lam, "c": lam.copy()}
+        self._gain_lists = tuple(self.gains[key].tolist() for key in ("K", "eps", "c"))
         self._setup_observer(observer, k.copy(), observer_kwargs, tuning)
 
     def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
         n = self.n
-        g = self.gains
         if self.observer is not None:
             q = obs[:n]
-            est = self._observe(q)
+            q_hat, qd_hat, psi_hat = self._observe(q)
             a, s_hat = [], []
             for qh, qdh, psi, q_ref, qd_ref, qdd_ref, big_k, eps, c in zip(
-                est.q_hat.tolist(),
-                est.qd_hat.tolist(),
-                est.perturbation_hat.tolist(),
+                q_hat,
+                qd_hat,
+                psi_hat,
                 values[n : 2 * n],
                 values[2 * n : 3 * n],
                 values[3 * n : 4 * n],
-                g["K"].tolist(),
-                g["eps"].tolist(),
-                g["c"].tolist(),
+                *self._gain_lists,
             ):
                 e, edot = qh - q_ref, qdh - qd_ref
                 s = edot + c * e
                 s_hat.append(s)
                 a.append(-big_k * _sat(s / eps) - c * edot + qdd_ref - psi)
-            self._s_hat = np.array(s_hat)
+            self._s_hat = s_hat
             return self._finish(q, a)
         self._needs_reset = False
         a = []
         for q, q_ref, qd_ref, qdd_ref, qd, big_k, eps, c in zip(
             *(values[i * n : (i + 1) * n] for i in range(5)),
-            g["K"].tolist(),
-            g["eps"].tolist(),
-            g["c"].tolist(),
+            *self._gain_lists,
         ):
             e, edot = q - q_ref, qd - qd_ref
             s = edot + c * e
             a.append(-big_k * _sat(s / eps) - c * edot + qdd_ref)
-        return self.nominal_model.inertia(obs[:n]).dot(a)
+        return self._solver.product(obs[:n], a)
 
 
 class CTM(_ObserverLaw):
@@ -580,31 +425,30 @@ class CTM(_ObserverLaw):
     ) -> None:
         self.needs_velocity = observer is None
         super().__init__(nominal_model, dt)
-        lambda_d, _ = _paper_defaults(nominal_model, lambda_d, 1.0)
+        lambda_d, _ = paper_defaults(nominal_model, lambda_d, 1.0)
         lam = np.broadcast_to(np.asarray(lambda_d, float), (self.n,)).copy()
         if np.any(lam <= 0):
             raise ValueError("lambda_d must be positive")
         self.lambda_d = lam
         self.gains = {"Kp": lam * lam, "Kv": 2.0 * lam}
+        self._gain_lists = (self.gains["Kp"].tolist(), self.gains["Kv"].tolist())
         self._setup_observer(observer, None, observer_kwargs, tuning)
 
     def _act(self, obs: np.ndarray, values: list[float]) -> np.ndarray:
         n = self.n
-        g = self.gains
         if self.observer is not None:
             q = obs[:n]
-            est = self._observe(q)
+            q_hat, qd_hat, psi_hat = self._observe(q)
             a = [
                 qdd_ref - kp * (qh - q_ref) - kv * (qdh - qd_ref) - psi
                 for qh, qdh, psi, q_ref, qd_ref, qdd_ref, kp, kv in zip(
-                    est.q_hat.tolist(),
-                    est.qd_hat.tolist(),
-                    est.perturbation_hat.tolist(),
+                    q_hat,
+                    qd_hat,
+                    psi_hat,
                     values[n : 2 * n],
                     values[2 * n : 3 * n],
                     values[3 * n : 4 * n],
-                    g["Kp"].tolist(),
-                    g["Kv"].tolist(),
+                    *self._gain_lists,
                 )
             ]
             return self._finish(q, a)
@@ -612,8 +456,7 @@ class CTM(_ObserverLaw):
         a = []
         for q, q_ref, qd_ref, qdd_ref, qd, kp, kv in zip(
             *(values[i * n : (i + 1) * n] for i in range(5)),
-            g["Kp"].tolist(),
-            g["Kv"].tolist(),
+            *self._gain_lists,
         ):
             a.append(qdd_ref - kp * (q - q_ref) - kv * (qd - qd_ref))
-        return self.nominal_model.inertia(obs[:n]).dot(a)
+        return self._solver.product(obs[:n], a)

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.inertia import solver_for
 from agents.observers.sliding import expm
 
 ArrayLike = float | Sequence[float] | np.ndarray
@@ -152,10 +153,26 @@ def solve_small(a: list[list[float]], b: list[float]) -> list[float]:
 class Observer:
     """Base of the protocol: the nominal inverse, the sample bookkeeping and the estimate.
 
-    Subclasses implement :meth:`_reset` and :meth:`_advance` and the three estimate arrays.
+    Subclasses implement :meth:`_reset` and :meth:`_advance` and the three estimate arrays, and
+    declare as class attributes what the laws, the analysis and the evaluation need to know of
+    them (:mod:`agents.observers.registry`: nothing dispatches on an observer's name):
+
+    - ``tunings``: the tuning rules it accepts (``("poles", "bandwidth")``, or ``("poles",)``);
+    - ``bound_option``: the option a law's robust gain goes to (the SPO's ``robust_gain``, the
+      HGO's ``psi_max``, ...), or ``None``;
+    - ``resolution_option``: the option that takes the encoder's resolution, or ``None``;
+    - ``estimates_perturbation``: ``False`` for an observer whose ``Psi^`` is always zero;
+    - ``linear``: linear with a rational transfer function (:data:`LINEAR_NAMES`);
+    - ``response``: ``"rational"`` (:meth:`error_polynomials`), ``"discrete"``
+      (:meth:`discrete_response`) or ``None`` (nonlinear: no transfer function);
+    - ``bandwidth_rule``: how ``tuning="bandwidth"`` sets its parameter: ``"same"``
+      (``lambda_d``), ``"scale"`` (by its -3 dB bandwidth at 1 rad/s), ``"bisect"`` (solved
+      on its discrete response), or ``None`` (not defined);
+    - ``noise_gain_method``: ``"impulse"`` (exact, linear) or ``"simulate"`` (seeded noise).
 
     Attributes:
-        name: The observer's name in :data:`agents.observers.NAMES`.
+        name: The observer's name in :data:`agents.observers.NAMES` (set by
+            :func:`~agents.observers.registry.register_observer`).
         n: Number of joints.
         dt: Sampling period, s.
         lambda_d: The pole location (or equivalent bandwidth) it was tuned from, rad/s.
@@ -163,10 +180,34 @@ class Observer:
     """
 
     name = ""
+    tunings: tuple[str, ...] = ("poles", "bandwidth")
+    bound_option: str | None = None
+    resolution_option: str | None = None
+    estimates_perturbation = True
+    linear = False
+    response: str | None = None
+    bandwidth_rule: str | None = "scale"
+    noise_gain_method = "impulse"
+
+    @classmethod
+    def error_polynomials(cls, w: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(D, N_psi, N_x2)``: ``Psi^/Psi = N_psi/D`` and ``x2~/Psi = N_x2/D`` at parameter ``w``.
+
+        Coefficients in decreasing powers of ``s``. Only for ``response == "rational"``.
+        """
+        raise ValueError(f"the {cls.name!r} observer has no rational transfer function")
+
+    @classmethod
+    def discrete_response(
+        cls, omega: float, freq: np.ndarray, dt: float, lowpass: bool = True
+    ) -> np.ndarray:
+        """``Psi^/Psi`` at the angular frequencies ``freq``; only for ``response == "discrete"``."""
+        raise ValueError(f"the {cls.name!r} observer has no discrete frequency response")
 
     def __init__(self, nominal_model: Any, dt: float, lambda_d: ArrayLike) -> None:
         self.n = check_model(nominal_model)
         self.nominal_model = nominal_model
+        self._solver = solver_for(nominal_model)  # I(q) and its factor, once per q
         self.dt = check_dt(dt)
         self.lambda_d = per_joint("lambda_d", lambda_d, self.n)
         check_sampling(self.name, self.lambda_d, self.dt)
@@ -194,18 +235,29 @@ class Observer:
         if self._y_prev is None:
             raise RuntimeError(f"{self.name} observer: call reset(q0) before update()")
         u_arr = self._check_vector(u, "u")
-        v = solve_small(self.nominal_model.inertia(self._y_prev).tolist(), u_arr.tolist())
+        v = self._solver.solve(self._y_prev, u_arr.tolist())
         return self.update_accel(q_meas, np.array(v))
 
     def update_accel(self, q_meas: ArrayLike, v: ArrayLike) -> Estimate:
         """As :meth:`update`, given the nominal acceleration ``v = I_nom^-1 u`` (rad/s^2)."""
+        self.advance_accel(q_meas, v)
+        return self.estimate
+
+    def advance_accel(self, q_meas: ArrayLike, v: ArrayLike) -> None:
+        """:meth:`update_accel` without building the :class:`Estimate` (the laws' hot path).
+
+        Read the estimate after it with :meth:`estimate_lists` (or :attr:`estimate`).
+        """
         if self._y_prev is None:
             raise RuntimeError(f"{self.name} observer: call reset(q0) before update()")
         y = self._check_q(q_meas, "q_meas")
         v_arr = self._check_vector(v, "v")
         self._advance(self._y_prev, y, v_arr)
         self._y_prev = y
-        return self.estimate
+
+    def estimate_lists(self) -> tuple[list[float], list[float], list[float]]:
+        """``q_hat``, ``qd_hat`` and ``perturbation_hat`` as plain floats (the laws' hot path)."""
+        return self.q_hat.tolist(), self.qd_hat.tolist(), self.perturbation_hat.tolist()
 
     @property
     def estimate(self) -> Estimate:
@@ -306,13 +358,24 @@ class LinearObserver(Observer):
         return r[:, :m].copy(), r[:, m : m + 2].copy(), r[:, m + 2].copy()
 
     def _reset(self, y: np.ndarray) -> None:
-        self._z = np.zeros((self.n, self.n_states))
+        m = self.n_states
+        self._z = np.zeros((self.n, m))
         self._z[:, 0] = y
         self._y = y
+        # Preallocated: the stacked [z, y0, v, y1 - y0] and the next state (swapped each step).
+        self._stacked = np.empty((self.n, m + 3))
+        self._z_next = np.empty((self.n, m))
 
     def _advance(self, y0: np.ndarray, y1: np.ndarray, v: np.ndarray) -> None:
-        stacked = np.concatenate([self._z, y0[:, None], v[:, None], (y1 - y0)[:, None]], axis=1)
-        self._z = np.einsum("jab,jb->ja", self._rows, stacked)
+        m = self.n_states
+        stacked = self._stacked
+        stacked[:, :m] = self._z
+        stacked[:, m] = y0
+        stacked[:, m + 1] = v
+        np.subtract(y1, y0, out=stacked[:, m + 2])
+        # The same einsum as on a fresh array (its bits), written into the spare state.
+        z_next = np.einsum("jab,jb->ja", self._rows, stacked, out=self._z_next)
+        self._z_next, self._z = self._z, z_next
         self._y = y1
 
     @property

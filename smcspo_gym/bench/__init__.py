@@ -67,18 +67,12 @@ from smcspo_gym.bench.config import (
     Row,
 )
 from smcspo_gym.bench.evaluation import eval_rows
-from smcspo_gym.bench.machine import _package_version as _package_version
 from smcspo_gym.bench.machine import cpu_model, machine_info
 from smcspo_gym.bench.mujoco_floor import mujoco_available, mujoco_rate
-from smcspo_gym.bench.raw_loop import _reference_start as _reference_start
-from smcspo_gym.bench.raw_loop import _substeps, raw_pybullet_rate
-from smcspo_gym.bench.report import _format_value as _format_value
+from smcspo_gym.bench.raw_loop import raw_pybullet_rate, substeps_per_control_step
 from smcspo_gym.bench.report import format_table, to_json
-from smcspo_gym.bench.scaling import _qualified as _qualified
-from smcspo_gym.bench.scaling import _replay_in_process as _replay_in_process
 from smcspo_gym.bench.scaling import process_rate, vector_rate
 from smcspo_gym.bench.sweeps import SWEEP_ENV, sweep_cells, sweep_rows
-from smcspo_gym.bench.sweeps import _time_backend as _time_backend
 from smcspo_gym.bench.timing import (
     EvalLoop,
     Recording,
@@ -283,7 +277,7 @@ def _env_rows(env_id: str, config: BenchConfig, log: Callable[[str], None]) -> l
     loop_off = closed_loop(env_id, SMCSPO, steps, 1, **EXTRAS_OFF)
     log(f"{env_id}: raw PyBullet loop")
     raw, _ = raw_pybullet_rate(spec, loop_off.actions, steps, repeats)
-    n = _substeps(spec)
+    n = substeps_per_control_step(spec)
     add(1, "raw_pybullet", f"raw PyBullet loop, {n} substeps", raw, "steps/s", raw, "raw loop")
     log(f"{env_id}: MuJoCo on the same URDF")
     floor = mujoco_rate(spec, loop_off.actions, steps, repeats)

@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from smcspo_gym.bench.raw_loop import _reference_start, _substeps
+from smcspo_gym.bench.raw_loop import substeps_per_control_step
 from smcspo_gym.envs.robots import RobotSpec
-from smcspo_gym.sim.simulator import asset_path
+from smcspo_gym.sim.world import asset_path
 
 #: The compiler options put into the URDF for MuJoCo (see the module docstring).
 COMPILER = (
@@ -88,9 +88,9 @@ def mujoco_rate(
 
     model, qadr, vadr = mujoco_model(spec)
     data = mujoco.MjData(model)
-    q0, qd0 = _reference_start(spec)
+    q0, qd0, _ = spec.reference()(0.0)  # the env's start with default options, as the raw loop
     forces = [np.asarray(a, dtype=float) for a in actions]
-    substeps = range(_substeps(spec))
+    substeps = range(substeps_per_control_step(spec))
     step, applied, qpos, qvel = mujoco.mj_step, data.qfrc_applied, data.qpos, data.qvel
     best = math.inf
     for _ in range(repeats):

@@ -1,9 +1,11 @@
-"""A URDF read with the standard library, and the rigid-body dynamics of its actuated chain.
+"""A URDF read with the standard library: its links and joints, checked, and copies for PyBullet.
 
 Nothing here calls PyBullet: :func:`parse` reads the file with :mod:`xml.etree.ElementTree` and
 checks it, so that a bad file is refused with a ``ValueError`` naming the fault before any
-engine is started, and :class:`RigidTree` computes the rigid-body model of the arm with the
-actuated joints free and every other joint fixed at its zero:
+engine is started. :func:`resolve_mesh` finds a mesh as PyBullet does; :func:`pybullet_copy`
+(and :func:`fixed_copy`) write the copy PyBullet loads, with joints fixed, meshes by absolute
+path and inertias repaired (:func:`consistent_inertia`). The rigid-body model of the actuated
+chain, :class:`RigidTree` (re-exported here), is :mod:`smcspo_gym.sim.rigid_tree`:
 
 - :meth:`RigidTree.mass_matrix`: ``M(q)`` by the composite-rigid-body algorithm (Walker and Orin
   1982; Featherstone, *Rigid Body Dynamics Algorithms*, 2008, ch. 6), in the compiled extension
@@ -23,25 +25,24 @@ sets such links to zero mass, see :attr:`Urdf.massless_links`).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import os
 import tempfile
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from smcspo_gym.sim.rigid_tree import RigidTree, axis_rotation, rpy_matrix
 
 #: Joint types of the URDF specification.
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 #: Joint types that can be actuated here (torque-driven rotations).
 ROTARY = ("revolute", "continuous")
-
-try:
-    from smcspo_gym.sim import _rigid
-except ImportError:  # not built: the numpy implementation serves
-    _rigid = None
 
 
 @dataclass(frozen=True)
@@ -146,12 +147,21 @@ class Urdf:
             name for name, link in self.links.items() if not link.has_inertial and name != self.root
         )
 
+    def with_inertias(
+        self, inertias: Mapping[str, tuple[float, float, float, float, float, float]]
+    ) -> Urdf:
+        """This URDF with the ``<inertia>`` values of some links replaced (link name -> six)."""
+        links = dict(self.links)
+        for name, values in inertias.items():
+            links[name] = dataclasses.replace(links[name], inertia=tuple(values))
+        return dataclasses.replace(self, links=links)
+
     def triangle_violations(self) -> dict[str, tuple[float, float, float]]:
         """Links whose principal inertias break the triangle inequality, and those inertias.
 
         PyBullet zeroes such an inertia on load ("Bad inertia tensor"); the simulator restores
-        it. Only diagonal tensors can be restored that way; others are refused by
-        :func:`parse` with a ``ValueError``.
+        a diagonal one with ``changeDynamics``. ``RobotSpec.from_urdf`` refuses the others, or
+        with ``repair_inertia=True`` replaces every one by :func:`consistent_inertia`.
         """
         out = {}
         for name, link in self.links.items():
@@ -163,40 +173,6 @@ class Urdf:
             if eig[0] + eig[1] < eig[2] - tol:
                 out[name] = (ixx, iyy, izz)
         return out
-
-
-def rpy_matrix(rpy: tuple[float, float, float] | np.ndarray) -> np.ndarray:
-    """Rotation matrix of URDF roll-pitch-yaw angles: ``Rz(yaw) Ry(pitch) Rx(roll)``."""
-    r, p, y = (float(a) for a in rpy)
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation by ``angle`` (rad) about the unit vector ``axis`` (Rodrigues' formula)."""
-    x, y, z = (float(a) for a in axis)
-    c, s = math.cos(angle), math.sin(angle)
-    t = 1.0 - c
-    return np.array(
-        [
-            [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
-            [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
-            [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
-        ]
-    )
 
 
 def _floats(
@@ -370,13 +346,13 @@ def parse(path: str | os.PathLike[str]) -> Urdf:
     visit(roots[0])
     if len(ordered) != len(joints):
         raise ValueError(f"URDF file {str(path)!r} has joints in a loop: not a tree")
-    base = file.resolve().parent
     for mesh in root.iter("mesh"):
         name = mesh.get("filename", "")
-        if name and "://" not in name and not (base / name).is_file():
+        if name and resolve_mesh(file, name) is None:
             raise ValueError(
-                f"URDF file {str(path)!r} names the mesh {name!r}, which is not there "
-                "(PyBullet would refuse to load it)"
+                f"URDF file {str(path)!r} names the mesh {name!r}, which is not there: looked "
+                f"for {_mesh_name(name)!r} in the URDF's folder and its parents, as PyBullet "
+                "does (PyBullet would refuse to load it)"
             )
     return Urdf(
         path=str(file.resolve()),
@@ -387,25 +363,117 @@ def parse(path: str | os.PathLike[str]) -> Urdf:
     )
 
 
+#: The prefixes PyBullet drops from a mesh name before it looks for the file.
+MESH_PREFIXES = ("package://", "model://", "file://")
+
+
+def _mesh_name(filename: str) -> str:
+    """``filename`` without the prefix PyBullet drops (``package://``, ``model://``)."""
+    for prefix in MESH_PREFIXES:
+        if filename.startswith(prefix):
+            return filename[len(prefix) :]
+    return filename
+
+
+def resolve_mesh(
+    urdf_path: str | os.PathLike[str],
+    filename: str,
+    search_paths: Sequence[str | os.PathLike[str]] = (),
+) -> str | None:
+    """The absolute path of the mesh ``filename`` named in the URDF at ``urdf_path``, or None.
+
+    As PyBullet's URDF importer finds it (bullet3 ``UrdfFindMeshFile``): a ``package://`` or
+    ``model://`` prefix is dropped, and the rest is looked for in the URDF's folder, then in each
+    of its parents up to the root, then in each of ``search_paths`` (PyBullet's
+    ``setAdditionalSearchPath``). PyBullet also tries the working directory and two of its
+    parents; those are left out here, so that the answer does not depend on where the program
+    runs.
+    """
+    name = _mesh_name(filename)
+    if os.path.isabs(name):
+        return str(Path(name)) if os.path.isfile(name) else None
+    folder = Path(os.path.abspath(urdf_path)).parent
+    for base in (folder, *folder.parents, *(Path(p) for p in search_paths)):
+        candidate = base / name
+        if candidate.is_file():
+            return str(Path(os.path.abspath(candidate)))
+    return None
+
+
+#: Relative margin by which a repaired inertia clears the triangle inequality
+#: (:func:`consistent_inertia`): far above the rounding of the written tensor and of PyBullet's
+#: own diagonalisation, far below any physical meaning.
+TRIANGLE_MARGIN = 1e-9
+
+
+def consistent_inertia(
+    inertia: Sequence[float],
+) -> tuple[tuple[float, float, float, float, float, float], float]:
+    """The nearest physically consistent tensor to ``inertia``, and the relative change.
+
+    ``inertia`` is ``(ixx, ixy, ixz, iyy, iyz, izz)`` as a URDF's ``<inertia>`` gives it. Its
+    principal moments ``e0 <= e1 <= e2`` must satisfy the triangle inequality
+    ``e0 + e1 >= e2`` (a rigid body's do); where they break it by ``d``, ``e0`` and ``e1`` are
+    raised by ``d / 2`` each (the least change of the moments, in the 2-norm, that restores it,
+    with :data:`TRIANGLE_MARGIN`), the principal axes and ``e2`` kept. The change is the
+    Frobenius norm of the difference over that of the tensor (0 for a consistent tensor, which
+    is returned as it is).
+    """
+    ixx, ixy, ixz, iyy, iyz, izz = (float(x) for x in inertia)
+    tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    moments, axes = np.linalg.eigh(tensor)
+    deficit = moments[2] * (1.0 + TRIANGLE_MARGIN) - moments[0] - moments[1]
+    if deficit <= 0.0:
+        return (ixx, ixy, ixz, iyy, iyz, izz), 0.0
+    raised = moments + np.array([0.5 * deficit, 0.5 * deficit, 0.0])
+    out = axes @ np.diag(raised) @ axes.T
+    out = 0.5 * (out + out.T)
+    change = float(np.linalg.norm(out - tensor) / np.linalg.norm(tensor))
+    values = (out[0, 0], out[0, 1], out[0, 2], out[1, 1], out[1, 2], out[2, 2])
+    return tuple(float(x) for x in values), change  # type: ignore[return-value]
+
+
 def fixed_copy(path: str, joints: tuple[str, ...]) -> str:
     """A copy of the URDF at ``path`` with ``joints`` made ``fixed`` (at their zero), for PyBullet.
 
-    Mesh file names relative to the URDF are made absolute, so that the copy finds them. The
+    Every mesh file name (relative, or ``package://``) is written as the absolute path that
+    :func:`resolve_mesh` finds, so that the copy, in another folder, finds them too. The
     copy is written once per content into a folder of the temporary directory (atomically, so
     that vector-env workers may race) and its path returned.
+    """
+    return pybullet_copy(path, joints=joints)
+
+
+def pybullet_copy(
+    path: str,
+    joints: Sequence[str] = (),
+    inertias: Mapping[str, Sequence[float]] | None = None,
+) -> str:
+    """A copy of the URDF at ``path`` for PyBullet: ``joints`` fixed, ``inertias`` replaced.
+
+    As :func:`fixed_copy`, and each link of ``inertias`` (link name -> ``(ixx, ixy, ixz, iyy,
+    iyz, izz)``, in its ``<inertial>`` frame) gets those values in its ``<inertia>`` (written
+    as ``repr`` of the floats: read back, they are the same floats).
     """
     from smcspo_gym import io  # the one atomic writer
 
     tree = ET.parse(path)
-    base = os.path.dirname(os.path.abspath(path))
     names = set(joints)
     for element in tree.getroot().iter("joint"):
         if element.get("name") in names:
             element.set("type", "fixed")
+    for element in tree.getroot().iter("link"):
+        values = (inertias or {}).get(element.get("name", ""))
+        tensor = None if values is None else element.find("inertial/inertia")
+        if tensor is not None:
+            keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+            for key, value in zip(keys, values):  # type: ignore[arg-type]
+                tensor.set(key, repr(float(value)))
     for mesh in tree.getroot().iter("mesh"):
         filename = mesh.get("filename", "")
-        if filename and "://" not in filename and not os.path.isabs(filename):
-            mesh.set("filename", os.path.join(base, filename))
+        found = resolve_mesh(path, filename) if filename else None
+        if found is not None:
+            mesh.set("filename", found)
     text = ET.tostring(tree.getroot(), encoding="unicode")
     digest = hashlib.sha256((os.path.abspath(path) + "\n" + text).encode()).hexdigest()[:16]
     folder = (
@@ -419,247 +487,20 @@ def fixed_copy(path: str, joints: tuple[str, ...]) -> str:
     return str(target)
 
 
-@dataclass(frozen=True)
-class RigidTree:
-    """The rigid-body model of a URDF with some rotary joints actuated and the rest fixed.
-
-    Each actuated joint moves one *body*: its child link and every link attached to it by joints
-    that are not actuated (fixed at their zero). Body ``k``'s joint frame sits at ``origins[k]``
-    (rotation, translation) in its parent body's frame (the root link's for ``parent[k] = -1``),
-    turns about ``axes[k]``, and carries ``masses[k]`` at ``coms[k]`` with ``inertias[k]``
-    about that centre, all in body ``k``'s frame. Plain numbers: a tree pickles and compares.
-
-    Attributes:
-        joint_names: The actuated joints, in tree order.
-        parent: Parent body index per body (-1: the root).
-        rotations: The fixed rotation of each joint frame in its parent body frame, row-major 9.
-        translations: The fixed translation, 3 per body.
-        axes: The unit joint axes, 3 per body.
-        masses: Body masses, kg.
-        coms: Body centres of mass in the body frame, 3 per body.
-        inertias: Body inertia tensors about the centre of mass, body frame, row-major 9.
-    """
-
-    joint_names: tuple[str, ...]
-    parent: tuple[int, ...]
-    rotations: tuple[tuple[float, ...], ...]
-    translations: tuple[tuple[float, ...], ...]
-    axes: tuple[tuple[float, ...], ...]
-    masses: tuple[float, ...]
-    coms: tuple[tuple[float, ...], ...]
-    inertias: tuple[tuple[float, ...], ...]
-    _packed: bytes | None = field(default=None, init=False, compare=False, repr=False)
-
-    def __post_init__(self) -> None:
-        packed = None
-        if _rigid is not None and 0 < len(self.parent) <= 64:
-            packed = _rigid.pack(
-                [float(b) for b in self.parent],
-                [x for r in self.rotations for x in r],
-                [x for t in self.translations for x in t],
-                [x for a in self.axes for x in a],
-                list(self.masses),
-                [x for c in self.coms for x in c],
-                [x for i in self.inertias for x in i],
-            )
-        object.__setattr__(self, "_packed", packed)
-
-    @property
-    def compiled(self) -> bool:
-        """Whether :meth:`mass_matrix` runs in the compiled extension ``_rigid``."""
-        return self._packed is not None
-
-    @property
-    def n(self) -> int:
-        """Number of actuated joints."""
-        return len(self.joint_names)
-
-    @classmethod
-    def build(cls, urdf: Urdf, actuated: tuple[str, ...]) -> RigidTree:
-        """The tree of ``urdf`` with ``actuated`` (rotary, in tree order) free, the rest fixed."""
-        names = set(actuated)
-        body_of: dict[str, int] = {urdf.root: -1}
-        # Pose of each link in its body's frame.
-        pose: dict[str, tuple[np.ndarray, np.ndarray]] = {urdf.root: (np.eye(3), np.zeros(3))}
-        parent, rots, trans, axes = [], [], [], []
-        for joint in urdf.joints:  # tree order: a joint's parent link is placed before it
-            b_parent = body_of[joint.parent]
-            r_parent, p_parent = pose[joint.parent]
-            r_joint = r_parent @ rpy_matrix(joint.rpy)
-            p_joint = p_parent + r_parent @ np.array(joint.xyz)
-            if joint.name in names:
-                parent.append(b_parent)
-                rots.append(tuple(r_joint.ravel().tolist()))
-                trans.append(tuple(p_joint.tolist()))
-                axes.append(tuple(float(a) for a in joint.axis))
-                body_of[joint.child] = len(parent) - 1
-                pose[joint.child] = (np.eye(3), np.zeros(3))
-            else:
-                body_of[joint.child] = b_parent
-                pose[joint.child] = (r_joint, p_joint)
-        n = len(parent)
-        mass = np.zeros(n)
-        first = np.zeros((n, 3))
-        second = np.zeros((n, 3, 3))  # inertia about the body origin
-        for name, link in urdf.links.items():
-            b = body_of[name]
-            if b < 0 or link.mass == 0.0 and not any(link.inertia):
-                continue
-            r, p = pose[name]
-            c = p + r @ np.array(link.com)
-            inertia = r @ link.inertia_matrix() @ r.T
-            mass[b] += link.mass
-            first[b] += link.mass * c
-            second[b] += inertia + link.mass * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
-        coms, inertias = [], []
-        for b in range(n):
-            c = first[b] / mass[b] if mass[b] > 0.0 else np.zeros(3)
-            about_com = second[b] - mass[b] * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
-            coms.append(tuple(c.tolist()))
-            inertias.append(tuple(about_com.ravel().tolist()))
-        return cls(
-            joint_names=tuple(actuated),
-            parent=tuple(parent),
-            rotations=tuple(rots),
-            translations=tuple(trans),
-            axes=tuple(axes),
-            masses=tuple(mass.tolist()),
-            coms=tuple(coms),
-            inertias=tuple(inertias),
-        )
-
-    # ------------------------------------------------------------------ kinematics
-    def _poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """World rotation (n, 3, 3) and origin (n, 3) of every body frame at ``q``."""
-        n = self.n
-        rot = np.zeros((n, 3, 3))
-        pos = np.zeros((n, 3))
-        for k in range(n):
-            r0 = np.array(self.rotations[k]).reshape(3, 3)
-            p0 = np.array(self.translations[k])
-            r_joint = r0 @ axis_rotation(np.array(self.axes[k]), float(q[k]))
-            b = self.parent[k]
-            if b < 0:
-                rot[k], pos[k] = r_joint, p0
-            else:
-                rot[k], pos[k] = rot[b] @ r_joint, pos[b] + rot[b] @ p0
-        return rot, pos
-
-    def mass_matrix_numpy(self, q: np.ndarray) -> np.ndarray:
-        """``M(q)`` by the composite-rigid-body algorithm, in numpy (the reference), (n, n).
-
-        For each body ``i``, the composite of ``i`` and its descendants (mass ``m``, centre
-        ``c``, inertia ``I`` about ``c``, world frame); the momentum it gets from a unit rate of
-        joint ``i`` is ``m z_i x (c - p_i)`` (linear) and ``I z_i + (c - p_j) x m z_i x (c - p_i)``
-        (angular, about ``p_j``); ``M_ji`` is its component along ``z_j`` for every ancestor
-        ``j`` of ``i`` (and ``j = i``).
-        """
-        n = self.n
-        rot, pos = self._poses(np.asarray(q, dtype=float))
-        axis = np.array([rot[k] @ np.array(self.axes[k]) for k in range(n)])
-        m = np.array(self.masses)
-        c = np.array([pos[k] + rot[k] @ np.array(self.coms[k]) for k in range(n)])
-        inertia = np.array(
-            [rot[k] @ np.array(self.inertias[k]).reshape(3, 3) @ rot[k].T for k in range(n)]
-        )
-        # Composite bodies, leaves first (parents have smaller indices than their children).
-        cm, cc, ci = m.copy(), c.copy(), inertia.copy()
-        for k in range(n - 1, -1, -1):
-            b = self.parent[k]
-            if b < 0:
-                continue
-            total = cm[b] + cm[k]
-            centre = (cm[b] * cc[b] + cm[k] * cc[k]) / total if total > 0.0 else cc[b]
-            ci[b] = ci[b] + _shift(cm[b], cc[b] - centre) + ci[k] + _shift(cm[k], cc[k] - centre)
-            cm[b], cc[b] = total, centre
-        out = np.zeros((n, n))
-        for i in range(n):
-            linear = cm[i] * np.cross(axis[i], cc[i] - pos[i])
-            j = i
-            while j >= 0:
-                angular = ci[i] @ axis[i] + np.cross(cc[i] - pos[j], linear)
-                out[j, i] = out[i, j] = float(axis[j] @ angular)
-                j = self.parent[j]
-        return out
-
-    def mass_matrix(self, q: np.ndarray | list[float]) -> np.ndarray:
-        """``M(q)``, kg*m^2, (n, n): compiled when ``_rigid`` is built, else numpy."""
-        packed = self._packed
-        if packed is None:
-            return self.mass_matrix_numpy(np.asarray(q, dtype=float))
-        out = np.empty((self.n, self.n))
-        _rigid.mass_matrix_into(packed, q, out)
-        return out
-
-    def mass_matrix_rows(self, q: list[float] | np.ndarray) -> list[list[float]]:
-        """:meth:`mass_matrix` as nested lists of plain floats."""
-        packed = self._packed
-        if packed is None:
-            return self.mass_matrix_numpy(np.asarray(q, dtype=float)).tolist()
-        return _rigid.mass_matrix(packed, q)
-
-    def __getstate__(self) -> dict[str, object]:
-        state = dict(self.__dict__)
-        state.pop("_packed", None)  # rebuilt where it is unpickled (the extension may differ)
-        return state
-
-    def __setstate__(self, state: dict[str, object]) -> None:
-        for key, value in state.items():
-            object.__setattr__(self, key, value)
-        self.__post_init__()
-
-    def inverse_dynamics(
-        self,
-        q: np.ndarray,
-        qd: np.ndarray,
-        qdd: np.ndarray,
-        gravity: tuple[float, float, float] = (0.0, 0.0, -9.81),
-    ) -> np.ndarray:
-        """``M(q) qdd + C(q, qd) qd + g(q)`` by recursive Newton-Euler, N*m, (n,).
-
-        World-frame vectors: the base accelerates at ``-gravity``; each body's angular velocity
-        and acceleration, and its centre's acceleration, are propagated out from the root, and
-        the forces and moments back in; the joint torque is the moment about the joint axis.
-        """
-        n = self.n
-        q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
-        rot, pos = self._poses(q)
-        axis = np.array([rot[k] @ np.array(self.axes[k]) for k in range(n)])
-        omega = np.zeros((n, 3))
-        alpha = np.zeros((n, 3))
-        acc = np.zeros((n, 3))  # acceleration of the body-frame origin
-        base_acc = -np.array(gravity, dtype=float)
-        for k in range(n):
-            b = self.parent[k]
-            w_p = np.zeros(3) if b < 0 else omega[b]
-            a_p = np.zeros(3) if b < 0 else alpha[b]
-            o_p = np.zeros(3) if b < 0 else pos[b]
-            v_p = base_acc if b < 0 else acc[b]
-            r = pos[k] - o_p
-            acc[k] = v_p + np.cross(a_p, r) + np.cross(w_p, np.cross(w_p, r))
-            omega[k] = w_p + axis[k] * qd[k]
-            alpha[k] = a_p + axis[k] * qdd[k] + np.cross(w_p, axis[k] * qd[k])
-        force = np.zeros((n, 3))
-        moment = np.zeros((n, 3))  # about the body-frame origin
-        for k in range(n):
-            m = self.masses[k]
-            d = rot[k] @ np.array(self.coms[k])
-            inertia = rot[k] @ np.array(self.inertias[k]).reshape(3, 3) @ rot[k].T
-            a_c = acc[k] + np.cross(alpha[k], d) + np.cross(omega[k], np.cross(omega[k], d))
-            force[k] = m * a_c
-            moment[k] = (
-                inertia @ alpha[k] + np.cross(omega[k], inertia @ omega[k]) + np.cross(d, m * a_c)
-            )
-        tau = np.zeros(n)
-        for k in range(n - 1, -1, -1):
-            tau[k] = float(axis[k] @ moment[k])
-            b = self.parent[k]
-            if b >= 0:
-                force[b] += force[k]
-                moment[b] += moment[k] + np.cross(pos[k] - pos[b], force[k])
-        return tau
-
-
-def _shift(mass: float, d: np.ndarray) -> np.ndarray:
-    """Parallel-axis term ``m (|d|^2 E - d d^T)``."""
-    return mass * (float(d @ d) * np.eye(3) - np.outer(d, d))
+__all__ = [
+    "JOINT_TYPES",
+    "MESH_PREFIXES",
+    "ROTARY",
+    "TRIANGLE_MARGIN",
+    "Joint",
+    "Link",
+    "RigidTree",
+    "Urdf",
+    "axis_rotation",
+    "consistent_inertia",
+    "fixed_copy",
+    "parse",
+    "pybullet_copy",
+    "resolve_mesh",
+    "rpy_matrix",
+]
