@@ -203,6 +203,11 @@ def update_timing(
     return best
 
 
+#: The methods by which a law advances its observer one sample (``advance_accel``: the
+#: SMC/CTM laws' fast path, no estimate built; ``update_accel``; ``update``).
+UPDATE_METHODS = ("update", "update_accel", "advance_accel")
+
+
 @dataclass
 class EvalLoop:
     """The evaluation loop timed: ``run_episode`` with an agent, and the calls inside it.
@@ -296,20 +301,24 @@ def observer_in_loop(
 ) -> float:
     """Mean time of the agent's observer's ``update`` as the agent calls it in ``run_episode``, us.
 
-    The observer's ``update_accel`` and ``update`` (whichever the law calls, with the arguments
-    it passes) are timed over one episode per repeat; the repeat with the lowest mean is
-    reported.
+    The observer's :data:`UPDATE_METHODS` (whichever the law calls, with the arguments it
+    passes) are timed over one episode per repeat; the repeat with the lowest mean is reported.
+
+    Raises:
+        RuntimeError: If the agent called none of them (a law that advances its observer by
+            another method, which this timer would then miss).
     """
     env = _episode_env(env_id, steps)
     try:
         agent = make_agent(env)
         best = math.inf
         for _ in range(repeats):
-            samples = time_calls(
-                agent.observer, ("update", "update_accel"), lambda: run_episode(env, agent, 0)
-            )
-            if len(samples):
-                best = min(best, float(np.mean(samples)))
+            samples = time_calls(agent.observer, UPDATE_METHODS, lambda: run_episode(env, agent, 0))
+            if not len(samples):
+                raise RuntimeError(
+                    f"{type(agent).__name__} called none of its observer's {UPDATE_METHODS}"
+                )
+            best = min(best, float(np.mean(samples)))
         return best
     finally:
         env.close()
