@@ -49,7 +49,8 @@ SCARA_PLOT_SECONDS = 2.0
 _OMEGA = np.logspace(-2, 1, 400)  # omega / lambda_d
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def save_figure(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` to ``path`` as a 100-dpi PNG, atomically (:mod:`smcspo_gym.io`); ``path``."""
     FigureCanvasAgg(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
@@ -245,8 +246,8 @@ def write_figures(ev: Evaluation, out_dir: str | Path) -> tuple[list[Path], list
     """
     out = Path(out_dir)
     written = [
-        _save(fig3(), out / "fig3_observer_magnitude.png"),
-        _save(fig4(), out / "fig4_sliding_magnitude.png"),
+        save_figure(fig3(), out / "fig3_observer_magnitude.png"),
+        save_figure(fig4(), out / "fig4_sliding_magnitude.png"),
     ]
     skipped = []
     scara = ev.find("SCARA-v0", "smcspo")
@@ -255,9 +256,9 @@ def write_figures(ev: Evaluation, out_dir: str | Path) -> tuple[list[Path], list
     else:
         trace = ev.traces(scara)[0]
         check = transfer_function_check(trace)  # eqs. (45) and (48) filtered once, for both
-        written.append(_save(fig6(trace), out / "fig6_perturbations.png"))
-        written.append(_save(fig7(trace, check), out / "fig7_velocity_error.png"))
-        written.append(_save(fig8(trace, check), out / "fig8_sliding_function.png"))
+        written.append(save_figure(fig6(trace), out / "fig6_perturbations.png"))
+        written.append(save_figure(fig7(trace, check), out / "fig7_velocity_error.png"))
+        written.append(save_figure(fig8(trace, check), out / "fig8_sliding_function.png"))
     for name, agent, title in _PUMA_FIGURES:
         run = ev.find("PUMA560-v0", agent)
         if run is None:
@@ -265,10 +266,10 @@ def write_figures(ev: Evaluation, out_dir: str | Path) -> tuple[list[Path], list
             continue
         opts = ", ".join(f"{k}={v}" for k, v in run.condition.options)
         figure = tracking_figure(ev.traces(run)[0], f"{title}\n{opts}")
-        written.append(_save(figure, out / name))
+        written.append(save_figure(figure, out / name))
     points = ev.sweeps.get("eq47")
     if points:
-        written.append(_save(eq47_figure(points), out / "eq47_lambda_delay.png"))
+        written.append(save_figure(eq47_figure(points), out / "eq47_lambda_delay.png"))
     else:
         skipped.append("eq47_lambda_delay.png (needs the claims' eq. (47) sweep)")
     return written, skipped
