@@ -38,6 +38,7 @@ __all__ = [
     "eq47_curve",
     "eq47_point",
     "eq47_sweep",
+    "eq47_tasks",
 ]
 
 PUMA = "PUMA560-v0"
@@ -130,9 +131,24 @@ def eq47_sweep(
     window starts at :data:`EQ47_WINDOW_START` (or ``window_start`` or half the episode, if
     earlier).
 
-    The points are independent episodes (:func:`eq47_point`): with a
-    :class:`~smcspo_gym.evaluation.pool.Pool` they run on its workers, with the same numbers.
+    The points are independent episodes (:func:`eq47_point`, one per task of
+    :func:`eq47_tasks`): with a :class:`~smcspo_gym.evaluation.pool.Pool` they run on its
+    workers, with the same numbers.
     """
+    tasks = eq47_tasks(tables, seed, window_start, products, seconds)
+    if pool is not None:
+        return pool.map(eq47_point, tasks, desc="smcspo-eval eq. (47)")
+    return [eq47_point(task) for task in tasks]
+
+
+def eq47_tasks(
+    tables: Sequence[Table],
+    seed: int,
+    window_start: float,
+    products: Sequence[float] = EQ47_PRODUCTS,
+    seconds: float = EQ47_SECONDS,
+) -> list[tuple[str, str, dict[str, Any], str, float, int, float]]:
+    """The tasks of :func:`eq47_sweep`, one per point in its order, each for :func:`eq47_point`."""
     tasks: list[tuple[str, str, dict[str, Any], str, float, int, float]] = []
     for env_id in (SCARA, PUMA):
         for table in [t for t in tables if t.condition.env_id == env_id][:1]:
@@ -145,9 +161,7 @@ def eq47_sweep(
                     tasks.append(
                         (env_id, delay, options, str(table.nominal), product, seed, window)
                     )
-    if pool is not None:
-        return pool.map(eq47_point, tasks, desc="smcspo-eval eq. (47)")
-    return [eq47_point(task) for task in tasks]
+    return tasks
 
 
 def eq47_point(task: tuple[str, str, dict[str, Any], str, float, int, float]) -> Eq47Point:

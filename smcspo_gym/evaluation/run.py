@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -46,7 +46,8 @@ import numpy as np
 from smcspo_gym import ENV_IDS
 from smcspo_gym.agent_names import TRAINED_PREFIXES, loader, lookup  # noqa: F401 (re-export)
 from smcspo_gym.episodes import run_episode, summarise
-from smcspo_gym.evaluation.claims import claim_runs, eq47_sweep, paper_claims
+from smcspo_gym.evaluation.claims import claim_runs, paper_claims
+from smcspo_gym.evaluation.eq47 import EQ47_PRODUCT, eq47_point, eq47_sweep, eq47_tasks
 from smcspo_gym.evaluation.records import (
     BASELINE_AGENTS,
     CLASSICAL_AGENTS,
@@ -201,7 +202,13 @@ class Runner:
             self._sensing[run] = sensing_label(self._predictors[run][0])
         return self._predictors[run]
 
-    def execute(self, runs: Iterable[Run], progress: bool = False, pool: Any = None) -> None:
+    def execute(
+        self,
+        runs: Iterable[Run],
+        progress: bool = False,
+        pool: Any = None,
+        also: Sequence[tuple[Callable[[Any], Any], Any, bool]] = (),
+    ) -> list[Any] | None:
         """Prepare every run first (so bad input fails fast), then run the episodes.
 
         An agent that raises during an episode (a NaN or wrongly shaped action, an exception of
@@ -212,25 +219,46 @@ class Runner:
         (a run and a seed) runs in a worker, which builds the run's env and agent anew
         (:func:`run_one_episode`); the traces are the same, bit for bit, and so are the errors
         (a run's first failing seed).
-        """
-        from tqdm import tqdm
 
+        ``also`` are more independent tasks ``(fn, arg, early)`` for such a pool (``fn`` a
+        module-level function: the eq. (47) sweep's points): they go to the workers in the same
+        submission as the episodes, those with ``early`` true before the episodes and the others
+        after them, so that no worker waits for a long task left to run alone between two
+        batches, and ``[fn(arg) ...]`` is returned in their order. Without such a pool they are
+        not run, and ``None`` is returned (the caller runs them).
+        """
         todo = [r for r in dict.fromkeys(runs) if r not in self.traces and r not in self.errors]
         for run in todo:
             self.prepare(run)
         if pool is not None and pool.workers > 1:
-            tasks = [(run, seed) for run in todo for seed in self.seeds]
-            done = pool.map(run_one_episode, tasks, desc="smcspo-eval episodes")
-            for i, run in enumerate(todo):
-                mine = done[i * len(self.seeds) : (i + 1) * len(self.seeds)]
-                pairs = zip(self.seeds, mine, strict=True)
-                failed = [(seed, r) for seed, r in pairs if isinstance(r, Exception)]
-                if failed:
-                    self.errors[run] = _run_error(run, *failed[0])
-                    continue
-                self.traces[run] = mine
-                self.summaries[run] = summarise(mine, self.window_start)
-            return
+            episodes = [(run_one_episode, (run, seed)) for run in todo for seed in self.seeds]
+            early = [(fn, arg) for fn, arg, first in also if first]
+            late = [(fn, arg) for fn, arg, first in also if not first]
+            desc = "smcspo-eval episodes" + (" and eq. (47) sweep" if also else "")
+            results = pool.map(call_task, early + episodes + late, desc=desc)
+            self._collect(todo, results[len(early) : len(early) + len(episodes)])
+            firsts = iter(results[: len(early)])
+            lasts = iter(results[len(early) + len(episodes) :])
+            return [next(firsts if first else lasts) for _, _, first in also]
+        self._execute_here(todo, progress)
+        return None
+
+    def _collect(self, todo: Sequence[Run], done: Sequence[Trace | Exception]) -> None:
+        """File the pool's episodes (``len(self.seeds)`` per run of ``todo``, in order)."""
+        for i, run in enumerate(todo):
+            mine = done[i * len(self.seeds) : (i + 1) * len(self.seeds)]
+            pairs = zip(self.seeds, mine, strict=True)
+            failed = [(seed, r) for seed, r in pairs if isinstance(r, Exception)]
+            if failed:
+                self.errors[run] = _run_error(run, *failed[0])
+                continue
+            self.traces[run] = mine  # type: ignore[assignment]
+            self.summaries[run] = summarise(mine, self.window_start)  # type: ignore[arg-type]
+
+    def _execute_here(self, todo: Sequence[Run], progress: bool) -> None:
+        """Run the episodes of ``todo`` in this process, with the runs' prepared envs."""
+        from tqdm import tqdm
+
         with tqdm(
             total=len(todo) * len(self.seeds),
             disable=not progress,
@@ -266,6 +294,12 @@ class Runner:
             env.close()
         self._envs.clear()
         self._predictors.clear()
+
+
+def call_task(task: tuple[Callable[[Any], Any], Any]) -> Any:
+    """``fn(arg)`` for a task ``(fn, arg)`` of :meth:`Runner.execute` (what a pool worker runs)."""
+    fn, arg = task
+    return fn(arg)
 
 
 def run_one_episode(task: tuple[Run, int]) -> Trace | Exception:
@@ -321,6 +355,104 @@ def _env_info(env: gym.Env, condition: Condition) -> dict[str, Any]:
     }
 
 
+def _checked_specs(
+    env_ids: Sequence[str],
+    agents: Sequence[str],
+    options: Mapping[str, Any] | None,
+    seeds: Sequence[int],
+    window_start: float,
+) -> list[AgentSpec]:
+    """The agents' specs, once every input of :func:`evaluate` is checked (its ``Raises``)."""
+    from smcspo_gym.envs.options import EnvOptions, env_option_names, unknown_option_message
+    from smcspo_gym.envs.robots import ROBOTS
+
+    unknown = sorted(set(options or {}) - set(env_option_names()))
+    if unknown:
+        raise ValueError(unknown_option_message(unknown[0]))
+    specs = [parse_agent(a) for a in agents]
+    if not specs:
+        raise ValueError("no agents given")
+    if not env_ids:
+        raise ValueError("no envs given")
+    if not seeds:
+        raise ValueError("no seeds given")
+    bad_seed = next(
+        (s for s in seeds if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0),
+        None,
+    )
+    if bad_seed is not None:
+        raise ValueError(f"seeds must be integers >= 0, got {bad_seed!r}")
+    if not isinstance(window_start, numbers.Real) or not math.isfinite(window_start):
+        raise ValueError(f"the metrics window start must be a finite number, got {window_start!r}")
+    if window_start < 0:
+        raise ValueError(f"the metrics window start must be >= 0 s, got {window_start:g}")
+    for env_id in env_ids:
+        condition = Condition.of(env_id, options)  # an unknown env id fails before anything runs
+        try:  # a bad value is named here, not by gym.make with its whole kwargs dict
+            EnvOptions.create(ROBOTS[gym.spec(env_id).kwargs["robot"]], **condition.kwargs)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{env_id}: {exc}") from None
+    return specs
+
+
+def _env_tables(
+    runner: Runner,
+    env_id: str,
+    options: Mapping[str, Any] | None,
+    specs: Sequence[AgentSpec],
+    nominals: Sequence[str] | None,
+    window_start: float,
+) -> tuple[dict[str, Any], list[Table]]:
+    """One env's info and tables (one per nominal model), its window and models checked."""
+    tables: list[Table] = []
+    condition = Condition.of(env_id, options)
+    env = runner.env(condition)
+    info = _env_info(env, condition)
+    if window_start >= info["episode_seconds"]:
+        raise ValueError(
+            f"the metrics window starts at {window_start:g} s but {env_id} episodes last "
+            f"{info['episode_seconds']:g} s; pass a smaller window start"
+        )
+    # The samples are at t_k = k dt, k < episode_seconds / dt: the last one is one control
+    # period before the end, and a window after it would hold no sample (NaN metrics).
+    steps = max(1, round(info["episode_seconds"] * info["control_hz"]))
+    last = (steps - 1) / info["control_hz"]
+    if window_start > last + 1e-9:  # the tolerance of records.window_mask
+        raise ValueError(
+            f"the metrics window starts at {window_start:g} s, after the last control "
+            f"step of {env_id} at {last:g} s (episodes of {info['episode_seconds']:g} s "
+            f"at {info['control_hz']:g} Hz); pass a smaller window start"
+        )
+    available = info["nominal_models"]
+    chosen = [n for n in (nominals or available) if n in available]
+    if not chosen:
+        raise ValueError(
+            f"{env_id} has none of the nominal models {list(nominals or [])}; "
+            f"it has: {', '.join(available)}"
+        )
+    for i, nominal in enumerate(chosen):
+        runs = [Run(condition, s, nominal) for s in specs if s.classical]
+        if i == 0:
+            runs += [Run(condition, s, None) for s in specs if not s.classical]
+        if runs:
+            tables.append(Table(condition, nominal, runs))
+    return info, tables
+
+
+def _sweep_tasks(
+    tables: Sequence[Table], seed: int, window_start: float
+) -> list[tuple[Callable[[Any], Any], Any, bool]]:
+    """The eq. (47) sweep's points as :meth:`Runner.execute`'s ``also``, the likely longest early.
+
+    The points from 8x eq. (47)'s product up, where SMCSPO chatters or breaks and the sliding
+    observer integrates its nonlinear phase finely (on SCARA-v0 about 3x an 8 s run's episode,
+    against a fifth of one for the others), go to the workers before the runs' episodes; the
+    others after them.
+    """
+    tasks = eq47_tasks(tables, seed, window_start)
+    return [(eq47_point, t, t[4] >= 8 * EQ47_PRODUCT - 1e-12) for t in tasks]
+
+
 def evaluate(
     env_ids: Sequence[str] = ENV_IDS,
     agents: Sequence[str] = tuple(CLASSICAL_AGENTS),
@@ -355,35 +487,7 @@ def evaluate(
             after the episodes' end, or fewer than one worker.
         FileNotFoundError: For a missing model file.
     """
-    from smcspo_gym.envs.options import EnvOptions, env_option_names, unknown_option_message
-    from smcspo_gym.envs.robots import ROBOTS
-
-    unknown = sorted(set(options or {}) - set(env_option_names()))
-    if unknown:
-        raise ValueError(unknown_option_message(unknown[0]))
-    specs = [parse_agent(a) for a in agents]
-    if not specs:
-        raise ValueError("no agents given")
-    if not env_ids:
-        raise ValueError("no envs given")
-    if not seeds:
-        raise ValueError("no seeds given")
-    bad_seed = next(
-        (s for s in seeds if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0),
-        None,
-    )
-    if bad_seed is not None:
-        raise ValueError(f"seeds must be integers >= 0, got {bad_seed!r}")
-    if not isinstance(window_start, numbers.Real) or not math.isfinite(window_start):
-        raise ValueError(f"the metrics window start must be a finite number, got {window_start!r}")
-    if window_start < 0:
-        raise ValueError(f"the metrics window start must be >= 0 s, got {window_start:g}")
-    for env_id in env_ids:
-        condition = Condition.of(env_id, options)  # an unknown env id fails before anything runs
-        try:  # a bad value is named here, not by gym.make with its whole kwargs dict
-            EnvOptions.create(ROBOTS[gym.spec(env_id).kwargs["robot"]], **condition.kwargs)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{env_id}: {exc}") from None
+    specs = _checked_specs(env_ids, agents, options, seeds, window_start)
     from smcspo_gym.evaluation.pool import Pool
 
     pool = Pool(workers, progress=progress)
@@ -392,41 +496,13 @@ def evaluate(
         tables: list[Table] = []
         env_info: dict[str, dict[str, Any]] = {}
         for env_id in dict.fromkeys(env_ids):
-            condition = Condition.of(env_id, options)
-            env = runner.env(condition)
-            info = _env_info(env, condition)
-            if window_start >= info["episode_seconds"]:
-                raise ValueError(
-                    f"the metrics window starts at {window_start:g} s but {env_id} episodes last "
-                    f"{info['episode_seconds']:g} s; pass a smaller window start"
-                )
-            # The samples are at t_k = k dt, k < episode_seconds / dt: the last one is one control
-            # period before the end, and a window after it would hold no sample (NaN metrics).
-            steps = max(1, round(info["episode_seconds"] * info["control_hz"]))
-            last = (steps - 1) / info["control_hz"]
-            if window_start > last + 1e-9:  # the tolerance of records.window_mask
-                raise ValueError(
-                    f"the metrics window starts at {window_start:g} s, after the last control "
-                    f"step of {env_id} at {last:g} s (episodes of {info['episode_seconds']:g} s "
-                    f"at {info['control_hz']:g} Hz); pass a smaller window start"
-                )
+            info, env_tables = _env_tables(runner, env_id, options, specs, nominals, window_start)
             env_info[env_id] = info
-            available = info["nominal_models"]
-            chosen = [n for n in (nominals or available) if n in available]
-            if not chosen:
-                raise ValueError(
-                    f"{env_id} has none of the nominal models {list(nominals or [])}; "
-                    f"it has: {', '.join(available)}"
-                )
-            for i, nominal in enumerate(chosen):
-                runs = [Run(condition, s, nominal) for s in specs if s.classical]
-                if i == 0:
-                    runs += [Run(condition, s, None) for s in specs if not s.classical]
-                if runs:
-                    tables.append(Table(condition, nominal, runs))
+            tables += env_tables
         planned = [r for t in tables for r in t.runs]
         needed = claim_runs(tables) if claims else []
-        runner.execute(planned + needed, progress=progress, pool=pool)
+        also = _sweep_tasks(tables, runner.seeds[0], window_start) if claims else []
+        points = runner.execute(planned + needed, progress=progress, pool=pool, also=also)
         if runner.errors:  # keep what finished: the tables without the failed runs
             tables = [
                 Table(t.condition, t.nominal, [r for r in t.runs if r not in runner.errors])
@@ -447,7 +523,9 @@ def evaluate(
             errors=list(runner.errors.values()),
         )
         if claims:
-            result.sweeps["eq47"] = eq47_sweep(tables, runner.seeds[0], window_start, pool=pool)
+            if points is None:  # no pool: the sweep runs here, after the runs
+                points = eq47_sweep(tables, runner.seeds[0], window_start, pool=pool)
+            result.sweeps["eq47"] = points
             result.claims = paper_claims(result)
         return result
     finally:
