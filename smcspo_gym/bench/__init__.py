@@ -86,6 +86,7 @@ from smcspo_gym.bench.timing import (
 )
 from smcspo_gym.envs.robots import ROBOTS
 from smcspo_gym.envs.robots import RobotSpec as RobotSpec
+from smcspo_gym.evaluation.observers.conditions import observer_kwargs
 from smcspo_gym.sim.simulator import Simulator as Simulator
 from smcspo_gym.sim.simulator import native_available as native_available
 from smcspo_gym.sim.simulator import pybullet as pybullet  # quiet import
@@ -211,9 +212,7 @@ def _predict_rows(
         positions = [np.array(o[:n_joints], dtype=float) for o in loop.observations]
         torques = [np.asarray(a, dtype=float) for a in loop.actions]
         for name in observers.NAMES:
-            kwargs = {}
-            if name == "kalman" and base.encoder.resolution is not None:
-                kwargs["resolution"] = base.encoder.resolution
+            kwargs = observer_kwargs(name, probe)  # the class's resolution_option, if any
             make = functools.partial(
                 observers.make,
                 name,
