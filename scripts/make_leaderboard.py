@@ -5,6 +5,7 @@
     python scripts/make_leaderboard.py --table-only         # the table from what is there
     python scripts/make_leaderboard.py --check              # check --sample 1 on every entry
     python scripts/make_leaderboard.py --runs /work/runs    # where sac-residual-s0..4 are
+    python scripts/make_leaderboard.py --grid runs/track-v1 # and the training grid's entries
 
 Each entry is ``smcspo-score run SPEC --out leaderboard/track-v1/NAME --workers 2 --quiet``
 (resumable: rerunning skips the episodes already written), then
@@ -53,6 +54,30 @@ CLASSICAL: tuple[tuple[str, str], ...] = (
 )
 
 
+def _kept(name: str, run: Path) -> Path:
+    """Copy a run's model, config and budget to ``leaderboard/models/NAME``; that folder."""
+    kept = MODELS / name
+    if (run / "model.zip").is_file():
+        kept.mkdir(parents=True, exist_ok=True)
+        for file in ("model.zip", "config.json", "budget.json"):
+            if (run / file).is_file():  # budget.json: runs of earlier versions have none
+                shutil.copyfile(run / file, kept / file)
+    return kept
+
+
+def grid_entries(grid: Path) -> list[tuple[str, str]]:
+    """The learned entries of a training grid (``scripts/train_protocol_grid.py --root GRID``).
+
+    Every run folder with a ``model.zip`` is one entry, named as its folder
+    (``<approach>-<arm>-s<seed>``), its model kept under ``leaderboard/models/``.
+    """
+    found = []
+    for run in sorted(p for p in grid.iterdir() if (p / "model.zip").is_file()):
+        kept = _kept(run.name, run)
+        found.append((run.name, f"residual:{kept.relative_to(ROOT)}"))
+    return found
+
+
 def entries(runs: Path) -> list[tuple[str, str]]:
     """Every entry: the classical ones and the SAC residual seeds whose model exists.
 
@@ -63,12 +88,8 @@ def entries(runs: Path) -> list[tuple[str, str]]:
     found = list(CLASSICAL)
     for seed in RESIDUAL_SEEDS:
         name = f"sac-residual-s{seed}"
-        run, kept = runs / name, MODELS / name
-        if (run / "model.zip").is_file():
-            kept.mkdir(parents=True, exist_ok=True)
-            for file in ("model.zip", "config.json", "budget.json"):
-                if (run / file).is_file():  # budget.json: runs of earlier versions have none
-                    shutil.copyfile(run / file, kept / file)
+        run = runs / name
+        kept = _kept(name, run)
         if (kept / "model.zip").is_file():
             found.append((name, f"residual:{kept.relative_to(ROOT)}"))
         else:
@@ -89,11 +110,18 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--only", nargs="+", default=None, metavar="NAME", help="entry names")
     p.add_argument("--runs", type=Path, default=Path("/work/runs"), help="the residual runs")
+    p.add_argument(
+        "--grid",
+        type=Path,
+        default=None,
+        help="also the learned entries of a training grid (train_protocol_grid.py --root)",
+    )
     p.add_argument("--workers", default="2", help="smcspo-score run --workers (default 2)")
     p.add_argument("--table-only", action="store_true", help="only the table and the figure")
     p.add_argument("--check", action="store_true", help="check --sample 1 on every entry")
     args = p.parse_args()
-    chosen = [e for e in entries(args.runs) if args.only is None or e[0] in args.only]
+    every = entries(args.runs) + (grid_entries(args.grid) if args.grid else [])
+    chosen = [e for e in every if args.only is None or e[0] in args.only]
     if not args.table_only and not args.check:
         for name, spec in chosen:
             sh(
