@@ -1,10 +1,11 @@
 """A training run's configuration, resolved once: :class:`TrainPlan` and :func:`resolve_run`.
 
 ``smcspo-train`` reads its configuration in one place. :func:`resolve_run` checks everything
-that can be checked before any file is written (the algorithm, the checkpoints of ``out``, a
-pure-RL run pointed to, the env options), calibrates ``smcspo-ff`` once, and returns one frozen
-:class:`TrainPlan`; the training envs, the model, the training loop and the evaluation then each
-read that object (:mod:`smcspo_gym.rl.train`), and nothing re-reads ``config.json``.
+that can be checked before any file is written (the algorithm, the protocol trained on, the
+checkpoints of ``out``, a pure-RL run pointed to, the env options), calibrates ``smcspo-ff``
+once, and returns one frozen :class:`TrainPlan`; the training envs, the model, the training
+loop and the evaluation then each read that object (:mod:`smcspo_gym.rl.train`), and nothing
+re-reads ``config.json``.
 
 Also here: the warnings a plan can give before or after training (:func:`ppo_rollout_warning`,
 :func:`learning_starts_warning`, :func:`short_episodes_warning`) and where its TensorBoard logs

@@ -8,7 +8,9 @@ flows one way, each step reading the one frozen :class:`~smcspo_gym.rl.plan.Trai
    ``smcspo-ff`` calibrates the base once on the robot's default reference and records its
    levels in the plan's config (``base_kwargs``);
 1. builds ``n_envs`` training envs whose reference and payload are drawn afresh at every episode
-   (:mod:`smcspo_gym.rl.envs`: :func:`training_trajectory`, :class:`RandomPayload`), wrapped in
+   (:mod:`smcspo_gym.rl.envs`: :func:`training_trajectory`, :class:`RandomPayload`; with
+   ``protocol``, the protocol's families and conditions, :mod:`smcspo_gym.rl.episode_sources`),
+   wrapped in
    :class:`~smcspo_gym.envs.wrappers.ResidualAction` unless ``residual=False`` (pure RL);
 2. trains SAC, TD3 or PPO with a progress bar, TensorBoard logs when tensorboard is installed,
    a checkpoint every ``checkpoint_freq`` steps (model and, off-policy, replay buffer), and a
