@@ -120,6 +120,16 @@ class TrainConfig:
         verbose: Print progress lines.
         tensorboard: Folder of SB3's own TensorBoard logs (``tensorboard_log``); ``None``:
             ``out/tensorboard`` when the tensorboard package is installed, else none.
+        protocol: Train on a benchmark protocol's episodes (``"track-v1"``: its reference
+            families and conditions, with training seeds disjoint from its evaluation seeds;
+            :mod:`smcspo_gym.benchmark.training`) instead of the randomised eq. (57) references
+            and ``payload_range``; ``None``: those.
+        base_lambda_scale: The factor on the base's ``lambda_d`` (the paper's design rule, x1);
+            ``2.0``: a base at twice the bandwidth, as the frontier suite's ``smcspo x2``.
+        action_tau: The time constant of a first-order low-pass on the residual action, s
+            (0: none; :class:`~smcspo_gym.rl.shaping.LowPassResidual`).
+        estimate_history: Earlier agent steps of the base's perturbation estimate in the
+            observation (0: none; :class:`~smcspo_gym.rl.shaping.EstimateHistory`).
 
     Raises:
         ValueError: For an unknown env or algorithm, a bad count or range, or a ``scale`` that
@@ -152,6 +162,10 @@ class TrainConfig:
     progress_bar: bool = True
     verbose: bool = True
     tensorboard: str | None = None
+    protocol: str | None = None
+    base_lambda_scale: float = 1.0
+    action_tau: float = 0.0
+    estimate_history: int = 0
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -161,9 +175,24 @@ class TrainConfig:
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
         if self.eval_freq < 0:
             raise ValueError(f"eval_freq must be >= 0, got {self.eval_freq}")
-        from smcspo_gym.rl.bases import check_base, needs_velocity
+        if not (math.isfinite(self.action_tau) and self.action_tau >= 0):
+            raise ValueError(f"action_tau must be >= 0 s, got {self.action_tau}")
+        if int(self.estimate_history) != self.estimate_history or self.estimate_history < 0:
+            raise ValueError(
+                f"estimate_history must be an integer >= 0, got {self.estimate_history}"
+            )
+        if (self.action_tau or self.estimate_history) and not self.residual:
+            raise ValueError("action_tau and estimate_history shape a residual; pure RL has none")
+        if not (math.isfinite(self.base_lambda_scale) and self.base_lambda_scale > 0):
+            raise ValueError(f"base_lambda_scale must be > 0, got {self.base_lambda_scale}")
+        from smcspo_gym.rl.bases import check_base, lambda_scalable, needs_velocity
 
         self.base = check_base(self.base)
+        if self.base_lambda_scale != 1.0 and not (self.residual and lambda_scalable(self.base)):
+            raise ValueError(
+                f"base_lambda_scale is for a residual on a classical law, not on {self.base!r}"
+                + ("" if self.residual else " (pure RL has no base)")
+            )
         if self.residual and needs_velocity(self.base):
             self.env_kwargs = {**self.env_kwargs, "velocity_sensor": True}
         spec = robot_spec(self.env_id)
@@ -233,13 +262,21 @@ def residual_settings(config: TrainConfig) -> dict[str, Any] | None:
         return None
     from smcspo_gym.envs.wrappers import ESTIMATE_SCALES
 
-    return {
+    settings: dict[str, Any] = {
         "scale": list(config.scale or ()),
         "hold_steps": config.hold_steps,
         "estimate_scales": list(ESTIMATE_SCALES),
         "base": config.base,
         "base_kwargs": dict(config.base_kwargs),
     }
+    # only where set: earlier runs' settings stay as they were
+    if config.base_lambda_scale != 1.0:
+        settings["lambda_scale"] = config.base_lambda_scale
+    if config.estimate_history:
+        settings["estimate_history"] = int(config.estimate_history)
+    if config.action_tau:
+        settings["action_tau"] = float(config.action_tau)
+    return settings
 
 
 def run_config(config: TrainConfig, hyper: dict[str, Any]) -> dict[str, Any]:
@@ -254,6 +291,10 @@ def run_config(config: TrainConfig, hyper: dict[str, Any]) -> dict[str, Any]:
     data.pop("progress_bar")
     data.pop("verbose")
     data.pop("tensorboard")  # where logs go, not how the policy was trained
+    defaults = (("protocol", None), ("base_lambda_scale", 1.0), ("action_tau", 0.0))
+    for name, default in (*defaults, ("estimate_history", 0)):
+        if data[name] == default:  # a default run's config.json is as it was before them
+            data.pop(name)
     return data | {
         "format": 1,
         "hyperparameters": hyper,
