@@ -6,6 +6,8 @@ import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Folders of data only (no Python), listed as packages so that their files ship in the wheel.
+DATA_PACKAGES = {"smcspo_gym.assets", "smcspo_gym.benchmark.schemas"}
 
 
 def test_every_package_folder_is_listed_in_pyproject() -> None:
@@ -28,10 +30,12 @@ def test_every_listed_package_is_a_folder_of_the_source_tree() -> None:
     )
     stale = sorted(
         name
-        for name in listed - {"smcspo_gym.assets"}
+        for name in listed - DATA_PACKAGES
         if not (ROOT.joinpath(*name.split(".")) / "__init__.py").is_file()
     )
     assert stale == []
+    schemas = ROOT / "smcspo_gym" / "benchmark" / "schemas"
+    assert sorted(schemas.glob("*.schema.json")), "the entry schemas are data of the wheel"
     # the split modules are packages now, and the deprecated paths no files (one alias table)
     assert {"smcspo_gym.bench", "smcspo_gym.evaluation.observers"} <= listed
     assert not (ROOT / "smcspo_gym" / "bench.py").exists()
