@@ -1,9 +1,11 @@
 """The compiled extensions' diagnostics: which are built, which copy shadows which, the warning.
 
-Three optional C extensions serve the hot paths, each with a pure-Python twin that gives the same
+Five optional C extensions serve the hot paths, each with a pure-Python twin that gives the same
 results (slower): ``smcspo_gym.sim._substeps`` (the physics substeps, ``_substeps.c``),
-``smcspo_gym.sim._rigid`` (the ``"rigid"`` nominal model's mass matrix, ``_rigid.c``) and
-``agents._kernel`` (the small dense kernel :mod:`agents.kernel`, ``smallmat.h``). An editable
+``smcspo_gym.sim._rigid`` (the ``"rigid"`` nominal model's mass matrix, ``_rigid.c``),
+``agents._kernel`` (the small dense kernel :mod:`agents.kernel`, ``smallmat.h``),
+``agents._laws`` (SMCSPO's per-joint law) and ``agents.observers._steps`` (the SO/SPO
+boundary-layer step and Levant's differentiator). An editable
 install (``pip install -e .``) builds them in the source tree; a regular ``pip install .`` builds
 them into site-packages only, so a script run from the repository's root (its folder first on
 ``sys.path``) imports the source tree, where none is built: :func:`shadowed_builds` finds that
@@ -44,16 +46,21 @@ EXTENSIONS = (
     ("smcspo_gym.sim._substeps", "smcspo_gym/sim", "_substeps"),
     ("smcspo_gym.sim._rigid", "smcspo_gym/sim", "_rigid"),
     ("agents._kernel", "agents", "_kernel"),
+    ("agents._laws", "agents", "_laws"),
+    ("agents.observers._steps", "agents/observers", "_steps"),
 )
 #: What each extension computes, for the messages.
 ROLES = {
     "smcspo_gym.sim._substeps": "the physics substeps",
     "smcspo_gym.sim._rigid": "the rigid nominal model's mass matrix",
     "agents._kernel": "the small-matrix kernel",
+    "agents._laws": "SMCSPO's law",
+    "agents.observers._steps": "the sliding observers' and Levant's steps",
 }
 
 #: How many times slower a closed loop runs (``env.step`` and ``SMCSPO.predict``, defaults) with
-#: none of the three extensions built than with all three, per built-in arm: the best of three
+#: none of the first three extensions built (``_substeps``, ``_rigid``, ``_kernel``; measured
+#: before ``_laws`` and ``_steps`` existed) than with them, per built-in arm: the best of three
 #: runs of 1000 steps each way (SCARA 0.200 s and 0.277 s, PUMA 0.427 s and 0.643 s, Panda
 #: 0.291 s and 6.10 s), on the shared 2-core machine (load average about 10) at the commit that
 #: added this table. ``scripts/measure_unbuilt_slowdown.py`` remeasures it. The Panda's cost is
@@ -69,6 +76,17 @@ def native_available() -> bool:
     return _substeps is not None
 
 
+def _importable(module: str) -> bool:
+    """Whether the compiled ``module`` imports here (it is built in this copy)."""
+    import importlib
+
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        return False
+    return True
+
+
 def missing_extensions(*, substeps_built: bool | None = None) -> list[str]:
     """The compiled extensions of :data:`EXTENSIONS` that this copy cannot import.
 
@@ -81,6 +99,8 @@ def missing_extensions(*, substeps_built: bool | None = None) -> list[str]:
         "smcspo_gym.sim._substeps": substeps,
         "smcspo_gym.sim._rigid": _rigid is not None,
         "agents._kernel": kernel.native_available(),
+        "agents._laws": _importable("agents._laws"),
+        "agents.observers._steps": _importable("agents.observers._steps"),
     }
     return [name for name, _, _ in EXTENSIONS if not built[name]]
 
@@ -132,11 +152,14 @@ def shadowed_builds() -> list[Path]:
 def _slowdown(arm: str | None) -> str:
     factor = SLOWDOWN.get(arm or "")
     if factor is not None:
-        return f"up to about {factor:g} times as slowly on {arm} (measured without all three)"
+        return (
+            f"up to about {factor:g} times as slowly on {arm} (measured without _substeps, "
+            "_rigid and _kernel)"
+        )
     low, high = min(SLOWDOWN.values()), max(SLOWDOWN.values())
     return (
         f"up to {low:g} to {high:g} times as slowly, depending on the arm (measured on the "
-        "built-in ones without all three)"
+        "built-in ones without _substeps, _rigid and _kernel)"
     )
 
 
@@ -155,9 +178,12 @@ def not_built_message(arm: str | None = None, *, substeps_built: bool | None = N
     cost = f"the same results, {_slowdown(arm)}"
     shadowed = shadowed_builds()
     if shadowed:
+        # Count extensions, not files: several other copies (an install and a build folder) may
+        # each hold one of the same extension.
+        kinds = len({p.name.split(".", 1)[0] for p in shadowed})
         return (
             f"smcspo_gym was imported from {here}, where {names} not built; this copy shadows "
-            f"the one at {shadowed[0].parents[1]}, which has {len(shadowed)} of them built, so "
+            f"the one at {shadowed[0].parents[1]}, which has {kinds} of them built, so "
             f"{runs}, with {cost}. This happens when a script is run from the repository's root "
             "after pip install . (the folder of the script comes first on sys.path). Run it "
             "from another folder, or install in editable mode (pip install -e .), which builds "

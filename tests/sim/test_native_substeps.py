@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import importlib
 import inspect
 import itertools
 import os
@@ -123,8 +124,10 @@ def test_a_source_tree_that_shadows_a_built_copy_says_so_and_how_to_avoid_it(tmp
     assets = Path(sim_module.asset_path("scara.urdf")).parent
     shutil.copytree(assets, src / "assets", ignore=skip)
     (site / "smcspo_gym" / "sim").mkdir(parents=True)
-    (site / "agents").mkdir()
-    for module in (sim_module._substeps, native_module._rigid, kernel.IMPLEMENTATIONS.get("c")):
+    (site / "agents" / "observers").mkdir(parents=True)
+    compiled = [sim_module._substeps, native_module._rigid, kernel.IMPLEMENTATIONS.get("c")]
+    compiled += [importlib.import_module(m) for m in ("agents._laws", "agents.observers._steps")]
+    for module in compiled:
         if module is not None:  # the real built extensions, copied as an install puts them
             built = Path(module.__file__)
             folder = site / Path(*module.__name__.split(".")[:-1])
@@ -152,10 +155,11 @@ def test_a_source_tree_that_shadows_a_built_copy_says_so_and_how_to_avoid_it(tmp
     assert "pip install -e ." in warning and "another folder" in warning
     assert "reinstall" not in warning  # it is built: reinstalling would change nothing
     # Every extension the source tree lacks is named, with the slowdown measured on this arm.
-    for name in ("smcspo_gym.sim._substeps", "smcspo_gym.sim._rigid", "agents._kernel"):
+    for name, _, _ in native_module.EXTENSIONS:
         assert name in warning
     assert f"about {native_module.SLOWDOWN['SCARA']:g} times as slowly on SCARA" in warning
-    assert "which has 3 of them built" in warning
+    # Counted by extension, not by file: the test's install and the real one both hold copies.
+    assert f"which has {len(native_module.EXTENSIONS)} of them built" in warning
 
 
 def test_without_a_built_copy_anywhere_the_message_says_reinstall(monkeypatch) -> None:
