@@ -4,7 +4,7 @@
     python scripts/make_leaderboard.py --only smcspo pd-fd  # some entries, then the table
     python scripts/make_leaderboard.py --table-only         # the table from what is there
     python scripts/make_leaderboard.py --check              # check --sample 1 on every entry
-    python scripts/make_leaderboard.py --runs /work/runs    # where sac-residual-s0..4 are
+    python scripts/make_leaderboard.py --runs DIR           # where sac-residual-s0..4 are (runs/)
     python scripts/make_leaderboard.py --grid runs/track-v1 # and the training grid's entries
 
 Each entry is ``smcspo-score run SPEC --out leaderboard/track-v1/NAME --workers 2 --quiet``
@@ -109,7 +109,12 @@ def main() -> int:
     """Run the entries asked for, then the table."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--only", nargs="+", default=None, metavar="NAME", help="entry names")
-    p.add_argument("--runs", type=Path, default=Path("/work/runs"), help="the residual runs")
+    p.add_argument(
+        "--runs",
+        type=Path,
+        default=Path("runs"),
+        help="the folder of the residual runs sac-residual-s0..4 (default runs/)",
+    )
     p.add_argument(
         "--grid",
         type=Path,
