@@ -9,31 +9,15 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
+#include "pyseq.h"
 #include "smallmat.h"
 
 static const char *label(const char *name) { return name != NULL ? name : "matrix"; }
 
-/* A sequence of n doubles into out. */
+/* A sequence of n doubles into out (pyseq.h), the refusal naming the matrix. */
 static int read_vector(PyObject *obj, double *out, Py_ssize_t n, const char *what,
                        const char *name) {
-    PyObject *fast = PySequence_Fast(obj, "expected a sequence of numbers");
-    if (fast == NULL) return -1;
-    Py_ssize_t k = PySequence_Fast_GET_SIZE(fast);
-    if (k != n) {
-        PyErr_Format(PyExc_ValueError, "%s: %s must have %zd entries, got %zd", name, what, n, k);
-        Py_DECREF(fast);
-        return -1;
-    }
-    PyObject **items = PySequence_Fast_ITEMS(fast);
-    for (Py_ssize_t i = 0; i < n; i++) {
-        out[i] = PyFloat_AsDouble(items[i]);
-        if (out[i] == -1.0 && PyErr_Occurred()) {
-            Py_DECREF(fast);
-            return -1;
-        }
-    }
-    Py_DECREF(fast);
-    return 0;
+    return sm_read_doubles(obj, out, n, 0, name, what);
 }
 
 /* A right-hand side: n finite doubles. */

@@ -9,25 +9,11 @@
 #include <Python.h>
 #include <math.h>
 
-/* The k doubles of a sequence into out; -1 with an error set on a wrong length or type. */
+#include "pyseq.h"
+
+/* The k doubles of a sequence into out, k or more given (pyseq.h). */
 static int read_doubles(PyObject *obj, double *out, Py_ssize_t k, const char *what) {
-    PyObject *fast = PySequence_Fast(obj, "smcspo_law: expected a sequence of numbers");
-    if (fast == NULL) return -1;
-    if (PySequence_Fast_GET_SIZE(fast) < k) {
-        PyErr_Format(PyExc_ValueError, "smcspo_law: %s must have at least %zd entries", what, k);
-        Py_DECREF(fast);
-        return -1;
-    }
-    PyObject **items = PySequence_Fast_ITEMS(fast);
-    for (Py_ssize_t i = 0; i < k; i++) {
-        out[i] = PyFloat_AsDouble(items[i]);
-        if (out[i] == -1.0 && PyErr_Occurred()) {
-            Py_DECREF(fast);
-            return -1;
-        }
-    }
-    Py_DECREF(fast);
-    return 0;
+    return sm_read_doubles(obj, out, k, 1, "smcspo_law", what);
 }
 
 static double sat(double r) { return r < -1.0 ? -1.0 : r > 1.0 ? 1.0 : r; }

@@ -70,3 +70,12 @@ def test_every_c_extension_is_listed_optional_and_without_fused_multiply_add() -
     for source in ("smcspo_gym/sim/_substeps.c", "agents/_kernel.c"):
         assert '#include "smallmat.h"' in (ROOT / source).read_text()
     assert "smallmat.h" in config["package-data"]["agents"]
+    # One reader of Python sequences for the agents' three extensions: agents/pyseq.h.
+    for name, source in (
+        ("agents._kernel", "agents/_kernel.c"),
+        ("agents._laws", "agents/_laws.c"),
+        ("agents.observers._steps", "agents/observers/_steps.c"),
+    ):
+        assert '#include "pyseq.h"' in (ROOT / source).read_text()
+        assert "agents/pyseq.h" in modules[name]["depends"]
+    assert "pyseq.h" in config["package-data"]["agents"]

@@ -15,27 +15,13 @@
 #include <Python.h>
 #include <math.h>
 
+#include "pyseq.h"
+
 static double sgn_pow(double x, double p) { return x != 0.0 ? copysign(pow(fabs(x), p), x) : 0.0; }
 
-/* The n doubles of a sequence into out; -1 with an error set on a wrong length or type. */
+/* The n doubles of a sequence into out (pyseq.h). */
 static int read_doubles(PyObject *obj, double *out, Py_ssize_t n, const char *what) {
-    PyObject *fast = PySequence_Fast(obj, "levant_advance: expected a sequence of numbers");
-    if (fast == NULL) return -1;
-    if (PySequence_Fast_GET_SIZE(fast) != n) {
-        PyErr_Format(PyExc_ValueError, "levant_advance: %s must have %zd entries", what, n);
-        Py_DECREF(fast);
-        return -1;
-    }
-    PyObject **items = PySequence_Fast_ITEMS(fast);
-    for (Py_ssize_t i = 0; i < n; i++) {
-        out[i] = PyFloat_AsDouble(items[i]);
-        if (out[i] == -1.0 && PyErr_Occurred()) {
-            Py_DECREF(fast);
-            return -1;
-        }
-    }
-    Py_DECREF(fast);
-    return 0;
+    return sm_read_doubles(obj, out, n, 0, "observer step", what);
 }
 
 /* levant_advance(z, y0, y1, v, gains, tau, substeps) -> new z (n lists of 3 floats). */
