@@ -13,7 +13,9 @@ Each entry is ``smcspo-score run SPEC --out leaderboard/track-v1/NAME --workers 
     smcspo-score table leaderboard/track-v1/* --markdown docs/leaderboard.md \
         --plot docs/leaderboard.png
 
-fills the page's generated block and the figure. The SAC residual of ``smcspo-train`` is one
+fills the page's generated block and the figures (the learned figure beside the main one), and
+each learned approach's training curves go to ``docs/learned/<approach>.png``, listed in the
+page's training-curves block. The SAC residual of ``smcspo-train`` is one
 entry per training seed (``sac-residual-s0`` ... ``-s4``, each a ``smcspo-train --seed N`` run
 with the defaults), its training seed and budget in its manifest; its model is copied to
 ``leaderboard/models/`` and committed with it; a seed whose run folder has no ``model.zip`` yet
@@ -35,6 +37,19 @@ PAGE = ROOT / "docs" / "leaderboard.md"
 FIGURE = ROOT / "docs" / "leaderboard.png"
 OBSERVERS = ("so", "spo", "eso", "dob", "tde", "hgo", "levant", "kalman")
 RESIDUAL_SEEDS = (0, 1, 2, 3, 4)
+CURVES = ROOT / "docs" / "learned"
+#: What of a run folder is kept with its entry: the model, its config and budget, and what its
+#: training curves are drawn from (the TensorBoard logs too, copied as a folder).
+KEPT_FILES = (
+    "model.zip",
+    "config.json",
+    "budget.json",
+    "curve.csv",
+    "episodes.csv",
+    "evaluation.json",
+)
+CURVES_BEGIN = "<!-- BEGIN generated: training curves (make_leaderboard.py) -->"
+CURVES_END = "<!-- END generated: training curves -->"
 
 #: ``(entry folder name, agent spec)``: the anchors, the paper's agents, both laws on each of
 #: the eight observers (the table shows which is best on each), the feedforward baseline, and
@@ -59,9 +74,11 @@ def _kept(name: str, run: Path) -> Path:
     kept = MODELS / name
     if (run / "model.zip").is_file():
         kept.mkdir(parents=True, exist_ok=True)
-        for file in ("model.zip", "config.json", "budget.json"):
+        for file in KEPT_FILES:
             if (run / file).is_file():  # budget.json: runs of earlier versions have none
                 shutil.copyfile(run / file, kept / file)
+        if (run / "tensorboard").is_dir():
+            shutil.copytree(run / "tensorboard", kept / "tensorboard", dirs_exist_ok=True)
     return kept
 
 
@@ -95,6 +112,23 @@ def entries(runs: Path) -> list[tuple[str, str]]:
         else:
             print(f"skipped {name}: no {run / 'model.zip'} yet", file=sys.stderr)
     return found
+
+
+def training_curves() -> None:
+    """Draw each approach's training curves to ``docs/learned/`` and list them in the page."""
+    from smcspo_gym import io
+    from smcspo_gym.benchmark.learned_plot import plot_approach_curves
+
+    written = plot_approach_curves(MODELS, CURVES)
+    lines = [f"![Training curves of {name}](learned/{path.name})" for name, path in written.items()]
+    page = PAGE.read_text(encoding="utf-8")
+    if CURVES_BEGIN not in page or CURVES_END not in page:
+        raise SystemExit(f"{PAGE} has no training-curves block ({CURVES_BEGIN})")
+    before, rest = page.split(CURVES_BEGIN, 1)
+    after = rest.split(CURVES_END, 1)[1]
+    block = "\n\n".join(lines)
+    io.write_text(PAGE, f"{before}{CURVES_BEGIN}\n{block}\n{CURVES_END}{after}")
+    print(f"training curves of {len(written)} approaches in {CURVES}", file=sys.stderr)
 
 
 def sh(*command: str) -> None:
@@ -145,6 +179,7 @@ def main() -> int:
         return 0
     folders = sorted(str(f) for f in BOARD.iterdir() if (f / "manifest.json").is_file())
     sh("smcspo-score", "table", *folders, "--markdown", str(PAGE), "--plot", str(FIGURE))
+    training_curves()
     return 0
 
 

@@ -5,6 +5,7 @@
     python scripts/train_protocol_grid.py --approaches residual-ff base-2x --penalty 30 \\
         --env PUMA560-v0 --seeds 0 1 2 3 4 --address RAY_HEAD:6379
     python scripts/train_protocol_grid.py --env Panda-v0 --approaches base-2x --seeds 0 1 2 3 4
+    python scripts/train_protocol_grid.py --approaches --penalty-from-front smcspo
 
 Each job is one run folder ``ROOT/<approach>-<env>-s<seed>`` (default ROOT ``runs/track-v1``),
 run on local spawned workers or a Ray cluster by the sweep's backends
@@ -18,14 +19,22 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
-from smcspo_gym.benchmark.grid import APPROACHES, command, jobs, penalty_approach, run_grid
+from smcspo_gym.benchmark.grid import (
+    APPROACHES,
+    command,
+    front_approach,
+    jobs,
+    penalty_approach,
+    run_grid,
+)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run (or list) the grid; exit 1 if a job failed."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--approaches", nargs="+", default=list(APPROACHES), choices=list(APPROACHES))
+    p.add_argument("--approaches", nargs="*", default=list(APPROACHES), choices=list(APPROACHES))
     p.add_argument(
         "--penalty",
         type=float,
@@ -33,6 +42,15 @@ def main(argv: list[str] | None = None) -> int:
         default=[],
         help="add the torque-change-penalty approach with this weight (repeatable)",
     )
+    p.add_argument(
+        "--penalty-from-front",
+        action="append",
+        default=[],
+        metavar="ENTRY",
+        help="add the penalty approach whose weight is the classical front's slope at ENTRY's "
+        "activity (e.g. smcspo), read from --entries (repeatable)",
+    )
+    p.add_argument("--entries", default="leaderboard/track-v1", help="the committed entries")
     p.add_argument("--env", default="PUMA560-v0")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     p.add_argument("--timesteps", type=int, default=30_000)
@@ -42,6 +60,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--list", action="store_true", help="print the commands and stop")
     args = p.parse_args(argv)
     chosen = [APPROACHES[a] for a in args.approaches] + [penalty_approach(w) for w in args.penalty]
+    if args.penalty_from_front:
+        folders = sorted(p for p in Path(args.entries).iterdir() if p.is_dir())
+        for at in args.penalty_from_front:
+            approach, made = front_approach(folders, args.env, at)
+            print(f"# {approach.name}: {approach.doc}; {json.dumps(made)}", flush=True)
+            chosen.append(approach)
     todo = jobs(chosen, args.seeds, args.env, args.root, args.timesteps)
     if args.list:
         for job in todo:

@@ -22,7 +22,17 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["APPROACHES", "Approach", "TrainJob", "command", "jobs", "run_grid", "run_job"]
+__all__ = [
+    "APPROACHES",
+    "Approach",
+    "TrainJob",
+    "command",
+    "front_approach",
+    "jobs",
+    "penalty_approach",
+    "run_grid",
+    "run_job",
+]
 
 
 @dataclass(frozen=True)
@@ -75,20 +85,51 @@ APPROACHES: dict[str, Approach] = {
 }
 
 
-def penalty_approach(weight: float) -> Approach:
+def penalty_approach(weight: float, name: str | None = None, doc: str = "") -> Approach:
     """The residual trained with the torque-change penalty ``weight`` (the env option).
 
-    Issue 27 sizes ``weight`` from the classical front's slope at SMCSPO's activity.
+    Issue 27 sizes ``weight`` from the classical front's slope at SMCSPO's activity
+    (:func:`front_approach`).
+
+    Args:
+        weight: The ``torque_change_penalty``.
+        name: The approach's name (default ``penalty-<weight>``).
+        doc: What it is (default: the penalty's weight).
     """
     from smcspo_gym.rl.config import TrainConfig
 
     train_env = dict(TrainConfig().train_env_kwargs) | {"torque_change_penalty": float(weight)}
     return Approach(
-        f"penalty-{weight:g}",
+        name or f"penalty-{weight:g}",
         {"train_env_kwargs": train_env},
         ("--torque-change-penalty", f"{weight:g}"),
-        "the reward's torque-change penalty, sized from the classical front's slope",
+        doc or f"the reward's torque-change penalty at weight {weight:g}",
     )
+
+
+def front_approach(folders: Sequence[Any], env_id: str, at: str) -> tuple[Approach, dict]:
+    """The penalty approach ``penalty-front-<at>``, its weight sized from the classical front.
+
+    The weight is :func:`~smcspo_gym.benchmark.front_penalty.front_penalty` at entry ``at``
+    on ``env_id`` (the reward scale and shape of the training defaults), rounded to three
+    significant figures so that the command line gives the same weight.
+
+    Returns:
+        The approach and the weight's derivation.
+    """
+    from smcspo_gym.benchmark.front_penalty import front_penalty
+    from smcspo_gym.rl.config import TrainConfig
+
+    train_env = TrainConfig().train_env_kwargs
+    made = front_penalty(
+        folders, env_id, at, train_env["reward_error_scale"], train_env["reward_shape"]
+    )
+    weight = float(f"{made['weight']:.3g}")
+    doc = (
+        f"the torque-change penalty {weight:g}, from the classical front's slope at {at}'s "
+        f"activity on {env_id} (d ln E/dA = {made['dlog_error_dactivity']:.4g} to {made['next']})"
+    )
+    return penalty_approach(weight, f"penalty-front-{at}", doc), made | {"rounded": weight}
 
 
 @dataclass(frozen=True)

@@ -19,12 +19,18 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from smcspo_gym.benchmark import entry
-from smcspo_gym.benchmark.learned import learned_markdown, learned_section
+from smcspo_gym.benchmark.learned import (
+    classical_points,
+    is_learned,
+    learned_approaches,
+    learned_markdown,
+    learned_section,
+)
 from smcspo_gym.benchmark.score import (
     anchor_scale,
     episode_score,
@@ -39,10 +45,13 @@ __all__ = [
     "ANCHORS",
     "BEGIN",
     "END",
+    "Scored",
     "cell_scores",
     "leaderboard",
+    "learned_figure_path",
     "markdown",
     "plot",
+    "scored",
     "write_markdown",
 ]
 
@@ -156,6 +165,7 @@ def _summarize(
         "arms": manifest["arms"],
         "complete": complete,
         "ranked": complete and manifest["information"] == "position-only",
+        "learned": is_learned(manifest),
         "episodes": len(rows),
         "iqm": point,
         "iqm_low": low,
@@ -174,16 +184,42 @@ def _summarize(
     }
 
 
+class Scored(NamedTuple):
+    """Entry folders read and their cells' anchor scales (what every table is made from).
+
+    Attributes:
+        entries: ``(name, manifest, rows)`` per folder.
+        scales: ``(e_low, e_ref)`` per scored cell ``(arm, reference, condition)``.
+        degenerate: The cells left out (see :mod:`smcspo_gym.benchmark.score`).
+        proto: The entries' protocol.
+    """
+
+    entries: list[tuple[str, dict[str, Any], list[dict[str, Any]]]]
+    scales: dict[tuple[str, str, str], tuple[float, float]]
+    degenerate: list[tuple[str, str, str]]
+    proto: Any
+
+
+def scored(folders: Sequence[Path]) -> Scored:
+    """Read entry folders of one protocol version and scale their cells by the anchors.
+
+    Raises:
+        ValueError: For mixed protocol versions, a missing anchor, or an invalid entry.
+    """
+    entries = _load(folders)
+    proto = protocol(entries[0][1]["base_protocol"], entries[0][1]["quick"])
+    scales, degenerate = _scales(entries, proto.min_anchor_ratio)
+    return Scored(entries, scales, degenerate, proto)
+
+
 def leaderboard(folders: Sequence[Path]) -> dict[str, Any]:
     """The leaderboard of entry folders of one protocol version (see the module docstring).
 
     Raises:
         ValueError: For mixed protocol versions, a missing anchor, or an invalid entry.
     """
-    entries = _load(folders)
+    entries, scales, degenerate, proto = scored(folders)
     version = entries[0][1]["protocol"]
-    proto = protocol(entries[0][1]["base_protocol"], entries[0][1]["quick"])
-    scales, degenerate = _scales(entries, proto.min_anchor_ratio)
     ref_rows = next(rows for _, m, rows in entries if m["agent"] == "smcspo")
     ref_scores = cell_scores(ref_rows, scales, proto.score_floor)
     rows = [_summarize(n, m, r, scales, ref_scores, proto) for n, m, r in entries]
@@ -198,12 +234,17 @@ def leaderboard(folders: Sequence[Path]) -> dict[str, Any]:
     front = pareto_front(ranked)
     for r in rows:
         r["pareto"] = r["name"] in front
-    learned = learned_section(entries, lambda rs: cell_scores(rs, scales, proto.score_floor), proto)
+
+    def score(rs: list[dict[str, Any]]) -> dict[tuple, list[float]]:
+        return cell_scores(rs, scales, proto.score_floor)
+
     return {
         "protocol": version,
         "quick": proto.quick,
         "entries": rows,
-        "learned": learned,
+        "learned": learned_section(entries, score, proto),
+        "learned_approaches": learned_approaches(entries, score, proto),
+        "learned_classical": classical_points(entries, score, proto),
         "degenerate_cells": ["/".join(c) for c in degenerate],
         "cells": len(scales),
     }
@@ -213,8 +254,20 @@ def _fmt(x: float, digits: int = 1) -> str:
     return "n/a" if not math.isfinite(x) else f"{x:.{digits}f}"
 
 
-def markdown(board: dict[str, Any]) -> str:
-    """The leaderboard as Markdown: the main table, then the per-arm and per-condition IQMs."""
+def learned_figure_path(path: Path | str) -> Path:
+    """Where :func:`plot` writes the learned figure beside the main one: ``NAME-learned.png``."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}-learned{path.suffix}")
+
+
+def markdown(board: dict[str, Any], learned_figure: str | None = None) -> str:
+    """The leaderboard as Markdown: the main table, per-arm and per-condition IQMs, learned.
+
+    Args:
+        board: :func:`leaderboard`'s result.
+        learned_figure: The learned figure's path relative to the page, shown in the learned
+            section (``None``: no figure).
+    """
     head = [
         f"Protocol `{board['protocol']}`"
         + (" (**--quick: not comparable**)" if board["quick"] else "")
@@ -251,7 +304,9 @@ def markdown(board: dict[str, Any]) -> str:
                 + " | ".join(_fmt(r[key].get(c, math.nan)) for c in columns)
                 + " |"
             )
-    head += learned_markdown(board.get("learned", []))
+    head += learned_markdown(
+        board.get("learned", []), board.get("learned_approaches"), learned_figure
+    )
     if board["degenerate_cells"]:
         head += [
             "",
@@ -268,11 +323,15 @@ def write_markdown(board: dict[str, Any], path: Path, figure: str | None = None)
     Args:
         board: :func:`leaderboard`'s result.
         path: The Markdown file.
-        figure: The figure's path relative to ``path``'s folder, shown under the table.
+        figure: The figure's path relative to ``path``'s folder, shown under the table (and
+            the learned figure, :func:`learned_figure_path`, in the learned section).
     """
     from smcspo_gym import io
 
-    text = markdown(board)
+    learned = None
+    if figure and board.get("learned_approaches"):
+        learned = learned_figure_path(figure).as_posix()
+    text = markdown(board, learned)
     if figure:
         text += f"\n![Score against control activity]({figure})\n"
     target = Path(path)
@@ -285,7 +344,13 @@ def write_markdown(board: dict[str, Any], path: Path, figure: str | None = None)
 
 
 def plot(board: dict[str, Any], path: Path) -> None:
-    """Score against activity with the intervals, the Pareto front drawn, into ``path`` (PNG)."""
+    """Score against activity with the intervals, the Pareto front drawn, into ``path`` (PNG).
+
+    The learned entries, each on its own arm's cells only, are not in it: with learned
+    approaches on the board, their figure
+    (:func:`~smcspo_gym.benchmark.learned_plot.plot_learned`) goes beside it, to
+    :func:`learned_figure_path`.
+    """
     import matplotlib
     import matplotlib.ticker
 
@@ -296,7 +361,7 @@ def plot(board: dict[str, Any], path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(7.0, 4.5), dpi=120)
     for r in board["entries"]:
-        if not (math.isfinite(r["iqm"]) and math.isfinite(r["activity"])):
+        if r.get("learned") or not (math.isfinite(r["iqm"]) and math.isfinite(r["activity"])):
             continue
         err = [[r["iqm"] - r["iqm_low"]], [r["iqm_high"] - r["iqm"]]]
         style = "o" if r["ranked"] else "s"
@@ -340,3 +405,7 @@ def plot(board: dict[str, Any], path: Path) -> None:
     with io.atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", metadata={"Software": None})
     plt.close(fig)
+    if board.get("learned_approaches"):
+        from smcspo_gym.benchmark.learned_plot import plot_learned
+
+        plot_learned(board, learned_figure_path(path))

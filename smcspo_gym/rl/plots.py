@@ -25,7 +25,7 @@ def plot_training_curve(out: str) -> str | None:
     return plot_training_curves([out], os.path.join(out, TRAINING_CURVE_NAME))
 
 
-def plot_training_curves(runs: Sequence[str], path: str) -> str | None:
+def plot_training_curves(runs: Sequence[str], path: str, title: str | None = None) -> str | None:
     """Plot the learning curves of one or more runs (e.g. seeds) to a PNG.
 
     Left: the deterministic policy's RMS tracking error on the paper's reference every
@@ -33,6 +33,11 @@ def plot_training_curves(runs: Sequence[str], path: str) -> str | None:
     SMCSPO alone and the -30 % goal. Right: the mean reward per agent step of the training
     episodes (``episodes.csv``), a 10-episode running mean. Written atomically
     (:func:`smcspo_gym.io.atomic_path`).
+
+    Args:
+        runs: The run folders.
+        path: The PNG to write.
+        title: A title over both panels (``None``: none).
 
     Returns:
         ``path``, or None when matplotlib is missing or no run has a ``curve.csv``.
@@ -92,6 +97,8 @@ def plot_training_curves(runs: Sequence[str], path: str) -> str | None:
         ylabel="mean reward per agent step",
         title="Training episodes (randomised references)",
     )
+    if title:
+        fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     with io.atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=110, format="png")

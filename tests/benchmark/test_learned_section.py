@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -11,7 +12,9 @@ from scipy.stats import trim_mean
 
 from smcspo_gym.benchmark import QUICK
 from smcspo_gym.benchmark.entry import append_row, write_manifest
-from smcspo_gym.benchmark.table import leaderboard, markdown
+from smcspo_gym.benchmark.learned import approach_name
+from smcspo_gym.benchmark.learned_plot import plot_approach_curves
+from smcspo_gym.benchmark.table import leaderboard, learned_figure_path, markdown, plot
 
 ARM = "PUMA560-v0"
 CELLS = [(ARM, r.name, c.name) for r in QUICK.references for c in QUICK.conditions]
@@ -150,3 +153,90 @@ def test_the_learned_section_regenerates_bit_identically(board: dict, tmp_path: 
         [r["iqm_low"] for r in board["learned"]], [r["iqm_low"] for r in again["learned"]]
     )
     assert markdown(board) == markdown(again)
+
+
+@pytest.fixture
+def seeds_board(tmp_path: Path) -> dict:
+    folders = [
+        _entry(tmp_path, "pd-fd", "pd-fd", (1.0, 1.0), 0.001),
+        _entry(tmp_path, "smcspo", "smcspo", (0.1, 0.1), 0.01),
+        _entry(tmp_path, "smcspo-ff", "smcspo-ff", (0.05, 0.05), 0.02),
+        _entry(tmp_path, "app-s0", "residual:s0", (0.01, 0.02), 0.03, kind="residual"),
+        _entry(tmp_path, "app-s1", "residual:s1", (0.04, 0.08), 0.05, kind="residual"),
+        _entry(tmp_path, "other-s0", "residual:o", (0.2, 0.2), 0.02, kind="residual"),
+    ]
+    for name, wall in (("app-s0", 60.0), ("app-s1", 120.0)):
+        path = tmp_path / name / "manifest.json"
+        manifest = json.loads(path.read_text())
+        manifest["training"] = {
+            "seed": int(name[-1]),
+            "budget": {
+                "timesteps": 100,
+                "timesteps_trained": 100,
+                "wall_seconds": wall,
+                "cpu_seconds": wall / 2,
+            },
+        }
+        path.write_text(json.dumps(manifest))
+    return leaderboard(folders)
+
+
+def test_approach_names_drop_the_training_seed() -> None:
+    assert approach_name("residual-ff-PUMA560-v0-s3") == "residual-ff-PUMA560-v0"
+    assert approach_name("sac-residual-s12") == "sac-residual"
+    assert approach_name("smcspo-ff") == "smcspo-ff"
+
+
+def test_an_approach_pools_its_seeds_episodes_cell_by_cell(seeds_board: dict) -> None:
+    rows = {r["name"]: r for r in seeds_board["learned_approaches"]}
+    assert set(rows) == {"app", "other"}
+    app = rows["app"]
+    assert app["seeds"] == ["app-s0", "app-s1"]
+    pooled = [_score(e) for _ in CELLS for e in (0.01, 0.02, 0.04, 0.08)]
+    assert app["iqm"] == pytest.approx(trim_mean(pooled, 0.25), rel=1e-12)
+    assert app["iqm_low"] <= app["iqm"] <= app["iqm_high"]
+    own = [
+        trim_mean([_score(e) for _ in CELLS for e in pair], 0.25)
+        for pair in ((0.01, 0.02), (0.04, 0.08))
+    ]
+    assert app["seed_iqms"] == pytest.approx(own, rel=1e-12)
+    assert app["activity"] == pytest.approx(0.04)  # the median over both seeds' episodes
+    assert app["wall_seconds"] == 90.0 and app["cpu_seconds"] == 45.0
+    assert app["timesteps"] == 100
+    assert math.isnan(rows["other"]["wall_seconds"])  # no budget recorded
+    assert rows["other"]["front_entry"] == "smcspo-ff" and not rows["other"]["beyond_front"]
+
+
+def test_the_markdown_and_the_learned_figure_show_the_approaches(
+    seeds_board: dict, tmp_path: Path
+) -> None:
+    text = markdown(seeds_board, "board-learned.png")
+    line = next(x for x in text.splitlines() if x.startswith(f"| app | {ARM} | 2 |"))
+    assert "100, 1.5, 0.8 |" in line
+    assert "![Learned approaches against the classical front](board-learned.png)" in text
+    assert list(seeds_board["learned_classical"]) == [ARM]
+    assert set(seeds_board["learned_classical"][ARM]) == {"pd-fd", "smcspo", "smcspo-ff"}
+    path = tmp_path / "board.png"
+    plot(seeds_board, path)
+    learned = learned_figure_path(path)
+    assert learned.name == "board-learned.png"
+    assert learned.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    first = learned.read_bytes()
+    plot(seeds_board, path)
+    assert learned.read_bytes() == first  # regenerates byte for byte
+
+
+def test_training_curves_are_drawn_per_approach(tmp_path: Path) -> None:
+    models = tmp_path / "models"
+    for name in ("app-PUMA560-v0-s0", "app-PUMA560-v0-s1", "lone-s0"):
+        run = models / name
+        run.mkdir(parents=True)
+        (run / "curve.csv").write_text(
+            "timesteps,wall_s,rms_error,rms_torque,completed\n0,0.1,0.002,1.0,True\n"
+            "100,1.0,0.0015,1.0,True\n"
+        )
+        (run / "config.json").write_text(json.dumps({"algo": "sac", "seed": int(name[-1])}))
+    written = plot_approach_curves(models, tmp_path / "curves")
+    assert set(written) == {"app-PUMA560-v0", "lone"}
+    for path in written.values():
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

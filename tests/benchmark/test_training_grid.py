@@ -72,3 +72,37 @@ def test_the_script_lists_one_command_per_approach_and_seed(
         "smcspo-train --protocol track-v1 --env PUMA560-v0 --seed 1 --timesteps 30000 "
         "--torque-change-penalty 30 --out R/penalty-30-PUMA560-v0-s1" in lines
     )
+
+
+def test_the_front_penalty_approach_reads_its_weight_off_the_committed_entries(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from smcspo_gym.benchmark.front_penalty import front_penalty
+    from smcspo_gym.benchmark.grid import front_approach
+
+    folders = sorted(p for p in (ROOT / "leaderboard" / "track-v1").iterdir() if p.is_dir())
+    approach, made = front_approach(folders, "PUMA560-v0", "smcspo")
+    exact = front_penalty(folders, "PUMA560-v0", "smcspo")["weight"]
+    assert made["rounded"] == float(f"{exact:.3g}") and made["at"] == "smcspo"
+    assert approach.name == "penalty-front-smcspo"
+    train_env = approach.fields["train_env_kwargs"]
+    assert train_env["torque_change_penalty"] == made["rounded"]
+    assert train_env["reward_error_scale"] == 0.03  # the training defaults kept
+    assert approach.flags == ("--torque-change-penalty", f"{made['rounded']:g}")
+    script = str(ROOT / "scripts" / "train_protocol_grid.py")
+    import sys
+
+    old = sys.argv
+    entries = str(ROOT / "leaderboard" / "track-v1")
+    sys.argv = [script, "--list", "--approaches", "--penalty-from-front", "smcspo"]
+    sys.argv += ["--entries", entries, "--seeds", "2"]
+    try:
+        with pytest.raises(SystemExit) as stop:
+            runpy.run_path(script, run_name="__main__")
+    finally:
+        sys.argv = old
+    assert stop.value.code == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("# penalty-front-smcspo: the torque-change penalty")
+    assert lines[1].endswith("--out runs/track-v1/penalty-front-smcspo-PUMA560-v0-s2")
+    assert f"--torque-change-penalty {made['rounded']:g} " in lines[1]
