@@ -95,7 +95,7 @@ def plot_training_curves(runs: Sequence[str], path: str, title: str | None = Non
     axes[1].set(
         xlabel="agent steps",
         ylabel="mean reward per agent step",
-        title="Training episodes (randomised references)",
+        title=f"Training episodes ({_episodes_label(runs[0])})",
     )
     if title:
         fig.suptitle(title, fontsize=10)
@@ -104,6 +104,16 @@ def plot_training_curves(runs: Sequence[str], path: str, title: str | None = Non
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return path
+
+
+def _episodes_label(run: str) -> str:
+    """What a run's training episodes were: a protocol's draws, or the randomised references."""
+    try:
+        with open(os.path.join(run, CONFIG_NAME), encoding="utf-8") as f:
+            protocol = json.load(f).get("protocol")
+    except (OSError, ValueError, AttributeError):
+        protocol = None
+    return f"{protocol}'s references and conditions" if protocol else "randomised references"
 
 
 def _run_label(run: str) -> str:
