@@ -54,7 +54,8 @@ CURVES_END = "<!-- END generated: training curves -->"
 #: ``(entry folder name, agent spec)``: the anchors, the paper's agents, both laws on each of
 #: the eight observers (the table shows which is best on each), the feedforward baseline, and
 #: the privileged references (``ctm`` reads the tachometer; ``smcspo-ff-oracle`` the true
-#: friction). ``ctm:eso`` is ``adrc``.
+#: friction). ``ctm:eso`` is ``adrc``. ``smcspo-ff-x2`` is the base of the learned approach
+#: ``base-2x`` alone (:mod:`smcspo_gym.benchmark.classical`).
 CLASSICAL: tuple[tuple[str, str], ...] = (
     ("pd-fd", "pd-fd"),
     ("smcspo", "smcspo"),
@@ -65,6 +66,7 @@ CLASSICAL: tuple[tuple[str, str], ...] = (
     *((f"smc-{o}", f"smc:{o}") for o in OBSERVERS),
     *((f"ctm-{o}", f"ctm:{o}") for o in OBSERVERS if o != "eso"),
     ("smcspo-ff", "smcspo-ff"),
+    ("smcspo-ff-x2", "smcspo_gym.benchmark.classical:smcspo_ff_x2"),
     ("smcspo-ff-oracle", "smcspo-ff-oracle"),
 )
 
