@@ -6,6 +6,7 @@
         --env PUMA560-v0 --seeds 0 1 2 3 4 --address RAY_HEAD:6379
     python scripts/train_protocol_grid.py --env Panda-v0 --approaches base-2x --seeds 0 1 2 3 4
     python scripts/train_protocol_grid.py --approaches --penalty-from-front smcspo
+    python scripts/train_protocol_grid.py --approaches --small-residual 0.1
 
 Each job is one run folder ``ROOT/<approach>-<env>-s<seed>`` (default ROOT ``runs/track-v1``),
 run on local spawned workers or a Ray cluster by the sweep's backends
@@ -28,6 +29,7 @@ from smcspo_gym.benchmark.grid import (
     jobs,
     penalty_approach,
     run_grid,
+    small_residual_approach,
 )
 
 
@@ -51,6 +53,15 @@ def main(argv: list[str] | None = None) -> int:
         "activity (e.g. smcspo), read from --entries (repeatable)",
     )
     p.add_argument("--entries", default="leaderboard/track-v1", help="the committed entries")
+    p.add_argument(
+        "--small-residual",
+        type=float,
+        action="append",
+        default=[],
+        metavar="FACTOR",
+        help="add the residual at FACTOR of the arm's default scale on smcspo-ff at 2x lambda_d "
+        "(repeatable)",
+    )
     p.add_argument("--env", default="PUMA560-v0")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     p.add_argument("--timesteps", type=int, default=30_000)
@@ -60,6 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--list", action="store_true", help="print the commands and stop")
     args = p.parse_args(argv)
     chosen = [APPROACHES[a] for a in args.approaches] + [penalty_approach(w) for w in args.penalty]
+    chosen += [small_residual_approach(args.env, f) for f in args.small_residual]
     if args.penalty_from_front:
         folders = sorted(p for p in Path(args.entries).iterdir() if p.is_dir())
         for at in args.penalty_from_front:

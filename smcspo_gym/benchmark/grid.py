@@ -32,6 +32,7 @@ __all__ = [
     "penalty_approach",
     "run_grid",
     "run_job",
+    "small_residual_approach",
 ]
 
 
@@ -104,6 +105,32 @@ def penalty_approach(weight: float, name: str | None = None, doc: str = "") -> A
         {"train_env_kwargs": train_env},
         ("--torque-change-penalty", f"{weight:g}"),
         doc or f"the reward's torque-change penalty at weight {weight:g}",
+    )
+
+
+def small_residual_approach(env_id: str, factor: float, lambda_scale: float = 2.0) -> Approach:
+    """The residual of ``factor`` times the arm's default authority, on ``smcspo-ff`` at ``λd x``.
+
+    The first results of the grid suggested it: every residual scored below its own base alone
+    (``residual-ff`` below ``smcspo-ff``, ``base-2x`` below ``smcspo-ff-x2``), so this one keeps
+    the better base and bounds how far the policy can move it: ``scale`` is ``factor`` times
+    the arm's ``residual_scale`` (N*m per unit action), an absolute value per arm, which is why
+    the approach is made for one ``env_id``. Named ``base-<x>x-scale-<factor>``.
+    """
+    from smcspo_gym.rl.config import robot_defaults
+
+    scale = tuple(float(f"{factor * s:.6g}") for s in robot_defaults(env_id)["scale"])
+    return Approach(
+        f"base-{lambda_scale:g}x-scale-{factor:g}",
+        {"base_lambda_scale": float(lambda_scale), "scale": scale},
+        (
+            "--base-lambda-scale",
+            f"{lambda_scale:g}",
+            "--scale",
+            ",".join(f"{s:g}" for s in scale),
+        ),
+        f"the residual at {factor:g} of {env_id}'s default authority ({list(scale)} N*m), on "
+        f"smcspo-ff at {lambda_scale:g}x the paper's lambda_d",
     )
 
 

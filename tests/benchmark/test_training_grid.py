@@ -106,3 +106,18 @@ def test_the_front_penalty_approach_reads_its_weight_off_the_committed_entries(
     assert lines[0].startswith("# penalty-front-smcspo: the torque-change penalty")
     assert lines[1].endswith("--out runs/track-v1/penalty-front-smcspo-PUMA560-v0-s2")
     assert f"--torque-change-penalty {made['rounded']:g} " in lines[1]
+
+
+def test_the_small_residual_approach_scales_the_arms_default_authority() -> None:
+    from smcspo_gym.benchmark.grid import small_residual_approach
+    from smcspo_gym.rl.config import TrainConfig, robot_defaults
+
+    approach = small_residual_approach("PUMA560-v0", 0.1)
+    assert approach.name == "base-2x-scale-0.1"
+    assert approach.fields["scale"] == pytest.approx(
+        [0.1 * s for s in robot_defaults("PUMA560-v0")["scale"]], rel=1e-6
+    )
+    assert approach.fields["base_lambda_scale"] == 2.0
+    assert approach.flags == ("--base-lambda-scale", "2", "--scale", "3,1.5,0.8")
+    config = TrainConfig(env_id="PUMA560-v0", **approach.fields)  # a valid config
+    assert config.scale == (3.0, 1.5, 0.8)
