@@ -120,8 +120,13 @@ def _compare(
     score: Scorer,
     proto: Any,
     restricted: Callable,
+    versus_front: bool = False,
 ) -> dict[str, Any] | None:
-    """The learned-section statistics of ``rows`` (one entry's, or an approach's pooled)."""
+    """The learned-section statistics of ``rows`` (one entry's, or an approach's pooled).
+
+    With ``versus_front``, also ``poi_front``: the probability of improvement over the
+    classical entry it is judged against (``front_entry``).
+    """
     own = score(rows)
     cells = sorted(own)
     mine = _summary(own, rows, cells, proto)
@@ -129,21 +134,22 @@ def _compare(
         return None
     row: dict[str, Any] = {"name": name, **mine}
     row["failure_rate"] = float(np.mean([r["failure"] is not None for r in rows]))
-    by_agent = {m["agent"]: r for _, m, r in entries}
-    for spec in REFERENCES:
-        found = by_agent.get(spec)
+
+    def poi(found: list[dict[str, Any]] | None) -> tuple[float, float, float]:
         ref = score(_on(found, set(cells))) if found else {}
         paired = [c for c in cells if c in ref]
-        row[f"poi_{spec}"] = (
-            probability_of_improvement(
-                [own[c] for c in paired],
-                [ref[c] for c in paired],
-                proto.bootstrap_samples,
-                proto.bootstrap_seed,
-            )
-            if paired
-            else (math.nan,) * 3
+        if not paired:
+            return (math.nan,) * 3
+        return probability_of_improvement(
+            [own[c] for c in paired],
+            [ref[c] for c in paired],
+            proto.bootstrap_samples,
+            proto.bootstrap_seed,
         )
+
+    by_agent = {m["agent"]: r for _, m, r in entries}
+    for spec in REFERENCES:
+        row[f"poi_{spec}"] = poi(by_agent.get(spec))
     classical = _classical(entries, cells, restricted)
     against = _front_entry(mine, classical)
     row["front_entry"] = against
@@ -153,6 +159,9 @@ def _compare(
     if against is not None:
         row["front_iqm"] = classical[against]["iqm"]
         row["front_activity"] = classical[against]["activity"]
+    if versus_front:
+        by_name = {n: r for n, _, r in entries}
+        row["poi_front"] = poi(by_name.get(against)) if against else (math.nan,) * 3
     return row
 
 
@@ -214,8 +223,10 @@ def learned_approaches(entries: list[Entry], score: Scorer, proto: Any) -> list[
     """One row per approach (its seeds' episodes pooled; see the module docstring).
 
     Each row has the per-entry fields of :func:`learned_section` on the pooled episodes, plus
-    ``seeds`` (the entry names), ``seed_iqms`` (each seed's own IQM on the same cells), and
-    ``timesteps``, ``wall_seconds``, ``cpu_seconds``: the median training cost of one seed.
+    ``poi_front`` (the probability of improvement over the classical entry it is judged
+    against), ``seeds`` (the entry names), ``seed_iqms`` (each seed's own IQM on the same
+    cells), and ``timesteps``, ``wall_seconds``, ``cpu_seconds``: the median training cost of
+    one seed.
     Ordered by approach name.
     """
     restricted = _restricter(score, proto)
@@ -227,7 +238,7 @@ def learned_approaches(entries: list[Entry], score: Scorer, proto: Any) -> list[
     out = []
     for (approach, arms), members in sorted(groups.items()):
         pooled = [r for _, _, rows in members for r in rows]
-        row = _compare(approach, pooled, entries, score, proto, restricted)
+        row = _compare(approach, pooled, entries, score, proto, restricted, versus_front=True)
         if row is None:
             continue
         cells = _cells_of(pooled, score)
@@ -304,8 +315,9 @@ def learned_markdown(
             "",
             "| approach | arm | seeds | IQM score [95 % CI] | seeds' IQMs | "
             "P(better than SMCSPO) | P(better than smcspo-ff) | activity (median) | failure rate "
-            "| beyond the classical front | training per seed (steps, wall min, CPU min) |",
-            "|---|---|---|---|---|---|---|---|---|---|---|",
+            "| beyond the classical front | P(better than that front entry) "
+            "| training per seed (steps, wall min, CPU min) |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for r in approaches:
             seeds = ", ".join(_fmt(x) for x in r["seed_iqms"])
@@ -315,6 +327,7 @@ def learned_markdown(
                 f"[{_fmt(r['iqm_low'])}, {_fmt(r['iqm_high'])}] | {seeds} | "
                 f"{_interval(r['poi_smcspo'])} | {_interval(r['poi_smcspo-ff'])} | "
                 f"{r['activity']:.3g} | {_fmt(100 * r['failure_rate'])} % | {_front(r)} | "
+                f"{_interval(r['poi_front'])} | "
                 f"{steps}, {_minutes(r['wall_seconds'])}, {_minutes(r['cpu_seconds'])} |"
             )
         if figure:

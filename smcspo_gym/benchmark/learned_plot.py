@@ -60,7 +60,9 @@ def plot_learned(board: dict[str, Any], path: Path) -> None:
         tied: dict[tuple[float, float], list[str]] = {}
         for name, c in sorted(classical.items()):
             _bar(ax, c["activity"], c, fmt="o", color="0.6", mfc="none", ms=5)
-            tied.setdefault((c["activity"], c["iqm"]), []).append(name)
+            # entries at the same point to 4 significant figures share one label
+            point = (float(f"{c['activity']:.4g}"), float(f"{c['iqm']:.4g}"))
+            tied.setdefault(point, []).append(name)
         for (x, y), names in sorted(tied.items()):
             if not any(n in front or n in NAMED for n in names):
                 continue

@@ -205,6 +205,11 @@ def test_an_approach_pools_its_seeds_episodes_cell_by_cell(seeds_board: dict) ->
     assert app["timesteps"] == 100
     assert math.isnan(rows["other"]["wall_seconds"])  # no budget recorded
     assert rows["other"]["front_entry"] == "smcspo-ff" and not rows["other"]["beyond_front"]
+    # judged against smcspo-ff (error 0.05): "other" (0.2) loses every pair; of "app"'s errors
+    # 0.01, 0.02, 0.04 and 0.08, three in four are below 0.05
+    assert rows["other"]["poi_front"][0] == 0.0
+    assert rows["app"]["front_entry"] == "smcspo-ff"
+    assert rows["app"]["poi_front"][0] == pytest.approx(0.75)
 
 
 def test_the_markdown_and_the_learned_figure_show_the_approaches(
