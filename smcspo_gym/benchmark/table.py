@@ -263,6 +263,9 @@ def learned_figure_path(path: Path | str) -> Path:
 def markdown(board: dict[str, Any], learned_figure: str | None = None) -> str:
     """The leaderboard as Markdown: the main table, per-arm and per-condition IQMs, learned.
 
+    The learned entries are not rows of the first three tables (each covers only its own arm's
+    cells); the learned section has them.
+
     Args:
         board: :func:`leaderboard`'s result.
         learned_figure: The learned figure's path relative to the page, shown in the learned
@@ -277,8 +280,10 @@ def markdown(board: dict[str, Any], learned_figure: str | None = None) -> str:
         "[95 % CI] | failure rate | activity (median) | Pareto |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
+    # the learned entries are in the learned section only: each covers one arm's cells
+    shown_rows = [r for r in board["entries"] if not r.get("learned")]
     rank = 0
-    for r in board["entries"]:
+    for r in shown_rows:
         rank += r["ranked"]
         shown = str(rank) if r["ranked"] else "ref."
         partial = "" if r["complete"] else f" ({', '.join(r['arms'])} only)"
@@ -290,7 +295,7 @@ def markdown(board: dict[str, Any], learned_figure: str | None = None) -> str:
             f"{'yes' if r['pareto'] else ''} |"
         )
     for key, title in (("per_arm", "arm"), ("per_condition", "condition")):
-        columns = sorted({c for r in board["entries"] for c in r[key]})
+        columns = sorted({c for r in shown_rows for c in r[key]})
         head += [
             "",
             f"IQM score per {title}:",
@@ -298,7 +303,7 @@ def markdown(board: dict[str, Any], learned_figure: str | None = None) -> str:
             "| entry | " + " | ".join(columns) + " |",
             "|---|" + "---|" * len(columns),
         ]
-        for r in board["entries"]:
+        for r in shown_rows:
             head.append(
                 f"| {r['name']} | "
                 + " | ".join(_fmt(r[key].get(c, math.nan)) for c in columns)

@@ -140,6 +140,10 @@ def test_the_markdown_has_the_learned_section_only_with_learned_entries(
     assert "Learned entries" in text
     line = next(x for x in text.splitlines() if x.startswith(f"| res-a | {ARM} |"))
     assert "| yes (vs smcspo-ff" in line
+    # a learned entry is a row of the learned section only, not of the main or breakdown tables
+    lines = text.splitlines()
+    assert not any("`residual:a`" in x for x in lines)  # the main table names agents
+    assert any("`smcspo-ff`" in x for x in lines)
     classical = leaderboard([tmp_path / n for n in ("pd-fd", "smcspo", "smcspo-ff")])
     assert classical["learned"] == []
     assert "Learned entries" not in markdown(classical)
