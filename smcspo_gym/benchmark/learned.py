@@ -2,8 +2,9 @@
 
 A learned entry (``residual:PATH``, ``rl:PATH``: manifest ``agent_kind``) covers the arm it was
 trained on, so it is not ranked in the main table (which compares entries over every arm). Here
-it is compared, **on its own cells** (its arm's references x conditions), with the classical
-entries restricted to the same cells:
+it is compared, **on its own scored cells** (its arm's references x conditions that the anchors
+scale), with the classical entries restricted to the same cells; every figure of a row, its
+activity and failure rate included, is over the episodes of those cells:
 
 - its IQM score with the 95 % stratified bootstrap interval (the main table's);
 - its probability of improvement over ``smcspo`` and over ``smcspo-ff`` on those cells (each
@@ -129,6 +130,8 @@ def _compare(
     """
     own = score(rows)
     cells = sorted(own)
+    # activity and failures on the scored cells, as the classical entries' (``restricted``)
+    rows = _on(rows, set(cells))
     mine = _summary(own, rows, cells, proto)
     if mine is None:
         return None

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -249,3 +250,38 @@ def test_training_curves_are_drawn_per_approach(tmp_path: Path) -> None:
     assert set(written) == {"app-PUMA560-v0", "lone"}
     for path in written.values():
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_learned_rows_activity_and_failures_are_over_its_scored_cells_only(
+    tmp_path: Path,
+) -> None:
+    """As the classical entries it is compared with: a cell the anchors leave out is left out."""
+    folders = [
+        _entry(tmp_path, "pd-fd", "pd-fd", (1.0, 1.0), 0.001),
+        _entry(tmp_path, "smcspo", "smcspo", (0.1, 0.1), 0.01),
+        _entry(tmp_path, "res-s0", "residual:r", (0.01, 0.01), 0.03, kind="residual"),
+    ]
+    left_out = "/".join(CELLS[0])
+
+    def rewrite(name: str, change: Callable[[dict], None]) -> None:
+        path = tmp_path / name / "episodes.jsonl"
+        rows = [json.loads(line) for line in path.read_text().splitlines()]
+        for row in rows:
+            if row["key"].startswith(left_out + "/"):
+                change(row)
+        path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+
+    def as_smcspo(row: dict) -> None:  # pd-fd as good as SMCSPO there: a degenerate cell
+        row["metrics"]["error_norm_rms"] = 0.1
+
+    def loud_failure(row: dict) -> None:  # the learned entry fails there, very loudly
+        row["failure"] = "diverged: synthetic"
+        row["metrics"]["activity"] = 100.0
+
+    rewrite("pd-fd", as_smcspo)
+    rewrite("res-s0", loud_failure)
+    board = leaderboard(folders)
+    assert left_out in board["degenerate_cells"]
+    for row in (board["learned"][0], board["learned_approaches"][0]):
+        assert row["failure_rate"] == 0.0
+        assert row["activity"] == 0.03
