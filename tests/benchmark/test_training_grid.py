@@ -18,6 +18,21 @@ SHORT = {"episode_seconds": 0.5}
 pytestmark = pytest.mark.filterwarnings("ignore:SAC takes its first gradient step")
 
 
+def _script(argv: list[str]) -> int:
+    """Run scripts/train_protocol_grid.py with ``argv`` as a user would; its exit status."""
+    import sys
+
+    script = str(ROOT / "scripts" / "train_protocol_grid.py")
+    old = sys.argv
+    sys.argv = [script, *argv]
+    try:
+        with pytest.raises(SystemExit) as stop:
+            runpy.run_path(script, run_name="__main__")
+    finally:
+        sys.argv = old
+    return stop.value.code
+
+
 def test_two_tiny_seeds_train_on_two_local_workers_and_a_rerun_skips_them(
     tmp_path: Path,
 ) -> None:
@@ -54,18 +69,7 @@ def test_a_job_asked_for_more_steps_resumes_from_its_checkpoint(tmp_path: Path) 
 def test_the_script_lists_one_command_per_approach_and_seed(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    script = str(ROOT / "scripts" / "train_protocol_grid.py")
-    argv = ["--list", "--seeds", "0", "1", "--penalty", "30", "--root", "R"]
-    import sys
-
-    old = sys.argv
-    sys.argv = [script, *argv]
-    try:
-        with pytest.raises(SystemExit) as stop:
-            runpy.run_path(script, run_name="__main__")
-    finally:
-        sys.argv = old
-    assert stop.value.code == 0
+    assert _script(["--list", "--seeds", "0", "1", "--penalty", "30", "--root", "R"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert len(lines) == 2 * (len(APPROACHES) + 1)
     assert (
@@ -89,19 +93,9 @@ def test_the_front_penalty_approach_reads_its_weight_off_the_committed_entries(
     assert train_env["torque_change_penalty"] == made["rounded"]
     assert train_env["reward_error_scale"] == 0.03  # the training defaults kept
     assert approach.flags == ("--torque-change-penalty", f"{made['rounded']:g}")
-    script = str(ROOT / "scripts" / "train_protocol_grid.py")
-    import sys
-
-    old = sys.argv
     entries = str(ROOT / "leaderboard" / "track-v1")
-    sys.argv = [script, "--list", "--approaches", "--penalty-from-front", "smcspo"]
-    sys.argv += ["--entries", entries, "--seeds", "2"]
-    try:
-        with pytest.raises(SystemExit) as stop:
-            runpy.run_path(script, run_name="__main__")
-    finally:
-        sys.argv = old
-    assert stop.value.code == 0
+    argv = ["--list", "--approaches", "--penalty-from-front", "smcspo", "--entries", entries]
+    assert _script([*argv, "--seeds", "2"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("# penalty-front-smcspo: the torque-change penalty")
     assert lines[1].endswith("--out runs/track-v1/penalty-front-smcspo-PUMA560-v0-s2")
