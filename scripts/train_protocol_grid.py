@@ -67,6 +67,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timesteps", type=int, default=30_000)
     p.add_argument("--root", default="runs/track-v1")
     p.add_argument("--workers", type=int, default=1, help="local workers (0: this process)")
+    p.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default=None,
+        help="where the jobs run (default: ray with --address, else local; ray without "
+        "--address starts a local Ray instance of --workers CPUs)",
+    )
     p.add_argument("--address", default=None, help="a Ray cluster's address: run on Ray")
     p.add_argument("--list", action="store_true", help="print the commands and stop")
     args = p.parse_args(argv)
@@ -90,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         if row.get("status") not in ("done", "done already"):
             failed.append(row["key"])
 
-    run_grid(todo, on_row, args.workers, args.address)
+    run_grid(todo, on_row, args.workers, args.address, args.backend)
     if failed:
         print(f"not finished (rerun to resume): {', '.join(failed)}", file=sys.stderr)
     return 1 if failed else 0

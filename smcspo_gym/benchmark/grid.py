@@ -291,15 +291,25 @@ def run_grid(
     on_row: Callable[[dict[str, Any]], Any],
     workers: int = 1,
     address: str | None = None,
+    backend: str | None = None,
 ) -> None:
-    """Run ``todo`` on local workers (``0``: in this process) or a Ray cluster (``address``)."""
-    if workers == 0 and not address:
+    """Run ``todo`` on local workers (``0``: in this process) or on Ray.
+
+    Args:
+        todo: The jobs.
+        on_row: Called with each job's row as it ends.
+        workers: Local worker processes, or Ray's CPUs for a local Ray instance.
+        address: A Ray cluster's address (implies ``backend="ray"``).
+        backend: ``"local"`` or ``"ray"`` (default: ``"ray"`` with an ``address``, else local;
+            ``"ray"`` without an address starts a local Ray instance).
+    """
+    name = backend or ("ray" if address else "local")
+    if workers == 0 and name == "local":
         for job in todo:
             on_row(run_job(job))
         return
     from smcspo_gym.sweep.backends import make_backend
 
-    name = "ray" if address else "local"
     timeout = 0 if name == "local" else None  # a training run is not timed
-    backend = make_backend(name, workers or None, address, episode_timeout=timeout, task=run_job)
-    backend.run(list(todo), on_row)
+    runner = make_backend(name, workers or None, address, episode_timeout=timeout, task=run_job)
+    runner.run(list(todo), on_row)

@@ -115,3 +115,18 @@ def test_the_small_residual_approach_scales_the_arms_default_authority() -> None
     assert approach.flags == ("--base-lambda-scale", "2", "--scale", "3,1.5,0.8")
     config = TrainConfig(env_id="PUMA560-v0", **approach.fields)  # a valid config
     assert config.scale == (3.0, 1.5, 0.8)
+
+
+@pytest.mark.slow  # a local Ray instance and two tiny trainings; CI runs it
+def test_two_tiny_seeds_train_on_ray_workers(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    approach = APPROACHES["residual-ff"]
+    todo = jobs([approach], [0, 1], "SCARA-v0", str(tmp_path), 16, env_kwargs=SHORT)
+    rows: list[dict] = []
+    run_grid(todo, rows.append, workers=2, backend="ray")
+    assert sorted(r["key"] for r in rows) == ["residual-ff-SCARA-v0-s0", "residual-ff-SCARA-v0-s1"]
+    assert {r["status"] for r in rows} == {"done"}, rows
+    for job in todo:
+        budget = json.loads((Path(job.out) / "budget.json").read_text())
+        assert budget["timesteps"] == 16
+        assert (Path(job.out) / "model.zip").is_file()
