@@ -48,6 +48,7 @@ __all__ = [
     "learned_approaches",
     "learned_markdown",
     "learned_section",
+    "learned_tables",
 ]
 
 #: The agent kinds of trained policies.
@@ -182,15 +183,19 @@ def _restricter(score: Scorer, proto: Any) -> Callable:
     return restricted
 
 
-def learned_section(entries: list[Entry], score: Scorer, proto: Any) -> list[dict[str, Any]]:
+def learned_section(
+    entries: list[Entry], score: Scorer, proto: Any, restricted: Callable | None = None
+) -> list[dict[str, Any]]:
     """One row per learned entry (see the module docstring), in the order of ``entries``.
 
     Args:
         entries: ``(name, manifest, rows)`` of every entry of the table.
         score: The table's scores of rows per cell (the anchors' scale applied).
         proto: The protocol (bootstrap samples and seed).
+        restricted: The cache of classical summaries per cells to share (:func:`learned_tables`
+            passes one to all three tables); ``None``: a new one.
     """
-    restricted = _restricter(score, proto)
+    restricted = restricted or _restricter(score, proto)
     out = []
     for name, manifest, rows in entries:
         if not is_learned(manifest):
@@ -213,26 +218,26 @@ def _cost(manifests: list[dict[str, Any]]) -> dict[str, float]:
         ]
         return float(np.median(values)) if values else math.nan
 
+    trained = median("timesteps_trained")  # recorded by budget.json; else the config's
     return {
-        "timesteps": median("timesteps_trained")
-        if math.isfinite(median("timesteps_trained"))
-        else median("timesteps"),
+        "timesteps": trained if math.isfinite(trained) else median("timesteps"),
         "wall_seconds": median("wall_seconds"),
         "cpu_seconds": median("cpu_seconds"),
     }
 
 
-def learned_approaches(entries: list[Entry], score: Scorer, proto: Any) -> list[dict[str, Any]]:
+def learned_approaches(
+    entries: list[Entry], score: Scorer, proto: Any, restricted: Callable | None = None
+) -> list[dict[str, Any]]:
     """One row per approach (its seeds' episodes pooled; see the module docstring).
 
     Each row has the per-entry fields of :func:`learned_section` on the pooled episodes, plus
     ``poi_front`` (the probability of improvement over the classical entry it is judged
     against), ``seeds`` (the entry names), ``seed_iqms`` (each seed's own IQM on the same
     cells), and ``timesteps``, ``wall_seconds``, ``cpu_seconds``: the median training cost of
-    one seed.
-    Ordered by approach name.
+    one seed. Ordered by approach name. ``restricted``: as for :func:`learned_section`.
     """
-    restricted = _restricter(score, proto)
+    restricted = restricted or _restricter(score, proto)
     groups: dict[tuple[str, tuple[str, ...]], list[Entry]] = {}
     for name, manifest, rows in entries:
         if is_learned(manifest):
@@ -247,9 +252,11 @@ def learned_approaches(entries: list[Entry], score: Scorer, proto: Any) -> list[
         cells = _cells_of(pooled, score)
         seeds = [n for n, _, _ in members]
         seed_iqms = []
-        for n, _, rows in members:
-            summary = restricted(n, rows, cells)
-            seed_iqms.append(math.nan if summary is None else summary["iqm"])
+        for _, _, rows in members:  # the point IQM only: no bootstrap for it
+            own = score(rows)
+            present = [own[c] for c in cells if c in own]
+            whole = len(present) == len(cells)
+            seed_iqms.append(iqm(np.concatenate(present)) if whole else math.nan)
         out.append(
             {"arms": list(arms), "seeds": seeds, "seed_iqms": seed_iqms}
             | row
@@ -258,12 +265,15 @@ def learned_approaches(entries: list[Entry], score: Scorer, proto: Any) -> list[
     return out
 
 
-def classical_points(entries: list[Entry], score: Scorer, proto: Any) -> dict[str, dict]:
+def classical_points(
+    entries: list[Entry], score: Scorer, proto: Any, restricted: Callable | None = None
+) -> dict[str, dict]:
     """Per arm that a learned entry covers: the classical entries' summaries on its cells.
 
-    What the learned figure plots behind the approaches (the front there).
+    What the learned figure plots behind the approaches (the front there). ``restricted``: as
+    for :func:`learned_section`.
     """
-    restricted = _restricter(score, proto)
+    restricted = restricted or _restricter(score, proto)
     out: dict[str, dict] = {}
     for _, manifest, rows in entries:
         if not is_learned(manifest) or tuple(manifest["arms"]) in out:
@@ -273,6 +283,21 @@ def classical_points(entries: list[Entry], score: Scorer, proto: Any) -> dict[st
         if cells:
             out[arms] = _classical(entries, cells, restricted)
     return {", ".join(arms): points for arms, points in sorted(out.items())}
+
+
+def learned_tables(entries: list[Entry], score: Scorer, proto: Any) -> dict[str, Any]:
+    """The three parts of the learned section, their classical summaries computed once.
+
+    Returns:
+        ``learned`` (:func:`learned_section`), ``learned_approaches``
+        (:func:`learned_approaches`) and ``learned_classical`` (:func:`classical_points`).
+    """
+    restricted = _restricter(score, proto)
+    return {
+        "learned": learned_section(entries, score, proto, restricted),
+        "learned_approaches": learned_approaches(entries, score, proto, restricted),
+        "learned_classical": classical_points(entries, score, proto, restricted),
+    }
 
 
 def _fmt(x: float, digits: int = 1) -> str:

@@ -24,13 +24,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from smcspo_gym.benchmark import entry
-from smcspo_gym.benchmark.learned import (
-    classical_points,
-    is_learned,
-    learned_approaches,
-    learned_markdown,
-    learned_section,
-)
+from smcspo_gym.benchmark.learned import is_learned, learned_markdown, learned_tables
 from smcspo_gym.benchmark.score import (
     anchor_scale,
     episode_score,
@@ -242,9 +236,7 @@ def leaderboard(folders: Sequence[Path]) -> dict[str, Any]:
         "protocol": version,
         "quick": proto.quick,
         "entries": rows,
-        "learned": learned_section(entries, score, proto),
-        "learned_approaches": learned_approaches(entries, score, proto),
-        "learned_classical": classical_points(entries, score, proto),
+        **learned_tables(entries, score, proto),
         "degenerate_cells": ["/".join(c) for c in degenerate],
         "cells": len(scales),
     }
