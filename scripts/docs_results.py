@@ -39,6 +39,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from smcspo_gym import io
+
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 FIGURES = DOCS / "figures" / "paper"
@@ -74,14 +76,11 @@ def blocks(text: str) -> dict[str, str]:
 
 
 def replace_block(page: Path, name: str, content: str) -> None:
-    """Put ``content`` between the block's BEGIN and END lines of ``page``."""
-    text = page.read_text(encoding="utf-8")
-    b, e = begin(name), end(name)
-    if b not in text or e not in text:
-        raise SystemExit(f"{page}: no block {name!r} (add the lines {b!r} and {e!r})")
-    head, rest = text.split(b, 1)
-    _, tail = rest.split(e, 1)
-    page.write_text(f"{head}{b}\n{content.rstrip()}\n{e}{tail}", encoding="utf-8")
+    """Put ``content`` between the block's BEGIN and END lines of ``page`` (atomically)."""
+    try:
+        io.write_block(page, begin(name), end(name), content)
+    except ValueError as exc:
+        raise SystemExit(f"block {name!r}: {exc}") from None
 
 
 def commit() -> str:

@@ -123,13 +123,10 @@ def training_curves() -> None:
 
     written = plot_approach_curves(MODELS, CURVES)
     lines = [f"![Training curves of {name}](learned/{path.name})" for name, path in written.items()]
-    page = PAGE.read_text(encoding="utf-8")
-    if CURVES_BEGIN not in page or CURVES_END not in page:
-        raise SystemExit(f"{PAGE} has no training-curves block ({CURVES_BEGIN})")
-    before, rest = page.split(CURVES_BEGIN, 1)
-    after = rest.split(CURVES_END, 1)[1]
-    block = "\n\n".join(lines)
-    io.write_text(PAGE, f"{before}{CURVES_BEGIN}\n{block}\n{CURVES_END}{after}")
+    try:
+        io.write_block(PAGE, CURVES_BEGIN, CURVES_END, "\n\n".join(lines))
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from None
     print(f"training curves of {len(written)} approaches in {CURVES}", file=sys.stderr)
 
 

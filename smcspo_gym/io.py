@@ -35,6 +35,7 @@ __all__ = [
     "file_mode",
     "write_bytes",
     "write_csv",
+    "write_block",
     "write_json",
     "write_text",
 ]
@@ -98,6 +99,24 @@ def write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
 def write_text(path: str | os.PathLike[str], text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically. Returns the path."""
     return write_bytes(path, text.encode("utf-8"))
+
+
+def write_block(path: str | os.PathLike[str], begin: str, end: str, content: str) -> Path:
+    """Put ``content`` between a page's ``begin`` and ``end`` lines (a generated block), atomically.
+
+    The rest of the page is kept as it is: ``begin``, a newline, ``content`` without its
+    trailing whitespace, a newline, ``end``.
+
+    Raises:
+        ValueError: If the page lacks either line (the message names the page and both).
+    """
+    target = Path(path)
+    text = target.read_text(encoding="utf-8")
+    if begin not in text or end not in text:
+        raise ValueError(f"{target}: no generated block (add the lines {begin!r} and {end!r})")
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    return write_text(target, f"{head}{begin}\n{content.rstrip()}\n{end}{tail}")
 
 
 def _first_non_finite(value: Any, where: str = "") -> str | None:

@@ -113,3 +113,13 @@ def test_append_line_adds_whole_lines_and_refuses_line_breaks(tmp_path: Path) ->
     with pytest.raises(ValueError, match="line break"):
         io.append_line(target, "3,4\n5,6")
     assert target.read_text() == "a,b\n1,2\n"
+
+
+def test_write_block_replaces_only_what_lies_between_the_two_lines(tmp_path) -> None:
+    page = tmp_path / "page.md"
+    page.write_text("# Title\n\n<!-- B -->\nold\nlines\n<!-- E -->\n\nafter\n", encoding="utf-8")
+    io.write_block(page, "<!-- B -->", "<!-- E -->", "new\n\n")
+    assert page.read_text(encoding="utf-8") == "# Title\n\n<!-- B -->\nnew\n<!-- E -->\n\nafter\n"
+    with pytest.raises(ValueError, match=r"page\.md: no generated block .*<!-- X -->"):
+        io.write_block(page, "<!-- X -->", "<!-- E -->", "new")
+    assert "new" in page.read_text(encoding="utf-8")  # a refused block writes nothing

@@ -334,10 +334,9 @@ def write_markdown(board: dict[str, Any], path: Path, figure: str | None = None)
     target = Path(path)
     page = target.read_text(encoding="utf-8") if target.exists() else ""
     if BEGIN in page and END in page:
-        before, rest = page.split(BEGIN, 1)
-        after = rest.split(END, 1)[1]
-        text = f"{before}{BEGIN}\n{text}{END}{after}"
-    io.write_text(target, text)
+        io.write_block(target, BEGIN, END, text)
+    else:
+        io.write_text(target, text)
 
 
 def plot(board: dict[str, Any], path: Path) -> None:
