@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from smcspo_gym.benchmark.learned import is_learned
+from smcspo_gym.benchmark.learned import is_classical
 from smcspo_gym.benchmark.score import iqm, pareto_front
 from smcspo_gym.benchmark.table import cell_scores, scored
 
@@ -81,7 +81,7 @@ def arm_points(folders: Sequence[Path], env_id: str) -> dict[str, dict[str, floa
         raise ValueError(f"no scored cell of {env_id!r} among the entries")
     out = {}
     for name, manifest, rows in entries:
-        if is_learned(manifest) or manifest["information"] != "position-only":
+        if not is_classical(manifest):
             continue
         mine = [r for r in rows if (r["arm"], r["reference"], r["condition"]) in cells]
         measured = [r["metrics"] for r in mine if r["metrics"] is not None]

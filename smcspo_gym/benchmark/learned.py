@@ -44,6 +44,7 @@ __all__ = [
     "LEARNED_KINDS",
     "approach_name",
     "classical_points",
+    "is_classical",
     "is_learned",
     "learned_approaches",
     "learned_markdown",
@@ -63,6 +64,11 @@ Scorer = Callable[[list[dict[str, Any]]], dict[tuple, list[float]]]
 def is_learned(manifest: dict[str, Any]) -> bool:
     """Whether an entry's agent is a trained policy."""
     return manifest.get("agent_kind") in LEARNED_KINDS
+
+
+def is_classical(manifest: dict[str, Any]) -> bool:
+    """Whether an entry is one of the classical front's: ``position-only`` and not learned."""
+    return not is_learned(manifest) and manifest["information"] == "position-only"
 
 
 def _on(rows: list[dict[str, Any]], cells: set[tuple]) -> list[dict[str, Any]]:
@@ -109,7 +115,7 @@ def _classical(entries: list[Entry], cells: list, restricted: Callable) -> dict[
     return {
         n: summary
         for n, m, r in entries
-        if not is_learned(m) and m["information"] == "position-only"
+        if is_classical(m)
         for summary in [restricted(n, r, cells)]
         if summary is not None
     }
